@@ -1,0 +1,39 @@
+# Two commands for a fresh machine (see README):
+#   make run   - set everything up, run the main job on the embedded default (simulated machine)
+#   make test  - set everything up, run every check and test
+PY ?= python3.11
+VENV ?= .venv
+BIN := $(VENV)/bin
+OUT ?= out/simulate
+
+.PHONY: setup run test lint typecheck layers bench clean
+
+$(BIN)/hexatest: pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(BIN)/hexatest
+
+setup: $(BIN)/hexatest
+
+run: setup
+	$(BIN)/hexatest simulate six-component --variant sine --controller adaptive --out $(OUT)
+
+lint: setup
+	$(BIN)/ruff check engine server tests benchmarks
+	$(BIN)/ruff format --check engine server tests benchmarks
+
+typecheck: setup
+	$(BIN)/mypy
+
+layers: setup
+	$(BIN)/lint-imports
+
+test: lint typecheck layers
+	$(BIN)/pytest
+
+bench: setup
+	$(BIN)/python benchmarks/bench_engine.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

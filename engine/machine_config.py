@@ -1,0 +1,157 @@
+"""The machine file: geometry, inertia, actuators, sensors and rates, validated by pydantic.
+
+Table 1 of the paper gives only the joint circles and layout angles; every other number in the
+default file (``engine/data/machine-default.yaml``) is an engineering assumption and says so.
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import ConfigError
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class GeometryConfig(_Model):
+    """Joint layout (paper Table 1) and home pose."""
+
+    platform_radius_m: Positive = 0.125
+    base_radius_m: Positive = 0.425
+    platform_layout_angle_deg: Annotated[float, Field(gt=0, lt=120)] = 22.0
+    base_layout_angle_deg: Annotated[float, Field(gt=0, lt=120)] = 40.0
+    home_height_m: Positive = 0.40
+    spherical_cone_max_deg: Annotated[float, Field(gt=0, lt=90)] = 30.0
+    hooke_cone_max_deg: Annotated[float, Field(gt=0, lt=90)] = 40.0
+
+
+class InertiaConfig(_Model):
+    """Moving platform (with grip) and the legs' moving parts."""
+
+    platform_mass_kg: Positive = 45.0
+    platform_com_m: tuple[float, float, float] = (0.0, 0.0, 0.03)
+    platform_inertia_kg_m2: tuple[Positive, Positive, Positive] = (0.45, 0.45, 0.80)
+    leg_upper_mass_kg: NonNegative = 3.0
+    leg_upper_com_from_platform_joint_m: NonNegative = 0.12
+    leg_lower_mass_kg: NonNegative = 9.0
+    leg_lower_com_from_base_joint_m: NonNegative = 0.15
+
+
+class ActuatorConfig(_Model):
+    """Ball-screw actuator and its servo drive (position loop with velocity feed-forward)."""
+
+    screw_lead_m: Positive = 0.010
+    motor_inertia_kg_m2: Positive = 5.0e-4
+    force_limit_n: Positive = 30e3
+    velocity_limit_m_s: Positive = 0.25
+    stroke_m: Positive = 0.120
+    servo_bandwidth_hz: Positive = 60.0
+    servo_damping: Positive = 0.8
+    viscous_friction_n_s_m: NonNegative = 2.0e3
+
+    @property
+    def reflected_mass_kg(self) -> float:
+        """Motor inertia seen at the screw nut: J_m (2π/lead)²."""
+        return self.motor_inertia_kg_m2 * (2 * math.pi / self.screw_lead_m) ** 2
+
+
+class StiffnessConfig(_Model):
+    """Leg structure and load cell in series between screw nut and platform joint."""
+
+    leg_stiffness_n_m: Positive = 3.0e8
+    load_cell_stiffness_n_m: Positive = 2.0e9
+    leg_damping_n_s_m: NonNegative = 2.0e4
+
+    @property
+    def series_stiffness_n_m(self) -> float:
+        """k_leg and k_cell in series: what the platform feels per leg."""
+        return 1.0 / (1.0 / self.leg_stiffness_n_m + 1.0 / self.load_cell_stiffness_n_m)
+
+
+class SensorConfig(_Model):
+    """Leg load cells and motor encoders."""
+
+    load_cell_range_n: Positive = 50e3
+    load_cell_noise_n: NonNegative = 3.0
+    load_cell_offset_max_n: NonNegative = 20.0
+    load_cell_bits: Annotated[int, Field(ge=8, le=32)] = 20
+    encoder_counts_per_rev: Annotated[int, Field(ge=16)] = 2**20
+
+    @property
+    def load_cell_quantum_n(self) -> float:
+        return 2 * self.load_cell_range_n / 2**self.load_cell_bits
+
+
+class RatesConfig(_Model):
+    """Control rate and plant integration."""
+
+    control_rate_hz: Annotated[float, Field(gt=0, le=20_000)] = 1000.0
+    plant_substeps: Annotated[int, Field(ge=1, le=64)] = 1
+
+
+class MachineConfig(_Model):
+    """The whole machine file."""
+
+    name: str = "hexatest-sim-1"
+    description: str = ""
+    geometry: GeometryConfig = GeometryConfig()
+    inertia: InertiaConfig = InertiaConfig()
+    actuator: ActuatorConfig = ActuatorConfig()
+    stiffness: StiffnessConfig = StiffnessConfig()
+    sensors: SensorConfig = SensorConfig()
+    rates: RatesConfig = RatesConfig()
+    assumptions: list[str] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _servo_below_nyquist(self) -> MachineConfig:
+        if self.actuator.servo_bandwidth_hz >= self.rates.control_rate_hz / 2:
+            raise ValueError(
+                f"actuator.servo_bandwidth_hz={self.actuator.servo_bandwidth_hz} must be below "
+                f"half the control rate ({self.rates.control_rate_hz / 2} Hz)"
+            )
+        return self
+
+    @property
+    def dt_s(self) -> float:
+        return 1.0 / self.rates.control_rate_hz
+
+
+def _format_errors(err: ValidationError, source: str) -> str:
+    lines = [f"{source}: invalid machine file"]
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "(root)"
+        lines.append(f"  {loc}: {e['msg']}")
+    return "\n".join(lines)
+
+
+def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> MachineConfig:
+    """Validate a parsed machine file; raises ConfigError naming the field."""
+    try:
+        return MachineConfig.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_format_errors(err, source)) from err
+
+
+def load_machine(path: str | Path | None = None) -> MachineConfig:
+    """Load a machine file, or the default one shipped with the package when ``path`` is None."""
+    if path is None:
+        text = resources.files("engine.data").joinpath("machine-default.yaml").read_text()
+        source = "machine-default.yaml"
+    else:
+        text = Path(path).read_text()
+        source = str(path)
+    data = yaml.safe_load(text) or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: a machine file is a mapping")
+    return machine_from_dict(data, source)
