@@ -21,7 +21,7 @@ Array = NDArray[np.float64]
 
 FK_TOLERANCE_M = 1e-10  # residual on leg lengths; the pose then agrees to ~1e-10 m
 FK_MAX_ITERATIONS = 25
-FK_MAX_STEP = 0.05  # a Newton step above 50 mm / 0.05 rad means the guess was far off: diverging
+FK_MAX_STEP = 0.3  # a Newton step above 300 mm / 0.3 rad (beyond the workspace) means divergence
 
 
 @dataclass(frozen=True, slots=True)

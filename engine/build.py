@@ -1,0 +1,117 @@
+"""Factories: the one place where a machine kind and a controller kind are chosen.
+
+Everything is assembled from plain config objects; nothing here reads the environment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from .commands import Program
+from .control import ForceController, PidGains, nominal_compliance
+from .dynamics import PlatformDynamics
+from .errors import ConfigError
+from .estimator import StateEstimator
+from .kinematics import Hexapod
+from .machine import Machine, SimMachine
+from .machine_config import MachineConfig
+from .pacing import Pacer
+from .plant import Plant
+from .recorder import SampleRecorder
+from .runloop import RunLoop
+from .specimens import SpecimenConfig, build_specimen
+from .states import RunState
+from .observer import StiffnessObserver
+from .stiffness import DiagonalStiffnessEstimator
+
+ControllerKind = Literal["pid", "adaptive"]
+
+# The paper's specimen (section 5.1), on which the PID gains are tuned once for both controllers.
+PAPER_STIFFNESS = (2.0e8, 2.0e8, 2.0e8, 2.0e4, 2.0e4, 2.0e4)
+
+
+class EstimatorSettings(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    forgetting: float = Field(0.98, gt=0.5, le=1.0, description="RLS forgetting factor λ")
+    affine: bool = Field(False, description="estimate an offset too (tangent compliance)")
+
+
+class ControllerSettings(BaseModel):
+    """Which controller, its gains, and the nominal specimen both start from."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: ControllerKind = "adaptive"
+    gains: PidGains = PidGains()
+    nominal_stiffness: tuple[float, float, float, float, float, float] = PAPER_STIFFNESS
+    estimator: EstimatorSettings = EstimatorSettings()
+
+
+def build_hexapod(machine: MachineConfig) -> tuple[Hexapod, PlatformDynamics]:
+    hexapod = Hexapod(machine.geometry, machine.actuator.stroke_m)
+    return hexapod, PlatformDynamics(machine.inertia, hexapod)
+
+
+def build_machine(
+    kind: str, machine: MachineConfig, *, specimen: SpecimenConfig, seed: int = 0
+) -> Machine:
+    """The machine factory. ``sim`` now; the CAN kinds register here with the CAN issue."""
+    if kind == "sim":
+        hexapod, dynamics = build_hexapod(machine)
+        plant = Plant(machine, hexapod, dynamics, build_specimen(specimen))
+        return SimMachine(machine, plant, seed=seed)
+    raise ConfigError(f"machine kind '{kind}' is not available (known: sim)")
+
+
+def build_controller(
+    machine: MachineConfig,
+    settings: ControllerSettings,
+    stiffness: StiffnessObserver,
+    hexapod: Hexapod,
+) -> ForceController:
+    """Classic PID (fixed nominal compliance) or adaptive PID (estimated compliance)."""
+    if settings.kind == "pid":
+        fixed = nominal_compliance(np.array(settings.nominal_stiffness))
+        return ForceController(machine, settings.gains, lambda: fixed, hexapod, name="pid")
+    return ForceController(
+        machine, settings.gains, stiffness.compliance_matrix, hexapod, name="adaptive"
+    )
+
+
+def build_run(
+    machine: Machine,
+    program: Program,
+    settings: ControllerSettings,
+    *,
+    pacer: Pacer | None = None,
+    recorder: SampleRecorder | None = None,
+    on_tick: Callable[[int, RunState], None] | None = None,
+) -> RunLoop:
+    """Assemble estimator, stiffness estimator, controller and loop around a machine."""
+    cfg = machine.config
+    hexapod, dynamics = build_hexapod(cfg)
+    estimator = StateEstimator(cfg, hexapod, dynamics)
+    rls = DiagonalStiffnessEstimator(
+        np.array(settings.nominal_stiffness),
+        forgetting=settings.estimator.forgetting,
+        affine=settings.estimator.affine,
+    )
+    stiffness = StiffnessObserver(rls, rate_hz=cfg.rates.control_rate_hz)
+    controller = build_controller(cfg, settings, stiffness, hexapod)
+    half = cfg.actuator.stroke_m / 2
+    controller.set_stroke(hexapod.home_lengths - half, hexapod.home_lengths + half)
+    return RunLoop(
+        machine,
+        estimator,
+        stiffness,
+        controller,
+        program,
+        pacer=pacer,
+        recorder=recorder,
+        on_tick=on_tick,
+    )

@@ -1,0 +1,248 @@
+"""Joint-space force controllers: the classic PID (eq. 17–18) and the adaptive PID (eq. 19–20).
+
+Both controllers compute the desired leg forces from the commanded wrench (eq. 17),
+
+    f_d = J_l⁻ᵀ (F_d + Ĉ θ̇ + Ĝ),
+
+compare them with the load cells, e = f_d − f_a, and turn the PID action on e into a change of
+the leg (nut) position set-point through a compliance matrix, eq. (19)–(20):
+
+    u = K̂_av⁻¹ (K_p e + K_i ∫e dt + K_d ė),   K̂_av⁻¹ = J_l K̂_e⁻¹ J_lᵀ + C_legs.
+
+The *classic* controller uses a fixed K̂_e (the nominal specimen it was tuned on); the *adaptive*
+one uses the online estimate (:mod:`engine.stiffness`). At the nominal stiffness the two laws are
+identical, so the gains are tuned once. Because the compliance scales the action, K_p is
+dimensionless, K_i is in 1/s and K_d in s; the loop gain stays constant when the specimen softens.
+C_legs (the legs' own series compliance, known from the machine file) is added because the nut
+must also take up the legs' deflection; the paper's rigid-leg law omits it.
+
+Refinements over the paper (each switchable in :class:`PidGains`):
+
+- model feed-forward: the nuts go where the estimated specimen model says the load needs them
+  (exact IK of the deflected pose, see :meth:`ForceController._feedforward`) before any error
+  appears, so the PID only corrects what the model gets wrong;
+- the integral is accumulated in length units (∑ K̂_av⁻¹ K_i e Δt) so a change of the estimate
+  does not make the integral jump (bumpless gain scheduling);
+- two-degree-of-freedom structure: the PID acts on F_ref − F̂_e, where F_ref is the command
+  passed through a model of the drives (second order, one tick of transport delay) — the response
+  the feed-forward should produce. The feedback corrects only what the model gets wrong, so a
+  square-wave step does not wind up the integral or kick the P term (no overshoot from them);
+- the fed-back wrench error passes a low-pass (80 Hz): the platform's leg modes (300–700 Hz,
+  lightly damped) and the inertia compensation's one-tick lag would otherwise close an unstable
+  loop once the specimen softens and M̂ω²/K grows tenfold;
+- derivative on the filtered measurement (no kick at square-wave edges);
+- anti-windup by conditional integration when a set-point hits the stroke;
+- bumpless start: the set-point starts at the present nut position.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+
+from .actuators import second_order_discretization
+from .estimator import MachineState
+from .kinematics import Hexapod
+from .observer import Biquad
+from .machine import LegCommand
+from .machine_config import MachineConfig
+
+Array = NDArray[np.float64]
+ComplianceSource = Callable[[], Array]  # returns the specimen compliance K̂_e⁻¹ (6×6)
+
+
+class PidGains(BaseModel):
+    """PID gains on the compliance-scaled leg-force error (see module docstring for units)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kp: float = Field(0.35, ge=0, le=10, description="proportional gain, dimensionless")
+    ki: float = Field(120.0, ge=0, le=5000, description="integral gain, 1/s")
+    kd: float = Field(0.0, ge=0, le=0.1, description="derivative gain, s")
+    derivative_cutoff_hz: float = Field(100.0, gt=0, le=1000)
+    feedforward: bool = Field(True, description="model feed-forward of the leg motion")
+    velocity_feedforward: bool = Field(True, description="send the set-point rate to the drives")
+    feedback_filter_hz: float = Field(
+        80.0, gt=0, le=500, description="low-pass on the wrench error fed back (0 = off)"
+    )
+    reference_model: bool = Field(
+        True, description="feed back the error against the modelled response (2-DOF PID)"
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    command: LegCommand
+    desired_leg_force_n: Array  # f_d
+    error_n: Array  # e = f_d − f_a
+    kp_effective_m_n: Array  # diag(K̂_av⁻¹) K_p: the proportional gain each leg actually applies
+
+
+class ForceController:
+    """The joint-space PID force controller; classic or adaptive by its compliance source."""
+
+    def __init__(
+        self,
+        machine: MachineConfig,
+        gains: PidGains,
+        compliance: ComplianceSource,
+        hexapod: Hexapod,
+        *,
+        name: str,
+    ) -> None:
+        self.name = name
+        self.hexapod = hexapod
+        self.gains = gains
+        self._compliance = compliance
+        self.dt_s = machine.dt_s
+        self.c_legs = 1.0 / machine.stiffness.series_stiffness_n_m
+        self.v_max = machine.actuator.velocity_limit_m_s
+        self._a_d = 1.0 - math.exp(-2 * math.pi * gains.derivative_cutoff_hz * self.dt_s)
+        act = machine.actuator
+        self._phi, self._gamma = second_order_discretization(
+            2 * math.pi * act.servo_bandwidth_hz, act.servo_damping, self.dt_s
+        )
+        self._started = False
+        self.q_min = np.full(6, -np.inf)
+        self.q_max = np.full(6, np.inf)
+
+    def set_stroke(self, q_min: Array, q_max: Array) -> None:
+        """Nut positions the set-point may not leave (the limits layer is behind this)."""
+        self.q_min, self.q_max = q_min.copy(), q_max.copy()
+
+    def compliance_matrix(self, state: MachineState) -> Array:
+        """K̂_av⁻¹ = J_l K̂_e⁻¹ J_lᵀ + C_legs, eq. (10) inverted plus the legs' own compliance."""
+        jac = state.legs.jacobian
+        c = jac @ self._compliance() @ jac.T
+        c[np.diag_indices(6)] += self.c_legs
+        return c
+
+    def desired_leg_force(self, wrench_cmd: Array, state: MachineState) -> Array:
+        """Eq. (17): f_d = J_l⁻ᵀ (F_d + Ĉθ̇ + Ĝ), the leg forces that put F_d on the specimen.
+
+        The M̂θ̈ term of eq. (17) is not fed forward from the *measured* acceleration: the
+        feed-forward moves the nuts in proportion to f_d, and a measured-acceleration term
+        there is positive feedback of acceleration. It enters through the error instead.
+        """
+        return np.linalg.solve(state.legs.jacobian.T, wrench_cmd + state.bias)
+
+    def force_error(self, wrench_cmd: Array, state: MachineState) -> Array:
+        """e = J_l⁻ᵀ (F_d − F̂_e) = f_d − (f_a − J_l⁻ᵀ M̂θ̈): the leg-force error with inertia removed.
+
+        With the paper's torsional stiffness (2e4 N·m/rad) and the platform's ~0.7 kg·m²,
+        nut motion → raw leg force has an anti-resonance near 26 Hz (√(K/I)), above which the
+        raw force answers with the wrong sign; an integral loop on it goes unstable. The
+        estimator's F̂_e (eq. 4) subtracts M̂θ̈, so the loop regulates the specimen's wrench.
+        """
+        err = self._error_filter(wrench_cmd - state.wrench)
+        return np.linalg.solve(state.legs.jacobian.T, err)
+
+    def start(self, state: MachineState) -> None:
+        """Bumpless start from the present nut positions and leg forces."""
+        self._q0 = state.nut_position_m.copy()
+        self._f0 = state.leg_force_n.copy()
+        self._pose0 = state.pose
+        self._ff_offset = np.zeros(6)
+        self._ff_offset = self._q0 - self._feedforward(np.zeros(6), state)
+        self._integral_m = np.zeros(6)
+        self._dmeas = np.zeros(6)
+        self._f_prev = state.leg_force_n.copy()
+        self._smooth_prev = self._q0.copy()
+        self._ref = np.zeros((2, 6))  # reference model state [F_ref, Ḟ_ref] in wrench space
+        self._cmd_prev: Array | None = None
+        self._step = False
+        self._error_filter = Biquad(self.gains.feedback_filter_hz, 1.0 / self.dt_s)
+        self._peak = np.zeros(6)  # running peak |F_d| per channel, the scale for step detection
+        self._started = True
+
+    def update(self, wrench_cmd: Array, state: MachineState) -> ControlOutput:
+        """One control step: eq. (17), then eq. (18) (classic) or (19)–(20) (adaptive)."""
+        if not self._started:
+            self.start(state)
+        g = self.gains
+        f_a = state.leg_force_n
+        f_d = self.desired_leg_force(wrench_cmd, state)
+        prev = self._cmd_prev if self._cmd_prev is not None else wrench_cmd
+        jump = np.abs(wrench_cmd - prev)
+        # A discontinuity of the command (a square-wave edge) is a step, not a ramp: it gets no
+        # velocity feed-forward (which would kick the drives past the target), here and in the
+        # reference model alike. Smooth commands move a small part of their range per tick.
+        np.maximum(self._peak, np.abs(wrench_cmd), out=self._peak)
+        self._step = bool(np.any(jump > 0.2 * self._peak + 1e-9))
+        ref = self._reference(wrench_cmd)
+        e = self.force_error(ref, state)
+        comp = self.compliance_matrix(state)
+        # Derivative on the filtered measurement: −d f_a/dt (no kick when f_d steps).
+        rate = (f_a - self._f_prev) / self.dt_s
+        self._f_prev = f_a
+        self._dmeas += self._a_d * (rate - self._dmeas)
+        action = g.kp * e - g.kd * self._dmeas
+        q_ff = self._feedforward(wrench_cmd, state) if g.feedforward else self._q0
+        integral_step = comp @ (g.ki * e * self.dt_s)
+        smooth = q_ff + self._integral_m + integral_step
+        q_cmd = smooth + comp @ action
+        clipped = np.clip(q_cmd, self.q_min, self.q_max)
+        # Conditional integration: do not integrate a leg whose set-point is held at the stroke.
+        held = clipped != q_cmd
+        self._integral_m += np.where(held, 0.0, integral_step)
+        if g.velocity_feedforward and not self._step:
+            qd_cmd = np.clip((smooth - self._smooth_prev) / self.dt_s, -self.v_max, self.v_max)
+        else:
+            qd_cmd = np.zeros(6)
+        self._smooth_prev = smooth
+        return ControlOutput(
+            command=LegCommand(clipped, qd_cmd),
+            desired_leg_force_n=f_d,
+            error_n=e,
+            kp_effective_m_n=g.kp * np.diag(comp).copy(),
+        )
+
+    def _feedforward(self, wrench_cmd: Array, state: MachineState) -> Array:
+        """Nut positions that put ``wrench_cmd`` on the specimen if the model were exact.
+
+        The specimen deflects by δ_d = K̂_e⁻¹ F_d (eq. 6 inverted) from its unloaded pose; the
+        leg lengths for that pose come from the exact IK (eq. 1), not from J_l δ: after a
+        stiffness drop the rotations reach ~0.05 rad, where the linear J_l δ is wrong by
+        ~0.4 mm of leg length — 8 kN on a 2e7 N/m shear axis. The nuts add the legs' own
+        compression C_legs f_d.
+        """
+        delta = self._compliance() @ wrench_cmd
+        legs = self.hexapod.legs(self._pose0.displaced(delta))
+        f_d = np.linalg.solve(legs.jacobian.T, wrench_cmd + state.bias)
+        return legs.lengths + self.c_legs * f_d + self._ff_offset
+
+    def _reference(self, wrench_cmd: Array) -> Array:
+        """F_ref(k): the modelled drive response to the commands up to tick k − 1."""
+        if not self.gains.reference_model:
+            return wrench_cmd
+        out = self._ref[0].copy()
+        prev = self._cmd_prev if self._cmd_prev is not None else wrench_cmd
+        rate = (wrench_cmd - prev) / self.dt_s
+        if not self.gains.velocity_feedforward or self._step:
+            rate = np.zeros(6)
+        phi, gam = self._phi, self._gamma
+        x, xd = self._ref
+        self._ref = np.array(
+            [
+                phi[0, 0] * x + phi[0, 1] * xd + gam[0, 0] * wrench_cmd + gam[0, 1] * rate,
+                phi[1, 0] * x + phi[1, 1] * xd + gam[1, 0] * wrench_cmd + gam[1, 1] * rate,
+            ]
+        )
+        self._cmd_prev = wrench_cmd
+        return out
+
+    def hold_command(self, state: MachineState) -> LegCommand:
+        """Freeze the set-point where it is (the 'hold' action of the limits ladder)."""
+        q = self._smooth_prev if self._started else state.nut_position_m
+        return LegCommand(q.copy(), np.zeros(6))
+
+
+def nominal_compliance(stiffness: Array) -> Array:
+    """Specimen compliance K_e⁻¹ from a 6 vector (diagonal) or a 6×6 stiffness matrix."""
+    k = np.asarray(stiffness, dtype=float)
+    return np.diag(1.0 / k) if k.ndim == 1 else np.linalg.inv(k)

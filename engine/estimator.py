@@ -1,0 +1,138 @@
+"""State estimator: task-space state and the external wrench from joint-space sensors.
+
+The machine has no sensor on the platform (paper, section 4): everything comes from the six leg
+load cells and the six motor encoders.
+
+- Leg length: the encoder gives the nut position; the leg between nut and platform joint is
+  compressed by f/k_s, so l = q − f/k_s (strut-compliance correction; genhexkins does the same for
+  its screw actuators).
+- Pose θ: Newton–Raphson forward kinematics, eq. (3), warm-started from the previous tick.
+- Velocity θ̇: eq. (2) inverted, θ̇ = J_l⁻¹ l̇, low-pass filtered.
+- Acceleration θ̈: filtered difference of θ̇. The paper solves it with Newton–Euler; with a 45 kg
+  platform the inertia term is < 0.1 % of the loads, so a robust filtered estimate is enough.
+- External wrench: eq. (4), F_e = J_lᵀ f − M θ̈ − C θ̇ − G, with M, C, G from Pinocchio.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .dynamics import PlatformDynamics
+from .errors import MachineFault
+from .kinematics import Hexapod, LegState, Pose
+from .machine import Reading
+from .machine_config import MachineConfig
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class MachineState:
+    """The estimated state at one tick (immutable)."""
+
+    t: float
+    pose: Pose
+    legs: LegState  # IK at the estimated pose: lengths, units, Jacobian J_l
+    twist: Array  # θ̇
+    accel: Array  # θ̈
+    leg_force_n: Array  # tared load-cell forces f_a
+    nut_position_m: Array
+    wrench: Array  # F_e, the wrench on the specimen
+    deformation: Array  # δ, pose displacement from the unloaded (tared) pose
+    bias: Array  # C θ̇ + G
+    platform_wrench: Array  # M θ̈ + C θ̇ + G: what the legs spend on the platform itself
+
+
+def _alpha(cutoff_hz: float, dt_s: float) -> float:
+    """First-order low-pass coefficient for a discrete filter y += α (x − y)."""
+    return 1.0 - math.exp(-2 * math.pi * cutoff_hz * dt_s)
+
+
+class StateEstimator:
+    """From :class:`Reading` to :class:`MachineState`."""
+
+    def __init__(
+        self,
+        machine: MachineConfig,
+        hexapod: Hexapod,
+        dynamics: PlatformDynamics,
+        *,
+        velocity_cutoff_hz: float = 1000.0,
+        accel_cutoff_hz: float = 1000.0,
+    ) -> None:
+        self.hexapod = hexapod
+        self.dynamics = dynamics
+        self.dt_s = machine.dt_s
+        self.k_s = machine.stiffness.series_stiffness_n_m
+        self._a_v = _alpha(velocity_cutoff_hz, self.dt_s)
+        self._a_a = _alpha(accel_cutoff_hz, self.dt_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.pose = self.hexapod.home
+        self.unloaded_pose = self.hexapod.home
+        self.offset_n = np.zeros(6)
+        self._twist = np.zeros(6)
+        self._accel = np.zeros(6)
+        self._prev_lengths: Array | None = None
+
+    def _leg_lengths(self, reading: Reading, force: Array) -> Array:
+        return reading.nut_position_m - force / self.k_s
+
+    def tare(self, reading: Reading) -> None:
+        """Zero the load with the specimen mounted and unloaded.
+
+        The legs still carry the platform's weight, so the offset is what each cell reads above
+        the force that holds the platform still: f_offset = f_raw − J_l⁻ᵀ G(θ).
+        """
+        for _ in range(3):  # the length correction depends on the force, iterate to a fixed point
+            lengths = self._leg_lengths(reading, reading.leg_force_n - self.offset_n)
+            fk = self.hexapod.forward(lengths, self.pose)
+            self.pose = fk.pose
+            g = self.dynamics.gravity(fk.pose)
+            self.offset_n = reading.leg_force_n - np.linalg.solve(fk.state.jacobian.T, g)
+        self.unloaded_pose = self.pose
+        self._twist = np.zeros(6)
+        self._accel = np.zeros(6)
+        self._prev_lengths = None
+
+    def update(self, reading: Reading) -> MachineState:
+        raw = reading.leg_force_n
+        if not (np.all(np.isfinite(raw)) and np.all(np.isfinite(reading.nut_position_m))):
+            raise MachineFault("non-finite sensor value")
+        force = raw - self.offset_n
+        lengths = self._leg_lengths(reading, force)
+        fk = self.hexapod.forward(lengths, self.pose)
+        self.pose = fk.pose
+        legs = fk.state
+        jac = legs.jacobian
+        if self._prev_lengths is None:
+            rate = np.zeros(6)
+        else:
+            rate = (lengths - self._prev_lengths) / self.dt_s
+        self._prev_lengths = lengths
+        twist_raw = np.linalg.solve(jac, rate)  # eq. (2) inverted
+        prev_twist = self._twist
+        self._twist = prev_twist + self._a_v * (twist_raw - prev_twist)
+        accel_raw = (self._twist - prev_twist) / self.dt_s
+        self._accel = self._accel + self._a_a * (accel_raw - self._accel)
+        mass, bias = self.dynamics.terms(fk.pose, self._twist)
+        platform = mass @ self._accel + bias
+        wrench = jac.T @ force - platform  # eq. (4)
+        return MachineState(
+            t=reading.t,
+            pose=fk.pose,
+            legs=legs,
+            twist=self._twist,
+            accel=self._accel,
+            leg_force_n=force,
+            nut_position_m=reading.nut_position_m,
+            wrench=wrench,
+            deformation=fk.pose.displacement_from(self.unloaded_pose),
+            bias=bias,
+            platform_wrench=platform,
+        )

@@ -1,0 +1,148 @@
+"""The machine interface and the simulated machine.
+
+Everything above this module (estimator, controllers, run loop) talks to a :class:`Machine`: read
+the sensors, write a leg command, enable or disable the drives. The simulator and the CAN machine
+implement it; which one is chosen once, in a factory (:func:`engine.build.build_machine`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .machine_config import MachineConfig, SensorConfig
+from .plant import Plant, PlantTruth
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class Reading:
+    """One sample of every sensor, taken at the start of a control tick."""
+
+    t: float
+    leg_force_n: Array  # load cells, raw (offset included; tare is the estimator's business)
+    nut_position_m: Array  # motor encoders as leg length at the nut
+    nut_velocity_m_s: Array  # encoder velocity (difference over one period)
+    enabled: bool
+    fault: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class LegCommand:
+    """Leg position set-points with velocity feed-forward (cyclic synchronous position)."""
+
+    position_m: Array
+    velocity_m_s: Array
+
+
+@runtime_checkable
+class Machine(Protocol):
+    """The narrow interface every machine implements."""
+
+    kind: str
+    config: MachineConfig
+
+    def read(self) -> Reading: ...
+    def write(self, command: LegCommand) -> None: ...
+    def enable(self) -> None: ...
+    def disable(self) -> None: ...
+    def close(self) -> None: ...
+
+
+@runtime_checkable
+class TruthSource(Protocol):
+    """Implemented by simulated machines only: ground truth for checking results."""
+
+    def truth(self) -> PlantTruth: ...
+
+
+class LoadCells:
+    """Strain-gauge load cells: offset, white noise and ADC quantisation."""
+
+    BLOCK = 4096
+
+    def __init__(self, config: SensorConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        self._rng = rng
+        self.offset_n = rng.uniform(-config.load_cell_offset_max_n, config.load_cell_offset_max_n, 6)
+        self._q = config.load_cell_quantum_n
+        self._noise = np.empty((0, 6))
+        self._i = 0
+
+    def measure(self, force_n: Array) -> Array:
+        if self._i >= len(self._noise):
+            self._noise = self._rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
+            self._i = 0
+        raw = force_n + self.offset_n + self._noise[self._i]
+        self._i += 1
+        lim = self.config.load_cell_range_n
+        return np.clip(np.round(raw / self._q) * self._q, -lim, lim)
+
+
+class Encoders:
+    """Absolute motor encoders read as nut position (counts × lead / counts per rev)."""
+
+    def __init__(self, counts_per_rev: int, lead_m: float, dt_s: float) -> None:
+        self.quantum_m = lead_m / counts_per_rev
+        self._dt = dt_s
+        self._last: Array | None = None
+
+    def measure(self, nut_position_m: Array) -> tuple[Array, Array]:
+        pos = np.round(nut_position_m / self.quantum_m) * self.quantum_m
+        vel = np.zeros(6) if self._last is None else (pos - self._last) / self._dt
+        self._last = pos
+        return pos, vel
+
+
+class SimMachine:
+    """The simulated machine: the plant behind sensor and drive models.
+
+    ``write`` holds the command for one control period and integrates the plant over it, so the
+    next ``read`` sees the plant one period later — the same one-tick delay as a real bus.
+    """
+
+    kind = "sim"
+
+    def __init__(self, config: MachineConfig, plant: Plant, *, seed: int = 0) -> None:
+        self.config = config
+        self.plant = plant
+        rng = np.random.default_rng(seed)
+        self.load_cells = LoadCells(config.sensors, rng)
+        self.encoders = Encoders(
+            config.sensors.encoder_counts_per_rev, config.actuator.screw_lead_m, config.dt_s
+        )
+
+    def read(self) -> Reading:
+        p = self.plant
+        pos, vel = self.encoders.measure(p.actuators.q)
+        return Reading(
+            t=p.t,
+            leg_force_n=self.load_cells.measure(p.leg_force_n),
+            nut_position_m=pos,
+            nut_velocity_m_s=vel,
+            enabled=p.actuators.enabled,
+        )
+
+    def write(self, command: LegCommand) -> None:
+        self.plant.advance(command.position_m, command.velocity_m_s)
+
+    def hold(self) -> None:
+        """Advance one period with the drives holding their present position (pacing while idle)."""
+        a = self.plant.actuators
+        self.plant.advance(a.q.copy(), np.zeros(6))
+
+    def enable(self) -> None:
+        self.plant.actuators.enabled = True
+
+    def disable(self) -> None:
+        self.plant.actuators.enabled = False
+
+    def close(self) -> None:
+        self.disable()
+
+    def truth(self) -> PlantTruth:
+        return self.plant.truth()

@@ -1,0 +1,81 @@
+"""The stiffness observer: what the loop updates and what the adaptive law reads.
+
+It wraps the RLS estimator (:mod:`engine.stiffness`) with two pieces of signal conditioning:
+
+- F_e and δ pass through the *same* low-pass filter before the RLS sees them. A linear filter
+  applied to both sides keeps δ = C F_e exact for a linear specimen while removing what the
+  platform's leg modes (300–700 Hz, aliased at 1 kHz) and the inertia compensation put into F̂_e.
+- The compliance the controller uses is smoothed with a short time constant, so an estimate that
+  moves does not step the feed-forward (and through it excite the same modes).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import butter
+
+from .stiffness import DiagonalStiffnessEstimator
+
+Array = NDArray[np.float64]
+
+
+class Biquad:
+    """Second-order IIR filter (transposed direct form II) on a 6-vector per call."""
+
+    def __init__(self, cutoff_hz: float, rate_hz: float) -> None:
+        b, a = butter(2, cutoff_hz / (rate_hz / 2))
+        self.b = b.astype(float)
+        self.a = a.astype(float)
+        self.z1 = np.zeros(6)
+        self.z2 = np.zeros(6)
+        self._primed = False
+
+    def __call__(self, x: Array) -> Array:
+        b, a = self.b, self.a
+        if not self._primed:  # start at steady state for the first sample (no start transient)
+            self.z1 = x * (1.0 - b[0])
+            self.z2 = x * (b[2] - a[2])
+            self._primed = True
+        y = b[0] * x + self.z1
+        self.z1 = b[1] * x - a[1] * y + self.z2
+        self.z2 = b[2] * x - a[2] * y
+        return y
+
+
+class StiffnessObserver:
+    """Filtered RLS stiffness estimate plus the smoothed compliance for the adaptive law."""
+
+    def __init__(
+        self,
+        estimator: DiagonalStiffnessEstimator,
+        *,
+        rate_hz: float,
+        filter_hz: float = 60.0,
+        smoothing_s: float = 0.004,
+    ) -> None:
+        self.estimator = estimator
+        self._rate_hz = rate_hz
+        self._filter_hz = filter_hz
+        self._alpha = 1.0 - math.exp(-1.0 / (smoothing_s * rate_hz))
+        self.reset()
+
+    def reset(self) -> None:
+        self.estimator.reset()
+        self._f_filter = Biquad(self._filter_hz, self._rate_hz)
+        self._d_filter = Biquad(self._filter_hz, self._rate_hz)
+        self._compliance = self.estimator.compliance.copy()
+
+    def update(self, wrench: Array, deformation: Array) -> None:
+        self.estimator.update(self._f_filter(wrench), self._d_filter(deformation))
+        self._compliance += self._alpha * (self.estimator.compliance - self._compliance)
+
+    @property
+    def stiffness(self) -> Array:
+        return self.estimator.stiffness
+
+    def compliance_matrix(self) -> Array:
+        """The smoothed diagonal compliance K̂_e⁻¹ used by the adaptive law (eq. 20)."""
+        return np.diag(self._compliance)

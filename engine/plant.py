@@ -1,0 +1,142 @@
+"""The simulated plant: platform rigid body on six compliant legs, with the specimen beneath it.
+
+Per integration step h (the control period divided by ``plant_substeps``):
+
+1. the drives move the nuts (:class:`engine.actuators.ActuatorBank`, exact for the linear servo);
+2. the platform takes a linearly implicit Euler step of eq. (4),
+
+       M (v⁺ − v)/h = J_lᵀ f⁺ − F_e⁺ − (C θ̇ + G),
+       f⁺   = k_s (q⁺ − l(θ) − h J_l v⁺) + c_s (q̇⁺ − J_l v⁺),
+       F_e⁺ = F_e(δ, θ̇) + h K_t v⁺ + D (v⁺ − θ̇),   (F_e includes the damping D θ̇)
+
+   i.e. one 6×6 solve of (M/h + J_lᵀ(h k_s + c_s)J_l + h K_t + D) v⁺ = rhs.
+
+Why implicit: with legs of ~2.6e8 N/m and the paper's 2e8 N/m specimen the platform modes sit
+near 1 kHz, so an explicit scheme at the 1 ms control period would blow up and one that resolves
+the modes needs ~20 µs steps. These modes are far above the force loop's bandwidth and are coupled
+quasi-statically; implicit Euler keeps them stable and the test-relevant response converged
+(tests/engine/test_plant.py halves the step and compares).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .actuators import ActuatorBank
+from .dynamics import PlatformDynamics
+from .kinematics import Hexapod, LegState, Pose
+from .machine_config import MachineConfig
+from .specimens import Specimen
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class PlantTruth:
+    """The simulator's ground truth at one instant (for checking results, never for control)."""
+
+    t: float
+    pose: Pose
+    twist: Array
+    deformation: Array
+    wrench: Array  # F_e on the specimen
+    leg_force_n: Array  # true force through each leg (what an ideal load cell reads)
+    nut_position_m: Array
+    nut_velocity_m_s: Array
+    stiffness: Array  # (6, 6) true specimen tangent stiffness
+
+
+class Plant:
+    """Platform, legs, actuators and specimen integrated together."""
+
+    def __init__(
+        self,
+        machine: MachineConfig,
+        hexapod: Hexapod,
+        dynamics: PlatformDynamics,
+        specimen: Specimen,
+    ) -> None:
+        self.machine = machine
+        self.hexapod = hexapod
+        self.dynamics = dynamics
+        self.specimen = specimen
+        self.substeps = machine.rates.plant_substeps
+        self.h_s = machine.dt_s / self.substeps
+        st = machine.stiffness
+        self.k_s = st.series_stiffness_n_m
+        self.c_s = st.leg_damping_n_s_m
+        self.actuators = ActuatorBank(machine.actuator, hexapod.home_lengths, self.h_s)
+        self.reset()
+
+    # -- state --------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Specimen mounted stress-free at the home pose; the legs carry the platform's weight."""
+        self.t = 0.0
+        self.pose = self.hexapod.home
+        self.unloaded_pose = self.hexapod.home
+        self.twist = np.zeros(6)
+        self.specimen.reset()
+        self._legs: LegState = self.hexapod.legs(self.pose)
+        # Static equilibrium with F_e = 0: J_lᵀ f0 = G (eq. 5 with the gravity term of eq. 4).
+        g = self.dynamics.gravity(self.pose)
+        f0 = np.linalg.solve(self._legs.jacobian.T, g)
+        self.actuators.reset(self._legs.lengths + f0 / self.k_s)
+        self._leg_force = f0
+        self._wrench = np.zeros(6)
+
+    @property
+    def leg_force_n(self) -> Array:
+        return self._leg_force
+
+    def leg_force(self, legs: LegState, twist: Array) -> Array:
+        act = self.actuators
+        return self.k_s * (act.q - legs.lengths) + self.c_s * (act.qd - legs.jacobian @ twist)
+
+    # -- integration --------------------------------------------------------------------------
+    def advance(self, q_cmd: Array, qd_cmd: Array) -> None:
+        """Advance one control period with the command held (zero-order hold)."""
+        for _ in range(self.substeps):
+            self._substep(q_cmd, qd_cmd)
+
+    def _substep(self, q_cmd: Array, qd_cmd: Array) -> None:
+        h = self.h_s
+        legs = self._legs
+        self.actuators.step(q_cmd, qd_cmd, self._leg_force)
+        act = self.actuators
+        jac = legs.jacobian
+        mass, bias = self.dynamics.terms(self.pose, self.twist)
+        delta = self.pose.displacement_from(self.unloaded_pose)
+        f_spec, k_tan = self.specimen.evaluate(self.t, delta, self.twist)
+        d_spec = self.specimen.damping(self.t)
+        w = h * self.k_s + self.c_s
+        lhs = mass / h + w * (jac.T @ jac) + h * k_tan + d_spec
+        f_known = self.k_s * (act.q - legs.lengths) + self.c_s * act.qd
+        rhs = mass @ self.twist / h + jac.T @ f_known - f_spec + d_spec @ self.twist - bias
+        v_new = np.linalg.solve(lhs, rhs)
+        self.pose = Pose(self.pose.p + h * v_new[:3], pin.exp3(h * v_new[3:]) @ self.pose.R)
+        self.twist = v_new
+        self.t += h
+        self._legs = self.hexapod.legs(self.pose)
+        self._leg_force = self.leg_force(self._legs, v_new)
+        delta = self.pose.displacement_from(self.unloaded_pose)
+        self.specimen.commit(self.t, delta, v_new)
+        f_e, _ = self.specimen.evaluate(self.t, delta, v_new)
+        self._wrench = f_e
+
+    def truth(self) -> PlantTruth:
+        delta = self.pose.displacement_from(self.unloaded_pose)
+        return PlantTruth(
+            t=self.t,
+            pose=self.pose,
+            twist=self.twist.copy(),
+            deformation=delta,
+            wrench=self._wrench.copy(),
+            leg_force_n=self._leg_force.copy(),
+            nut_position_m=self.actuators.q.copy(),
+            nut_velocity_m_s=self.actuators.qd.copy(),
+            stiffness=self.specimen.true_stiffness(self.t),
+        )

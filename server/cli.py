@@ -1,0 +1,35 @@
+"""The ``hexatest`` command line: the edge where files, progress bars and exit codes live."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from engine.errors import EngineError
+
+from .simulate import add_simulate_parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hexatest",
+        description="Operator console for a 6-DOF Stewart-platform material-testing machine.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_simulate_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except EngineError as err:
+        print(f"hexatest: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

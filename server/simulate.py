@@ -1,0 +1,166 @@
+"""``hexatest simulate``: run a profile headless on the simulated machine and write its results."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from engine import analysis
+from engine.build import ControllerSettings, build_machine, build_run
+from engine.machine_config import load_machine
+from engine.profile import find_profile, load_profile
+from engine.runloop import RunSummary
+from engine.specimens import find_specimen, load_specimen
+from engine.units import WRENCH_NAMES, display_wrench
+
+from . import paths
+from .outputs import run_figures, write_plots, write_timeseries_csv
+
+
+def add_simulate_parser(sub: Any) -> None:
+    p = sub.add_parser("simulate", help="run a profile headless on the simulated machine")
+    p.add_argument("profile", help="built-in profile name or a YAML file")
+    p.add_argument("--variant", help="profile variant (default: the profile's default)")
+    p.add_argument("--specimen", help="specimen YAML file or built-in name (default: profile's)")
+    p.add_argument("--controller", choices=["pid", "adaptive"], default="adaptive")
+    p.add_argument("--machine", help="machine YAML file (default: the built-in machine)")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=run_simulate)
+
+
+def simulate(
+    profile_ref: str,
+    *,
+    variant: str | None,
+    specimen_ref: str | None,
+    controller: str,
+    machine_file: str | None,
+    seed: int,
+    progress: Progress | None = None,
+) -> tuple[np.ndarray, RunSummary, dict[str, Any]]:
+    """Run one simulation to the end; returns (samples, summary, context)."""
+    profile = load_profile(find_profile(profile_ref, paths.profile_dirs()))
+    variant = variant or profile.default_variant
+    program = profile.program(variant)
+    spec_ref = specimen_ref or profile.specimen_for(variant)
+    if spec_ref is None:
+        spec_ref = "paper-steel"
+    specimen = load_specimen(find_specimen(spec_ref, paths.specimen_dirs()))
+    machine_cfg = load_machine(machine_file)
+    settings = ControllerSettings(kind=controller)  # type: ignore[arg-type]
+    machine = build_machine("sim", machine_cfg, specimen=specimen, seed=seed)
+    total = int(round(program.duration_s * machine_cfg.rates.control_rate_hz))
+    task = progress.add_task("simulating", total=total) if progress is not None else None
+    loop = build_run(machine, program, settings)
+    blocks: list[np.ndarray] = []
+    loop.submit("start")
+    thread = loop.start_thread()
+    while thread.is_alive():
+        thread.join(0.05)
+        blocks.extend(loop.recorder.drain())
+        if progress is not None and task is not None:
+            progress.update(task, completed=min(total, loop.recorder.rows_written))
+    summary = loop.last_summary
+    blocks.extend(loop.recorder.drain())
+    data = np.concatenate(blocks) if blocks else np.empty((0, 0))
+    events = []
+    while not loop.events.empty():
+        events.append(asdict(loop.events.get()))
+    context = {
+        "profile": profile.name,
+        "variant": variant,
+        "specimen": specimen.name,
+        "controller": settings.model_dump(mode="json"),
+        "machine": machine_cfg.name,
+        "seed": seed,
+        "events": events,
+        "specimen_schedule": [e.model_dump() for e in specimen.schedule],
+        "program": program,
+    }
+    return data, summary, context
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    console = Console()
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    wall0 = time.perf_counter()
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>5.1f} %"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+        transient=False,
+    ) as progress:
+        data, summary, ctx = simulate(
+            args.profile,
+            variant=args.variant,
+            specimen_ref=args.specimen,
+            controller=args.controller,
+            machine_file=args.machine,
+            seed=args.seed,
+            progress=progress,
+        )
+    wall = time.perf_counter() - wall0
+    program = ctx.pop("program")
+    figures = run_figures(data, program, ctx["specimen_schedule"])
+    summary_doc = {
+        **ctx,
+        "end_state": str(summary.end_state),
+        "end_reason": summary.end_reason,
+        "ticks": summary.ticks,
+        "rows": summary.rows,
+        "dropped_blocks": summary.dropped_blocks,
+        "simulated_s": summary.duration_s,
+        "wall_s": wall,
+        "speed_factor": summary.duration_s / wall if wall > 0 else None,
+        "figures": figures,
+    }
+    write_timeseries_csv(out / "timeseries.csv", data)
+    (out / "summary.json").write_text(json.dumps(summary_doc, indent=2, default=str))
+    if not args.no_plots:
+        write_plots(out, data, program)
+    _print_table(console, summary_doc)
+    return 0 if summary.end_reason == "program completed" else 1
+
+
+def _print_table(console: Console, doc: dict[str, Any]) -> None:
+    table = Table(title=f"{doc['profile']} / {doc['variant']} — {doc['controller']['kind']}")
+    for col in ("DOF", "amplitude", "error p95", "error max", "stiffness err", "overshoot"):
+        table.add_column(col, justify="right")
+    for f in doc["figures"]["dofs"]:
+        i = WRENCH_NAMES.index(f["dof"])
+        amp, unit = display_wrench(f["amplitude"], i)
+        over = "—" if f["overshoot"] is None else f"{100 * f['overshoot']:.2f} %"
+        table.add_row(
+            f["dof"],
+            f"{amp:.3g} {unit}",
+            f"{100 * f['error_p95']:.2f} %",
+            f"{100 * f['error_max']:.2f} %",
+            f"{100 * f['stiffness_error_max']:.2f} %",
+            over,
+        )
+    console.print(table)
+    for d in doc["figures"].get("drop", []):
+        console.print(
+            f"  {d['dof']}: error after drop {d['ratio']:.2f}× before, "
+            f"stiffness error after {100 * d['stiffness_error_after']:.2f} %, "
+            f"gains ×{d['gain_ratio']:.1f}"
+        )
+    console.print(
+        f"{doc['end_reason']}: {doc['rows']} rows, {doc['simulated_s']:.3f} s simulated in "
+        f"{doc['wall_s']:.2f} s wall ({doc['speed_factor']:.1f}× real time)"
+    )
