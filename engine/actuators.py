@@ -48,6 +48,8 @@ class ActuatorBank:
         self.mass_kg = config.reflected_mass_kg
         omega = 2 * math.pi * config.servo_bandwidth_hz
         self._phi, self._gamma = second_order_discretization(omega, config.servo_damping, h_s)
+        self._phi_f: tuple[float, ...] = tuple(self._phi.ravel().tolist())  # Φ00, Φ01, Φ10, Φ11
+        self._gamma_f: tuple[float, ...] = tuple(self._gamma.ravel().tolist())
         self._omega2 = omega**2
         self._two_zeta_omega = 2 * config.servo_damping * omega
         self.q_min = home_lengths - config.stroke_m / 2
@@ -65,36 +67,64 @@ class ActuatorBank:
         self.motor_force_n = np.zeros(6)
 
     def step(self, q_cmd: Array, qd_cmd: Array, leg_force_n: Array) -> None:
-        """Advance one integration step of length h under the leg load ``leg_force_n``."""
+        """Advance one integration step of length h under the leg load ``leg_force_n``.
+
+        Per leg in plain Python floats: numpy's per-call overhead on 6-vectors made the
+        vectorised form (~30 array operations) three times slower. Every expression is the
+        vectorised one, evaluated in the same order, so the results are bit-identical.
+        """
         cfg = self.config
         if not self.enabled:
             # Drive off: the holding brake locks the screw (ball screws are not back-driven here).
             self.qd = np.zeros(6)
             self.motor_force_n = leg_force_n.copy()
             return
-        q, qd = self.q, self.qd
-        acc = self._omega2 * (q_cmd - q) + self._two_zeta_omega * (qd_cmd - qd)
-        f_req = self.mass_kg * acc + leg_force_n + cfg.viscous_friction_n_s_m * qd
-        limit = cfg.force_limit_n
-        sat = np.abs(f_req) > limit
-        phi, gam = self._phi, self._gamma
-        q_new = phi[0, 0] * q + phi[0, 1] * qd + gam[0, 0] * q_cmd + gam[0, 1] * qd_cmd
-        qd_new = phi[1, 0] * q + phi[1, 1] * qd + gam[1, 0] * q_cmd + gam[1, 1] * qd_cmd
-        if sat.any():
-            f_m = np.clip(f_req, -limit, limit)
-            a_sat = (f_m - leg_force_n - cfg.viscous_friction_n_s_m * qd) / self.mass_kg
-            qd_s = qd + self.h_s * a_sat  # semi-implicit Euler for the saturated legs
-            q_new = np.where(sat, q + self.h_s * qd_s, q_new)
-            qd_new = np.where(sat, qd_s, qd_new)
-            self.motor_force_n = f_m
-        else:
-            self.motor_force_n = f_req
-        self.saturated = sat
-        vmax = cfg.velocity_limit_m_s
-        qd_new = np.clip(qd_new, -vmax, vmax)
-        stop = (q_new < self.q_min) | (q_new > self.q_max)
-        if stop.any():
-            q_new = np.clip(q_new, self.q_min, self.q_max)
-            qd_new = np.where(stop, 0.0, qd_new)
-        self.at_end_stop = stop
-        self.q, self.qd = q_new, qd_new
+        omega2, two_zeta_omega = self._omega2, self._two_zeta_omega
+        p00, p01, p10, p11 = self._phi_f
+        g00, g01, g10, g11 = self._gamma_f
+        mass, friction, h = self.mass_kg, cfg.viscous_friction_n_s_m, self.h_s
+        limit, vmax = cfg.force_limit_n, cfg.velocity_limit_m_s
+        q_out: list[float] = []
+        qd_out: list[float] = []
+        force_out: list[float] = []
+        sat_out: list[bool] = []
+        stop_out: list[bool] = []
+        for q, qd, qc, qdc, f_leg, lo, hi in zip(
+            self.q.tolist(),
+            self.qd.tolist(),
+            q_cmd.tolist(),
+            qd_cmd.tolist(),
+            leg_force_n.tolist(),
+            self.q_min.tolist(),
+            self.q_max.tolist(),
+            strict=True,
+        ):
+            acc = omega2 * (qc - q) + two_zeta_omega * (qdc - qd)
+            f_req = mass * acc + f_leg + friction * qd
+            sat = abs(f_req) > limit
+            if sat:
+                f_m = limit if f_req > limit else -limit
+                a_sat = (f_m - f_leg - friction * qd) / mass
+                qd_new = qd + h * a_sat  # semi-implicit Euler for the saturated legs
+                q_new = q + h * qd_new
+            else:
+                f_m = f_req  # equal to its clip within the limit (and NaN stays NaN)
+                q_new = p00 * q + p01 * qd + g00 * qc + g01 * qdc
+                qd_new = p10 * q + p11 * qd + g10 * qc + g11 * qdc
+            if qd_new > vmax:
+                qd_new = vmax
+            elif qd_new < -vmax:
+                qd_new = -vmax
+            stop = q_new < lo or q_new > hi
+            if stop:
+                q_new = lo if q_new < lo else hi
+                qd_new = 0.0
+            q_out.append(q_new)
+            qd_out.append(qd_new)
+            force_out.append(f_m)
+            sat_out.append(sat)
+            stop_out.append(stop)
+        self.motor_force_n = np.array(force_out)
+        self.saturated = np.array(sat_out)
+        self.at_end_stop = np.array(stop_out)
+        self.q, self.qd = np.array(q_out), np.array(qd_out)

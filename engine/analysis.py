@@ -13,6 +13,7 @@ Definitions (all per loaded DOF, relative to the channel's nominal amplitude A):
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,7 +49,7 @@ def stiffness_error(data: Array, i: int) -> Array:
     return np.abs(_col(data, "kest", i) - kt) / np.abs(kt)
 
 
-def loaded_mask(data: Array, i: int, amplitude: float, fraction: float = 0.1) -> Array:
+def loaded_mask(data: Array, i: int, amplitude: float, fraction: float = 0.1) -> NDArray[np.bool_]:
     return np.abs(_col(data, "cmd", i)) > fraction * amplitude
 
 
@@ -59,7 +60,7 @@ def overshoot(data: Array, i: int, amplitude: float) -> float:
     edges = np.flatnonzero(np.abs(np.diff(cmd)) > 0.5 * amplitude) + 1
     bounds = [*edges.tolist(), len(cmd)]
     worst = 0.0
-    for start, end in zip(bounds[:-1], bounds[1:], strict=True):
+    for start, end in itertools.pairwise(bounds):
         target = cmd[start]
         step = target - cmd[start - 1]
         direction = np.sign(step)
@@ -87,9 +88,11 @@ def dof_figures(
         square: (6,) bool, which channels carry a square wave (overshoot is computed for them).
     """
     t = data[:, 0]
-    sel = np.ones(len(t), bool) if window is None else (t >= window[0]) & (t <= window[1])
+    sel: NDArray[np.bool_] = (
+        np.ones(len(t), bool) if window is None else (t >= window[0]) & (t <= window[1])
+    )
     out = []
-    for i in np.flatnonzero(amplitudes > 0):
+    for i in (int(j) for j in np.flatnonzero(amplitudes > 0)):
         a = float(amplitudes[i])
         err = relative_error(data, i, a)[sel]
         loaded = loaded_mask(data, i, a)
@@ -139,7 +142,7 @@ def drop_figures(
     kp = data[:, ch.span("kp")]
     gain_ratio = float(np.mean(kp[t >= end_s + settle_s]) / np.mean(kp[before]))
     out = []
-    for i in np.flatnonzero(amplitudes > 0):
+    for i in (int(j) for j in np.flatnonzero(amplitudes > 0)):
         a = float(amplitudes[i])
         err = relative_error(data, i, a)
         e0 = float(np.percentile(err[before], 95))

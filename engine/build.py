@@ -19,13 +19,13 @@ from .estimator import StateEstimator
 from .kinematics import Hexapod
 from .machine import Machine, SimMachine
 from .machine_config import MachineConfig
+from .observer import StiffnessObserver
 from .pacing import Pacer
 from .plant import Plant
 from .recorder import SampleRecorder
 from .runloop import RunLoop
 from .specimens import SpecimenConfig, build_specimen
 from .states import RunState
-from .observer import StiffnessObserver
 from .stiffness import DiagonalStiffnessEstimator
 
 ControllerKind = Literal["pid", "adaptive"]

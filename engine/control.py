@@ -48,9 +48,10 @@ from pydantic import BaseModel, ConfigDict, Field
 from .actuators import second_order_discretization
 from .estimator import MachineState
 from .kinematics import Hexapod
-from .observer import Biquad
+from .linalg import solve
 from .machine import LegCommand
 from .machine_config import MachineConfig
+from .observer import Biquad
 
 Array = NDArray[np.float64]
 ComplianceSource = Callable[[], Array]  # returns the specimen compliance K̂_e⁻¹ (6×6)
@@ -129,7 +130,7 @@ class ForceController:
         feed-forward moves the nuts in proportion to f_d, and a measured-acceleration term
         there is positive feedback of acceleration. It enters through the error instead.
         """
-        return np.linalg.solve(state.legs.jacobian.T, wrench_cmd + state.bias)
+        return solve(state.legs.jacobian.T, wrench_cmd + state.bias)
 
     def force_error(self, wrench_cmd: Array, state: MachineState) -> Array:
         """e = J_l⁻ᵀ (F_d − F̂_e) = f_d − (f_a − J_l⁻ᵀ M̂θ̈): the leg-force error with inertia removed.
@@ -140,7 +141,7 @@ class ForceController:
         estimator's F̂_e (eq. 4) subtracts M̂θ̈, so the loop regulates the specimen's wrench.
         """
         err = self._error_filter(wrench_cmd - state.wrench)
-        return np.linalg.solve(state.legs.jacobian.T, err)
+        return solve(state.legs.jacobian.T, err)
 
     def start(self, state: MachineState) -> None:
         """Bumpless start from the present nut positions and leg forces."""
@@ -213,7 +214,7 @@ class ForceController:
         """
         delta = self._compliance() @ wrench_cmd
         legs = self.hexapod.legs(self._pose0.displaced(delta))
-        f_d = np.linalg.solve(legs.jacobian.T, wrench_cmd + state.bias)
+        f_d = solve(legs.jacobian.T, wrench_cmd + state.bias)
         return legs.lengths + self.c_legs * f_d + self._ff_offset
 
     def _reference(self, wrench_cmd: Array) -> Array:

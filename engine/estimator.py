@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from .dynamics import PlatformDynamics
 from .errors import MachineFault
-from .kinematics import Hexapod, LegState, Pose
+from .kinematics import FkResult, Hexapod, LegState, Pose, solve
 from .machine import Reading
 from .machine_config import MachineConfig
 
@@ -79,6 +79,17 @@ class StateEstimator:
         self._twist = np.zeros(6)
         self._accel = np.zeros(6)
         self._prev_lengths: Array | None = None
+        self._last_fk: FkResult | None = None
+
+    def _forward(self, lengths: Array) -> FkResult:
+        """FK warm-started from ``self.pose``, reusing the IK of the last solution when it is
+        that pose (the usual case): the first Newton iterate then costs no IK."""
+        last = self._last_fk
+        guess_state = last.state if last is not None and last.pose is self.pose else None
+        fk = self.hexapod.forward(lengths, self.pose, guess_state=guess_state)
+        self._last_fk = fk
+        self.pose = fk.pose
+        return fk
 
     def _leg_lengths(self, reading: Reading, force: Array) -> Array:
         return reading.nut_position_m - force / self.k_s
@@ -91,8 +102,7 @@ class StateEstimator:
         """
         for _ in range(3):  # the length correction depends on the force, iterate to a fixed point
             lengths = self._leg_lengths(reading, reading.leg_force_n - self.offset_n)
-            fk = self.hexapod.forward(lengths, self.pose)
-            self.pose = fk.pose
+            fk = self._forward(lengths)
             g = self.dynamics.gravity(fk.pose)
             self.offset_n = reading.leg_force_n - np.linalg.solve(fk.state.jacobian.T, g)
         self.unloaded_pose = self.pose
@@ -102,12 +112,11 @@ class StateEstimator:
 
     def update(self, reading: Reading) -> MachineState:
         raw = reading.leg_force_n
-        if not (np.all(np.isfinite(raw)) and np.all(np.isfinite(reading.nut_position_m))):
+        if not (np.isfinite(raw).all() and np.isfinite(reading.nut_position_m).all()):
             raise MachineFault("non-finite sensor value")
         force = raw - self.offset_n
         lengths = self._leg_lengths(reading, force)
-        fk = self.hexapod.forward(lengths, self.pose)
-        self.pose = fk.pose
+        fk = self._forward(lengths)
         legs = fk.state
         jac = legs.jacobian
         if self._prev_lengths is None:
@@ -115,7 +124,7 @@ class StateEstimator:
         else:
             rate = (lengths - self._prev_lengths) / self.dt_s
         self._prev_lengths = lengths
-        twist_raw = np.linalg.solve(jac, rate)  # eq. (2) inverted
+        twist_raw = solve(jac, rate)  # eq. (2) inverted
         prev_twist = self._twist
         self._twist = prev_twist + self._a_v * (twist_raw - prev_twist)
         accel_raw = (self._twist - prev_twist) / self.dt_s

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
 from .errors import KinematicsError, WorkspaceViolation
 from .machine_config import GeometryConfig
@@ -22,6 +23,28 @@ Array = NDArray[np.float64]
 FK_TOLERANCE_M = 1e-10  # residual on leg lengths; the pose then agrees to ~1e-10 m
 FK_MAX_ITERATIONS = 25
 FK_MAX_STEP = 0.3  # a Newton step above 300 mm / 0.3 rad (beyond the workspace) means divergence
+
+
+_dgesv = lapack.dgesv
+
+
+def solve(a: Array, b: Array) -> Array:
+    """x with ``a @ x = b`` for a small dense system: ``np.linalg.solve`` without its overhead.
+
+    The same LAPACK routine numpy calls (dgesv: LU with partial pivoting), called directly:
+    ~1.5 µs for a 6×6 system against ~5 µs through ``np.linalg.solve``, whose Python-level
+    checks dominate at this size. ``a`` and ``b`` are not modified.
+
+    Raises:
+        numpy.linalg.LinAlgError: ``a`` is exactly singular (as ``np.linalg.solve``).
+    """
+    _, _, x, info = _dgesv(a, b)
+    if info != 0:
+        if info > 0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        raise ValueError(f"dgesv: illegal value in argument {-info}")
+    result: Array = x
+    return result
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,9 +118,13 @@ class Hexapod:
         for k in range(3):
             for s in (-1.0, 1.0):
                 a = math.radians(120.0 * k + s * (60.0 - ha))
-                plat.append((g.platform_radius_m * math.cos(a), g.platform_radius_m * math.sin(a), 0))
+                plat.append(
+                    (g.platform_radius_m * math.cos(a), g.platform_radius_m * math.sin(a), 0)
+                )
         self.B: Array = base  # (6, 3) base frame
         self.A: Array = np.array(plat, dtype=float)  # (6, 3) platform frame
+        self.B.setflags(write=False)  # read-only: the IK works on the float copy below
+        self._base: list[list[float]] = self.B.tolist()
         self.home = Pose(np.array([0.0, 0.0, g.home_height_m]), np.eye(3))
         home_state = self.legs(self.home)
         self.home_lengths: Array = home_state.lengths
@@ -109,20 +136,31 @@ class Hexapod:
 
     # eq. (1): l_i = p + T A_i − B_i ---------------------------------------------------------
     def legs(self, pose: Pose) -> LegState:
-        """Closed-form inverse kinematics (eq. 1) and the Jacobian (eq. 2) at ``pose``."""
+        """Closed-form inverse kinematics (eq. 1) and the Jacobian (eq. 2) at ``pose``.
+
+        R A_i is one matrix product; the rest runs on plain Python floats, where numpy's
+        per-call overhead on six 3-vectors would dominate (~8 µs against ~13 µs vectorised,
+        arrays included). Each float operation is the one the vectorised form does, in its
+        order — including |l_i|² summed as (x² + z²) + y², the order of numpy's
+        ``einsum("ij,ij->i")`` — so the results match it bit for bit (checked on the
+        development machine; elsewhere they agree to rounding).
+        """
         arms = self.A @ pose.R.T  # (6, 3): R A_i
-        vec = pose.p + arms - self.B
-        lengths = np.sqrt(np.einsum("ij,ij->i", vec, vec))
-        units = vec / lengths[:, None]
-        # eq. (2): row i = [e_i^T, ((R A_i) × e_i)^T]
-        a0, a1, a2 = arms[:, 0], arms[:, 1], arms[:, 2]
-        u0, u1, u2 = units[:, 0], units[:, 1], units[:, 2]
-        jac = np.empty((6, 6))
-        jac[:, :3] = units
-        jac[:, 3] = a1 * u2 - a2 * u1
-        jac[:, 4] = a2 * u0 - a0 * u2
-        jac[:, 5] = a0 * u1 - a1 * u0
-        return LegState(lengths, units, arms, jac)
+        px, py, pz = pose.p.tolist()
+        sqrt = math.sqrt
+        rows = []
+        lengths = []
+        for (wx, wy, wz), (bx, by, bz) in zip(arms.tolist(), self._base, strict=True):
+            vx = px + wx - bx  # eq. (1): l_i = p + R A_i − B_i
+            vy = py + wy - by
+            vz = pz + wz - bz
+            length = sqrt(vx * vx + vz * vz + vy * vy)
+            ux, uy, uz = vx / length, vy / length, vz / length
+            # eq. (2): row i = [e_i^T, ((R A_i) × e_i)^T]
+            rows.append((ux, uy, uz, wy * uz - wz * uy, wz * ux - wx * uz, wx * uy - wy * ux))
+            lengths.append(length)
+        jac = np.array(rows)
+        return LegState(np.array(lengths), jac[:, :3].copy(), arms, jac)
 
     def leg_lengths(self, pose: Pose) -> Array:
         return self.legs(pose).lengths
@@ -138,33 +176,43 @@ class Hexapod:
         *,
         tol_m: float = FK_TOLERANCE_M,
         max_iterations: int = FK_MAX_ITERATIONS,
+        guess_state: LegState | None = None,
     ) -> FkResult:
         """Newton–Raphson forward kinematics (eq. 3), warm-started from ``guess``.
+
+        Args:
+            lengths: (6,) leg lengths l_i to solve for.
+            guess: starting pose (the previous solution when tracking).
+            tol_m: convergence tolerance on the largest leg-length residual.
+            max_iterations: Newton steps allowed.
+            guess_state: ``self.legs(guess)`` if the caller already has it, e.g. the
+                :attr:`FkResult.state` of the previous solution; saves one IK.
 
         Raises:
             KinematicsError: no convergence within ``max_iterations``, a step larger than
                 FK_MAX_STEP (divergence guard), or a residual that grows three times running.
         """
         pose = guess
-        state = self.legs(pose)
+        state = self.legs(pose) if guess_state is None else guess_state
         residual = lengths - state.lengths
-        res_norm = float(np.max(np.abs(residual)))
+        res_norm = float(np.abs(residual).max())
         growing = 0
         for it in range(max_iterations + 1):
             if res_norm < tol_m:
                 return FkResult(pose, it, res_norm, state)
             if it == max_iterations:
                 break
-            step = np.linalg.solve(state.jacobian, residual)
-            if float(np.max(np.abs(step))) > FK_MAX_STEP:
+            step = solve(state.jacobian, residual)
+            step_max = float(np.abs(step).max())
+            if step_max > FK_MAX_STEP:
                 raise KinematicsError(
-                    f"forward kinematics diverging: Newton step {np.max(np.abs(step)):.3g} "
+                    f"forward kinematics diverging: Newton step {step_max:.3g} "
                     f"exceeds {FK_MAX_STEP} (guess too far from the solution)"
                 )
             pose = pose.displaced(step)
             state = self.legs(pose)
             residual = lengths - state.lengths
-            new_norm = float(np.max(np.abs(residual)))
+            new_norm = float(np.abs(residual).max())
             growing = growing + 1 if new_norm > res_norm else 0
             if growing >= 3:
                 raise KinematicsError("forward kinematics diverging: residual grew 3 times")
@@ -192,9 +240,7 @@ class Hexapod:
         half = self.stroke_m / 2
         ext = st.lengths - self.home_lengths
         for i in np.flatnonzero(np.abs(ext) > half):
-            out.append(
-                f"leg {i + 1} stroke {ext[i] * 1e3:+.2f} mm outside ±{half * 1e3:.1f} mm"
-            )
+            out.append(f"leg {i + 1} stroke {ext[i] * 1e3:+.2f} mm outside ±{half * 1e3:.1f} mm")
         # Hooke joints: leg direction against its home direction, in the base frame.
         cos_h = np.einsum("ij,ij->i", st.units, self.home_units)
         for i in np.flatnonzero(cos_h < self._cos_hooke):

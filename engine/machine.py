@@ -68,7 +68,9 @@ class LoadCells:
     def __init__(self, config: SensorConfig, rng: np.random.Generator) -> None:
         self.config = config
         self._rng = rng
-        self.offset_n = rng.uniform(-config.load_cell_offset_max_n, config.load_cell_offset_max_n, 6)
+        self.offset_n = rng.uniform(
+            -config.load_cell_offset_max_n, config.load_cell_offset_max_n, 6
+        )
         self._q = config.load_cell_quantum_n
         self._noise = np.empty((0, 6))
         self._i = 0
@@ -80,7 +82,9 @@ class LoadCells:
         raw = force_n + self.offset_n + self._noise[self._i]
         self._i += 1
         lim = self.config.load_cell_range_n
-        return np.clip(np.round(raw / self._q) * self._q, -lim, lim)
+        # rint is what np.round does for 0 decimals, maximum/minimum what np.clip does (NaN
+        # included); called directly they skip ~2.5 µs of wrapper overhead per tick.
+        return np.minimum(np.maximum(np.rint(raw / self._q) * self._q, -lim), lim)
 
 
 class Encoders:
@@ -92,7 +96,7 @@ class Encoders:
         self._last: Array | None = None
 
     def measure(self, nut_position_m: Array) -> tuple[Array, Array]:
-        pos = np.round(nut_position_m / self.quantum_m) * self.quantum_m
+        pos = np.rint(nut_position_m / self.quantum_m) * self.quantum_m  # = np.round, faster
         vel = np.zeros(6) if self._last is None else (pos - self._last) / self._dt
         self._last = pos
         return pos, vel

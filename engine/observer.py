@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from scipy.signal import butter
 
 from .stiffness import DiagonalStiffnessEstimator
+from .units import N_DOF
 
 Array = NDArray[np.float64]
 
@@ -29,19 +30,22 @@ class Biquad:
         b, a = butter(2, cutoff_hz / (rate_hz / 2))
         self.b = b.astype(float)
         self.a = a.astype(float)
+        # The same coefficients as Python floats: float × array skips numpy's scalar handling.
+        self._b0, self._b1, self._b2 = self.b.tolist()
+        self._a1, self._a2 = self.a[1:].tolist()
         self.z1 = np.zeros(6)
         self.z2 = np.zeros(6)
         self._primed = False
 
     def __call__(self, x: Array) -> Array:
-        b, a = self.b, self.a
+        b0, b1, b2, a1, a2 = self._b0, self._b1, self._b2, self._a1, self._a2
         if not self._primed:  # start at steady state for the first sample (no start transient)
-            self.z1 = x * (1.0 - b[0])
-            self.z2 = x * (b[2] - a[2])
+            self.z1 = x * (1.0 - b0)
+            self.z2 = x * (b2 - a2)
             self._primed = True
-        y = b[0] * x + self.z1
-        self.z1 = b[1] * x - a[1] * y + self.z2
-        self.z2 = b[2] * x - a[2] * y
+        y = b0 * x + self.z1
+        self.z1 = b1 * x - a1 * y + self.z2
+        self.z2 = b2 * x - a2 * y
         return y
 
 
@@ -78,4 +82,6 @@ class StiffnessObserver:
 
     def compliance_matrix(self) -> Array:
         """The smoothed diagonal compliance K̂_e⁻¹ used by the adaptive law (eq. 20)."""
-        return np.diag(self._compliance)
+        matrix = np.zeros(N_DOF * N_DOF)
+        matrix[:: N_DOF + 1] = self._compliance  # np.diag without its overhead
+        return matrix.reshape(N_DOF, N_DOF)

@@ -38,7 +38,8 @@ class WallClock:
 
     Args:
         period_s: the control period.
-        miss_after_s: lateness beyond which a tick counts as a missed deadline (default: one period).
+        miss_after_s: lateness beyond which a tick counts as a missed deadline
+            (default: one period).
     """
 
     period_s: float

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from .actuators import ActuatorBank
 from .dynamics import PlatformDynamics
-from .kinematics import Hexapod, LegState, Pose
+from .kinematics import Hexapod, LegState, Pose, solve
 from .machine_config import MachineConfig
 from .specimens import Specimen
 
@@ -48,6 +48,20 @@ class PlantTruth:
     nut_position_m: Array
     nut_velocity_m_s: Array
     stiffness: Array  # (6, 6) true specimen tangent stiffness
+
+
+@dataclass(frozen=True, slots=True)
+class _Evaluated:
+    """The specimen evaluated at one plant state: ``evaluate`` has no side effects, so the
+    result at the end of a substep is also the one the next substep starts from."""
+
+    t: float
+    pose: Pose
+    twist: Array
+    unloaded_pose: Pose
+    delta: Array
+    wrench: Array
+    tangent: Array
 
 
 class Plant:
@@ -83,10 +97,12 @@ class Plant:
         self._legs: LegState = self.hexapod.legs(self.pose)
         # Static equilibrium with F_e = 0: J_lᵀ f0 = G (eq. 5 with the gravity term of eq. 4).
         g = self.dynamics.gravity(self.pose)
-        f0 = np.linalg.solve(self._legs.jacobian.T, g)
+        f0 = solve(self._legs.jacobian.T, g)
         self.actuators.reset(self._legs.lengths + f0 / self.k_s)
         self._leg_force = f0
         self._wrench = np.zeros(6)
+        self._evaluated: _Evaluated | None = None
+        self._h_tangent: tuple[Array, Array] | None = None  # (K_t, h K_t) for a read-only K_t
 
     @property
     def leg_force_n(self) -> Array:
@@ -105,30 +121,66 @@ class Plant:
     def _substep(self, q_cmd: Array, qd_cmd: Array) -> None:
         h = self.h_s
         legs = self._legs
+        pose, twist = self.pose, self.twist
         self.actuators.step(q_cmd, qd_cmd, self._leg_force)
         act = self.actuators
         jac = legs.jacobian
-        mass, bias = self.dynamics.terms(self.pose, self.twist)
-        delta = self.pose.displacement_from(self.unloaded_pose)
-        f_spec, k_tan = self.specimen.evaluate(self.t, delta, self.twist)
+        mass, bias = self.dynamics.terms(pose, twist)
+        present = self._present_evaluation()
+        if present is None:
+            delta = pose.displacement_from(self.unloaded_pose)
+            f_spec, k_tan = self.specimen.evaluate(self.t, delta, twist)
+        else:
+            f_spec, k_tan = present.wrench, present.tangent
         d_spec = self.specimen.damping(self.t)
         w = h * self.k_s + self.c_s
-        lhs = mass / h + w * (jac.T @ jac) + h * k_tan + d_spec
+        lhs = mass / h + w * (jac.T @ jac) + self._h_times(k_tan) + d_spec
         f_known = self.k_s * (act.q - legs.lengths) + self.c_s * act.qd
-        rhs = mass @ self.twist / h + jac.T @ f_known - f_spec + d_spec @ self.twist - bias
-        v_new = np.linalg.solve(lhs, rhs)
-        self.pose = Pose(self.pose.p + h * v_new[:3], pin.exp3(h * v_new[3:]) @ self.pose.R)
+        rhs = mass @ twist / h + jac.T @ f_known - f_spec + d_spec @ twist - bias
+        v_new = solve(lhs, rhs)
+        step = h * v_new
+        self.pose = Pose(pose.p + step[:3], pin.exp3(step[3:]) @ pose.R)
         self.twist = v_new
         self.t += h
         self._legs = self.hexapod.legs(self.pose)
         self._leg_force = self.leg_force(self._legs, v_new)
         delta = self.pose.displacement_from(self.unloaded_pose)
         self.specimen.commit(self.t, delta, v_new)
-        f_e, _ = self.specimen.evaluate(self.t, delta, v_new)
+        f_e, k_e = self.specimen.evaluate(self.t, delta, v_new)
         self._wrench = f_e
+        self._evaluated = _Evaluated(self.t, self.pose, v_new, self.unloaded_pose, delta, f_e, k_e)
+
+    def _present_evaluation(self) -> _Evaluated | None:
+        """The last substep's specimen evaluation if the state has not changed since (the usual
+        case: it is where the next substep starts), else None."""
+        e = self._evaluated
+        if (
+            e is not None
+            and e.t == self.t
+            and e.pose is self.pose
+            and e.twist is self.twist
+            and e.unloaded_pose is self.unloaded_pose
+        ):
+            return e
+        return None
+
+    def _h_times(self, k_tan: Array) -> Array:
+        """h K_t, kept while the specimen hands back the same read-only tangent (its promise
+        that the matrix has not changed)."""
+        cached = self._h_tangent
+        if cached is not None and cached[0] is k_tan:
+            return cached[1]
+        h_k = self.h_s * k_tan
+        if not k_tan.flags.writeable:
+            self._h_tangent = (k_tan, h_k)
+        return h_k
 
     def truth(self) -> PlantTruth:
-        delta = self.pose.displacement_from(self.unloaded_pose)
+        present = self._present_evaluation()
+        if present is None:
+            delta = self.pose.displacement_from(self.unloaded_pose)
+        else:
+            delta = present.delta.copy()
         return PlantTruth(
             t=self.t,
             pose=self.pose,

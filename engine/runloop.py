@@ -8,6 +8,7 @@ to FAULT and disables the drives before the thread ends.
 
 from __future__ import annotations
 
+import itertools
 import queue
 import threading
 from collections.abc import Callable
@@ -23,11 +24,11 @@ from .control import ControlOutput, ForceController
 from .errors import EngineError
 from .estimator import MachineState, StateEstimator
 from .machine import Machine, TruthSource
-from .plant import PlantTruth
-from .pacing import Pacer, SimulatedTime
-from .recorder import SampleRecorder
-from .states import STATE_CODES, TERMINAL, RunState, next_state
 from .observer import StiffnessObserver
+from .pacing import Pacer, SimulatedTime
+from .plant import PlantTruth
+from .recorder import SampleRecorder
+from .states import LIVE, STATE_CODES, RunState, next_state
 
 Array = NDArray[np.float64]
 
@@ -36,7 +37,16 @@ _KEST, _KTRUE, _KP = ch.span("kest"), ch.span("ktrue"), ch.span("kp")
 _LF, _LL, _FD, _LC = ch.span("leg_force"), ch.span("leg_length"), ch.span("fd"), ch.span("leg_cmd")
 _TRUE, _TDISP = ch.span("true"), ch.span("true_disp")
 _STATE = ch.INDEX["state"]
+# The six-wide groups of a row in the order _record fills them. When they tile the row between
+# t and state, as they do, one concatenate writes them all (~12 slice assignments saved).
+_GROUPS = (_CMD, _MEAS, _DISP, _KEST, _KTRUE, _KP, _LF, _LL, _FD, _LC, _TRUE, _TDISP)
+_BODY = slice(_GROUPS[0].start, _GROUPS[-1].stop)
+_CONTIGUOUS = all(a.stop == b.start for a, b in itertools.pairwise(_GROUPS))
+_NAN6 = np.full(6, np.nan)
+_NAN6.setflags(write=False)
 _RECORDED = frozenset({RunState.RUNNING, RunState.PAUSED, RunState.STOPPING})
+# What an operator may ask for; 'complete', 'unloaded' and 'fault' belong to the loop itself.
+OPERATOR_COMMANDS = frozenset({"start", "pause", "resume", "stop", "abort", "reset"})
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,6 +153,10 @@ class RunLoop:
                 cmd = self.commands.get_nowait()
             except queue.Empty:
                 return
+            if cmd not in OPERATOR_COMMANDS:
+                msg = f"'{cmd}' is not an operator command ({', '.join(sorted(OPERATOR_COMMANDS))})"
+                self.events.put(Event(self._t, "rejected", msg, {"command": cmd}))
+                continue
             reason = {"stop": "stopped by operator", "abort": "aborted by operator"}.get(cmd, "")
             try:
                 self._transition(cmd, reason)
@@ -163,10 +177,10 @@ class RunLoop:
             self.controller.start(state)
             self._transition("arm")
             self.pacer.start()
-            while self.state not in TERMINAL:
+            while self.state in LIVE:
                 self.pacer.wait(tick)
                 self._handle_commands()
-                if self.state in TERMINAL:
+                if self.state not in LIVE:
                     break
                 self._tick(tick)
                 tick += 1
@@ -238,21 +252,31 @@ class RunLoop:
     ) -> None:
         r = self.recorder.row()
         r[0] = self._t
-        r[_CMD] = cmd
-        r[_MEAS] = state.wrench
-        r[_DISP] = state.deformation
-        r[_KEST] = self.stiffness.stiffness
-        r[_KP] = out.kp_effective_m_n
-        r[_LF] = state.leg_force_n
-        r[_LL] = state.legs.lengths
-        r[_FD] = out.desired_leg_force_n
-        r[_LC] = out.command.position_m
-        r[_STATE] = STATE_CODES[rec_state]
         if truth is not None:
-            r[_KTRUE] = np.diag(truth.stiffness)
-            r[_TRUE] = truth.wrench
-            r[_TDISP] = truth.deformation
+            k_true, true_wrench, true_disp = (
+                truth.stiffness.diagonal(),
+                truth.wrench,
+                truth.deformation,
+            )
         else:
-            r[_KTRUE] = np.nan
-            r[_TRUE] = np.nan
-            r[_TDISP] = np.nan
+            k_true = true_wrench = true_disp = _NAN6
+        values = (
+            cmd,
+            state.wrench,
+            state.deformation,
+            self.stiffness.stiffness,
+            k_true,
+            out.kp_effective_m_n,
+            state.leg_force_n,
+            state.legs.lengths,
+            out.desired_leg_force_n,
+            out.command.position_m,
+            true_wrench,
+            true_disp,
+        )
+        if _CONTIGUOUS:
+            np.concatenate(values, out=r[_BODY])
+        else:
+            for span, value in zip(_GROUPS, values, strict=True):
+                r[span] = value
+        r[_STATE] = STATE_CODES[rec_state]

@@ -9,13 +9,13 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from engine import analysis  # noqa: E402
-from engine import channels as ch  # noqa: E402
-from engine.commands import Program  # noqa: E402
-from engine.units import DOF_NAMES, WRENCH_NAMES, display_displacement  # noqa: E402
+from engine import analysis
+from engine import channels as ch
+from engine.commands import Program
+from engine.units import DOF_NAMES, WRENCH_NAMES, display_displacement
 
 
 def write_timeseries_csv(path: Path, data: np.ndarray) -> None:

@@ -14,7 +14,6 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from engine import analysis
 from engine.build import ControllerSettings, build_machine, build_run
 from engine.machine_config import load_machine
 from engine.profile import find_profile, load_profile
@@ -60,7 +59,7 @@ def simulate(
     machine_cfg = load_machine(machine_file)
     settings = ControllerSettings(kind=controller)  # type: ignore[arg-type]
     machine = build_machine("sim", machine_cfg, specimen=specimen, seed=seed)
-    total = int(round(program.duration_s * machine_cfg.rates.control_rate_hz))
+    total = round(program.duration_s * machine_cfg.rates.control_rate_hz)
     task = progress.add_task("simulating", total=total) if progress is not None else None
     loop = build_run(machine, program, settings)
     blocks: list[np.ndarray] = []

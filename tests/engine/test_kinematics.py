@@ -19,11 +19,9 @@ from engine.machine_config import GeometryConfig, load_machine
 
 Array = NDArray[np.float64]
 
-# Workspace box for the round trips: ±20 mm per axis and ±2.5° per rotation-vector component.
-# (Not ±3°: a cold FK start from home takes a first Newton step of about the rotation itself, and
-# 3° = 0.0524 rad exceeds FK_MAX_STEP = 0.05, so the divergence guard refuses it; see the xfail.)
+# Workspace box for the round trips: ±20 mm per axis and ±3° per rotation-vector component.
 MAX_DP_M = 0.020
-MAX_ROT_RAD = math.radians(2.5)
+MAX_ROT_RAD = math.radians(3.0)
 EXAMPLES = settings(max_examples=80, deadline=None)
 
 
@@ -114,23 +112,20 @@ def test_fk_at_the_solution_takes_no_iteration(hexapod: Hexapod) -> None:
     assert result.residual_m == 0.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=KinematicsError,
-    reason="FK_MAX_STEP (0.05 rad) is below the workspace: a cold start from home to a pose "
-    "tilted 3° is refused as diverging although the pose is reachable",
-)
-def test_fk_cold_start_to_three_degree_tilt(hexapod: Hexapod) -> None:
-    truth = _pose(hexapod, np.array([0.0, 0.0, 0.0, math.radians(3.0), 0.0, 0.0]))
+def test_fk_cold_start_to_five_degree_tilt(hexapod: Hexapod) -> None:
+    """A cold start from home (power-up) reaches a reachable 5° tilt: the divergence guard
+    (FK_MAX_STEP) sits beyond the workspace, not inside it."""
+    truth = _pose(hexapod, np.array([0.0, 0.0, 0.0, math.radians(5.0), 0.0, 0.0]))
     assert hexapod.workspace_violations(truth) == []
-    assert math.radians(3.0) > FK_MAX_STEP
-    hexapod.forward(hexapod.leg_lengths(truth), hexapod.home)
+    assert math.radians(5.0) < FK_MAX_STEP
+    result = hexapod.forward(hexapod.leg_lengths(truth), hexapod.home)
+    assert np.max(np.abs(result.pose.displacement_from(truth))) < 1e-9
 
 
 # -- FK failure modes -----------------------------------------------------------------------------
 def test_fk_far_guess_raises_divergence(hexapod: Hexapod) -> None:
     lengths = hexapod.leg_lengths(_pose(hexapod, np.array([0.01, 0.0, 0.005, 0.0, 0.01, 0.0])))
-    far = hexapod.home.displaced(np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    far = hexapod.home.displaced(np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
     with pytest.raises(KinematicsError, match="diverging"):
         hexapod.forward(lengths, far)
     turned = hexapod.home.displaced(np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0]))

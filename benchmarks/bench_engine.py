@@ -1,0 +1,268 @@
+"""Engine benchmark: the closed loop of paper case 5.2 in simulated time on one core.
+
+Runs the 2-s six-component case (profile ``six-component``, variant ``sine``, specimen
+``paper-softening``, adaptive controller, sensor seed 0) at the machine's 1 kHz control rate with
+the :class:`~engine.pacing.SimulatedTime` pacer, i.e. as fast as the CPU allows, and prints
+
+- the wall time of ``RunLoop.run`` (best of ``--runs`` uninstrumented runs; building the machine
+  and loading the files is not timed),
+- the speed factor, simulated seconds per wall second, against the 10× target and the 50× goal;
+  simulated time is ticks × dt: the 2 s program plus the 0.1 s controlled unload ramp,
+- the cost per tick split into kinematics, dynamics, estimator, controller, plant and other, from
+  one separate *instrumented* run with timers wrapped around the component methods (exclusive
+  time: a wrapped call inside another is charged to its own component only).
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_engine.py [--runs 3] [--cpu N] [--json PATH]
+
+See benchmarks/README.md for what each figure contains and the latest results.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parent.parent
+PROFILE = REPO / "profiles" / "six-component.yaml"
+SPECIMEN = REPO / "profiles" / "specimens" / "paper-softening.yaml"
+VARIANT = "sine"
+CONTROLLER = "adaptive"
+SEED = 0
+TARGET = 10.0  # speed factor the engine must reach (simulated s per wall s)
+GOAL = 50.0  # speed factor we aim for
+
+# Component → the methods whose (exclusive) time is charged to it. Methods are wrapped on the
+# instances of one run only; a name an object does not have is skipped.
+KINEMATICS = ("legs", "forward", "leg_lengths", "jacobian")
+DYNAMICS = ("terms", "gravity", "mass_matrix", "bias")
+COMPONENTS = ("kinematics", "dynamics", "estimator", "controller", "plant", "other")
+OTHER_PARTS = ("sensors", "truth", "setpoint", "recording", "loop")
+
+
+def pin_to_one_core(cpu: int | None) -> str:
+    """Pin this process to one CPU (the last one allowed unless ``cpu`` is given)."""
+    if not hasattr(os, "sched_setaffinity"):
+        return "not pinned (os.sched_setaffinity is not available on this platform)"
+    allowed = sorted(os.sched_getaffinity(0))
+    chosen = allowed[-1] if cpu is None else cpu
+    try:
+        os.sched_setaffinity(0, {chosen})
+    except OSError as err:
+        return f"not pinned ({err})"
+    return f"pinned to CPU {chosen} of {allowed}"
+
+
+def build_loop() -> Any:
+    """The benchmark case, assembled exactly as ``hexatest simulate`` assembles it."""
+    from engine.build import ControllerSettings, build_machine, build_run
+    from engine.machine_config import load_machine
+    from engine.profile import load_profile
+    from engine.specimens import load_specimen
+
+    program = load_profile(PROFILE).program(VARIANT)
+    machine_cfg = load_machine(None)
+    machine = build_machine("sim", machine_cfg, specimen=load_specimen(SPECIMEN), seed=SEED)
+    loop = build_run(machine, program, ControllerSettings(kind=CONTROLLER))
+    loop.submit("start")
+    return loop
+
+
+@dataclass
+class RunFigures:
+    wall_s: float
+    ticks: int
+    sim_s: float
+    end_reason: str
+
+
+def timed_run(loop: Any) -> RunFigures:
+    t0 = time.perf_counter()
+    summary = loop.run()
+    wall = time.perf_counter() - t0
+    if summary.end_reason != "program completed":
+        raise SystemExit(f"benchmark run did not complete: {summary.end_reason}")
+    return RunFigures(wall, summary.ticks, summary.ticks * loop.dt_s, summary.end_reason)
+
+
+@dataclass
+class Split:
+    """Exclusive wall time per category, from timers wrapped around methods."""
+
+    exclusive: dict[str, float] = field(default_factory=lambda: defaultdict(float))
+    calls: dict[str, int] = field(default_factory=lambda: defaultdict(int))
+    _stack: list[list[float]] = field(default_factory=list)
+
+    def wrap(self, obj: Any, name: str, category: str) -> None:
+        fn = getattr(obj, name, None)
+        if fn is None:
+            return
+        stack, exclusive, calls, clock = self._stack, self.exclusive, self.calls, time.perf_counter
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            frame = [0.0]  # time spent in wrapped calls made from this one
+            stack.append(frame)
+            t0 = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                elapsed = clock() - t0
+                stack.pop()
+                exclusive[category] += elapsed - frame[0]
+                calls[category] += 1
+                if stack:
+                    stack[-1][0] += elapsed
+
+        setattr(obj, name, timed)
+
+
+def instrument(loop: Any) -> Split:
+    split = Split()
+    machine = loop.machine
+    plant = machine.plant
+    for hexapod in {id(h): h for h in (plant.hexapod, loop.estimator.hexapod)}.values():
+        for name in KINEMATICS:
+            split.wrap(hexapod, name, "kinematics")
+    for dynamics in {id(d): d for d in (plant.dynamics, loop.estimator.dynamics)}.values():
+        for name in DYNAMICS:
+            split.wrap(dynamics, name, "dynamics")
+    split.wrap(loop.estimator, "update", "estimator")
+    split.wrap(loop.stiffness, "update", "estimator")
+    split.wrap(loop.controller, "update", "controller")
+    split.wrap(plant, "advance", "plant")
+    # 'other', itemised: sensor models, the truth record, the set-point (command program and
+    # state logic), the recorder row, and the rest of the tick (commands, loop overhead).
+    split.wrap(machine, "read", "sensors")
+    split.wrap(machine, "truth", "truth")
+    split.wrap(loop, "_setpoint", "setpoint")
+    split.wrap(loop, "_record", "recording")
+    split.wrap(loop, "_tick", "loop")
+    return split
+
+
+def timer_overhead_s() -> float:
+    """Cost of one wrapped call beyond the call itself (charged to the caller's component)."""
+    split = Split()
+
+    class Probe:
+        def f(self) -> None:
+            return None
+
+    probe = Probe()
+    plain = probe.f
+    n = 200_000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        plain()
+    bare = time.perf_counter() - t0
+    split.wrap(probe, "f", "probe")
+    wrapped = probe.f
+    t0 = time.perf_counter()
+    for _ in range(n):
+        wrapped()
+    return max(0.0, (time.perf_counter() - t0 - bare) / n)
+
+
+def measure(runs: int) -> dict[str, Any]:
+    results = [timed_run(build_loop()) for _ in range(runs)]
+    best = min(results, key=lambda r: r.wall_s)
+    loop = build_loop()
+    split = instrument(loop)
+    inst = timed_run(loop)
+    ticks = inst.ticks
+    us = {k: 1e6 * v / ticks for k, v in split.exclusive.items()}
+    other = {part: us.get(part, 0.0) for part in OTHER_PARTS}
+    breakdown = {c: us.get(c, 0.0) for c in COMPONENTS[:-1]}
+    breakdown["other"] = sum(other.values())
+    n_calls = sum(split.calls.values())
+    speed = best.sim_s / best.wall_s
+    return {
+        "case": {
+            "profile": PROFILE.stem,
+            "variant": VARIANT,
+            "specimen": SPECIMEN.stem,
+            "controller": CONTROLLER,
+            "seed": SEED,
+            "control_rate_hz": 1.0 / loop.dt_s,
+        },
+        "ticks": best.ticks,
+        "sim_s": best.sim_s,
+        "wall_s": best.wall_s,
+        "wall_s_runs": [r.wall_s for r in results],
+        "speed_factor": speed,
+        "us_per_tick": 1e6 * best.wall_s / best.ticks,
+        "target": TARGET,
+        "goal": GOAL,
+        "ratio_to_target": speed / TARGET,
+        "ratio_to_goal": speed / GOAL,
+        "split_us_per_tick": breakdown,
+        "other_us_per_tick": other,
+        "instrumented_us_per_tick": 1e6 * inst.wall_s / ticks,
+        "timer_overhead_us_per_tick": 1e6 * timer_overhead_s() * n_calls / ticks,
+        "wrapped_calls_per_tick": n_calls / ticks,
+    }
+
+
+def print_report(fig: dict[str, Any], pinning: str) -> None:
+    case = fig["case"]
+    print(
+        f"hexatest engine benchmark: {case['profile']}/{case['variant']}, specimen "
+        f"{case['specimen']}, {case['controller']} controller, seed {case['seed']}, "
+        f"{case['control_rate_hz']:.0f} Hz, simulated time"
+    )
+    print(f"python {platform.python_version()} on {platform.machine()}; {pinning}")
+    runs = ", ".join(f"{w:.3f}" for w in fig["wall_s_runs"])
+    print()
+    print(f"  wall time      {fig['wall_s']:8.3f} s   (best of {len(fig['wall_s_runs'])}: {runs})")
+    print(f"  simulated      {fig['sim_s']:8.3f} s   ({fig['ticks']} ticks)")
+    print(f"  per tick       {fig['us_per_tick']:8.1f} µs")
+    print(
+        f"  speed factor   {fig['speed_factor']:8.2f} ×   "
+        f"{fig['ratio_to_target']:.2f} of the {fig['target']:.0f}× target, "
+        f"{fig['ratio_to_goal']:.2f} of the {fig['goal']:.0f}× goal"
+    )
+    print()
+    total = fig["instrumented_us_per_tick"]
+    print("  µs per tick (instrumented run, exclusive time)")
+    print(f"  {'component':<14}{'µs':>9}{'share':>9}")
+    for name, value in fig["split_us_per_tick"].items():
+        print(f"  {name:<14}{value:9.1f}{100 * value / total:8.1f}%")
+        if name == "other":
+            for part, v in fig["other_us_per_tick"].items():
+                print(f"    {part:<12}{v:9.1f}{100 * v / total:8.1f}%")
+    print(f"  {'total':<14}{total:9.1f}")
+    print(
+        f"  (timers: {fig['wrapped_calls_per_tick']:.1f} wrapped calls per tick, "
+        f"≈{fig['timer_overhead_us_per_tick']:.1f} µs/tick of overhead inside the split)"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3, help="uninstrumented runs (best is kept)")
+    parser.add_argument("--cpu", type=int, help="CPU to pin to (default: the last allowed)")
+    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    pinning = pin_to_one_core(args.cpu)
+    fig = measure(max(1, args.runs))
+    fig["pinning"] = pinning
+    fig["python"] = platform.python_version()
+    print_report(fig, pinning)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(fig, indent=2) + "\n")
+        print(f"\nfigures written to {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,223 @@
+"""The state estimator (engine/estimator.py) against the simulator's ground truth.
+
+Machine: the default machine file (load cells with up to ±20 N offset, 3 N white noise, 20-bit
+quantisation; 20-bit encoders). Specimen: the paper's, 2e8 N/m and 2e4 N·m/rad (paper-steel).
+Per-tick noise of the estimated wrench with these cells: σ ≈ 4.5 N on Fx, Fy, 6 N on Fz and
+0.55 N·m on the moments.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from engine.build import build_hexapod, build_machine
+from engine.errors import MachineFault
+from engine.estimator import StateEstimator
+from engine.machine import LegCommand, SimMachine
+from engine.machine_config import MachineConfig, load_machine
+from engine.specimens import SpecimenConfig, load_specimen
+
+Array = NDArray[np.float64]
+
+PROFILES = Path(__file__).resolve().parents[2] / "profiles"
+REST_TICKS = 500
+# All six components loaded; 300 N·m is ~15 mrad on the paper's torsion stiffness, so the
+# geometry is far from linear (see tests/engine/test_plant.py): the estimator must be exact anyway.
+STATIC_WRENCH = np.array([4.0e3, -3.0e3, 15.0e3, 300.0, -250.0, 200.0])  # N, N·m
+
+
+# -- fixtures -----------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def machine_config() -> MachineConfig:
+    return load_machine()
+
+
+@pytest.fixture(scope="module")
+def quiet_machine_config(machine_config: MachineConfig) -> MachineConfig:
+    """The default machine with noise-free load cells (offsets and quantisation kept)."""
+    sensors = machine_config.sensors.model_copy(update={"load_cell_noise_n": 0.0})
+    return machine_config.model_copy(update={"sensors": sensors})
+
+
+@pytest.fixture(scope="module")
+def paper_steel() -> SpecimenConfig:
+    return load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
+
+
+@pytest.fixture
+def sim_machine(machine_config: MachineConfig, paper_steel: SpecimenConfig) -> SimMachine:
+    machine = build_machine("sim", machine_config, specimen=paper_steel, seed=0)
+    assert isinstance(machine, SimMachine)
+    machine.enable()
+    return machine
+
+
+@pytest.fixture
+def quiet_sim_machine(
+    quiet_machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> SimMachine:
+    machine = build_machine("sim", quiet_machine_config, specimen=paper_steel, seed=0)
+    assert isinstance(machine, SimMachine)
+    machine.enable()
+    return machine
+
+
+def estimator_for(machine: SimMachine) -> StateEstimator:
+    hexapod, dynamics = build_hexapod(machine.config)
+    return StateEstimator(machine.config, hexapod, dynamics)
+
+
+def rest_wrenches(machine: SimMachine, estimator: StateEstimator, ticks: int) -> Array:
+    """(ticks, 6) estimated wrench with the drives holding their rest position."""
+    out = np.empty((ticks, 6))
+    for k in range(ticks):
+        machine.hold()
+        out[k] = estimator.update(machine.read()).wrench
+    return out
+
+
+# -- tare -----------------------------------------------------------------------------------------
+def test_untared_estimate_is_off_by_the_offsets(sim_machine: SimMachine) -> None:
+    """Without tare the ±20 N cell offsets show up in the wrench: the tare tests have teeth."""
+    est = estimator_for(sim_machine)
+    w = rest_wrenches(sim_machine, est, 200).mean(axis=0)
+    assert np.max(np.abs(w[:3])) > 20.0  # N (seed 0: 39.8 N on Fy)
+    assert np.max(np.abs(w[3:])) > 2.0  # N·m (seed 0: 5.2 N·m on Mx)
+
+
+def test_tare_zeroes_offsets_and_weight(quiet_sim_machine: SimMachine) -> None:
+    """Noise-free cells: after tare the platform's weight and the offsets vanish from F̂_e."""
+    est = estimator_for(quiet_sim_machine)
+    est.tare(quiet_sim_machine.read())
+    w = rest_wrenches(quiet_sim_machine, est, REST_TICKS)
+    # what is left is the 0.1 N quantum of the 20-bit cells
+    assert np.max(np.abs(w[:, :3])) < 0.5  # N
+    assert np.max(np.abs(w[:, 3:])) < 0.05  # N·m
+    np.testing.assert_allclose(est.offset_n, quiet_sim_machine.load_cells.offset_n, atol=0.1)
+
+
+def test_tare_residual_is_the_tare_readings_noise(sim_machine: SimMachine) -> None:
+    """Noisy cells: tare is exact up to the noise of the one reading it takes."""
+    reading = sim_machine.read()
+    true_force = sim_machine.plant.leg_force_n + sim_machine.load_cells.offset_n
+    noise_n = reading.leg_force_n - true_force  # that reading's noise (and quantisation)
+    est = estimator_for(sim_machine)
+    est.tare(reading)
+    w = rest_wrenches(sim_machine, est, REST_TICKS)
+    jac = sim_machine.plant.hexapod.legs(sim_machine.plant.pose).jacobian
+    predicted_bias = -jac.T @ noise_n
+    # per-tick noise σ/√n plus a margin: 4 standard errors of the mean
+    tol = 4 * w.std(axis=0) / np.sqrt(REST_TICKS)
+    assert np.all(np.abs(w.mean(axis=0) - predicted_bias) < tol)
+    # and the per-tick noise is what the load cells put in (σ = 3 N per cell)
+    assert np.all(w[:, :3].std(axis=0) < 8.0)
+    assert np.all(w[:, 3:].std(axis=0) < 0.8)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "engine: StateEstimator.tare (and RunLoop.run, which calls it once) tares from a single "
+        "reading, so the 3 N cell noise of that reading stays in every later estimate as a bias: "
+        "seed 0 leaves a mean wrench of [6.7, -2.4, 0.2] N, [0.38, 0.88, 0.04] N·m at rest "
+        "(σ of the bias ≈ 4.5 N / 0.55 N·m per component); averaging ~100 readings would fix it"
+    ),
+)
+def test_tare_makes_the_rest_wrench_zero_with_noisy_cells(sim_machine: SimMachine) -> None:
+    est = estimator_for(sim_machine)
+    est.tare(sim_machine.read())
+    w = rest_wrenches(sim_machine, est, REST_TICKS).mean(axis=0)
+    assert np.max(np.abs(w[:3])) < 3.0, f"mean force after tare {w[:3]} N"
+    assert np.max(np.abs(w[3:])) < 0.5, f"mean moment after tare {w[3:]} N·m"
+
+
+# -- static load ----------------------------------------------------------------------------------
+def load_statically(
+    machine: SimMachine, estimator: StateEstimator, specimen: SpecimenConfig
+) -> tuple[Array, Array, Array, Array]:
+    """Tare at rest, move the nuts to load ~STATIC_WRENCH, settle, then average 200 ticks.
+
+    Returns the mean estimated wrench and deformation and the mean true ones.
+    """
+    estimator.tare(machine.read())
+    hexapod = machine.plant.hexapod
+    jac = hexapod.legs(hexapod.home).jacobian
+    compliance = jac @ np.linalg.inv(specimen.stiffness_matrix) @ jac.T + np.eye(6) / (
+        machine.config.stiffness.series_stiffness_n_m
+    )
+    q = machine.plant.actuators.q + compliance @ np.linalg.solve(jac.T, STATIC_WRENCH)
+    command = LegCommand(q, np.zeros(6))
+    for _ in range(300):  # settle: servo and platform modes die out in ~30 ms
+        machine.write(command)
+        estimator.update(machine.read())
+    est_w, est_d, true_w, true_d = [], [], [], []
+    for _ in range(200):
+        machine.write(command)
+        state = estimator.update(machine.read())
+        truth = machine.truth()
+        est_w.append(state.wrench)
+        est_d.append(state.deformation)
+        true_w.append(truth.wrench)
+        true_d.append(truth.deformation)
+    return tuple(np.mean(x, axis=0) for x in (est_w, est_d, true_w, true_d))  # type: ignore[return-value]
+
+
+def test_static_load_wrench_matches_truth(
+    sim_machine: SimMachine, paper_steel: SpecimenConfig
+) -> None:
+    est = estimator_for(sim_machine)
+    est_w, _, true_w, _ = load_statically(sim_machine, est, paper_steel)
+    # the load is what was asked for (within the geometric non-linearity of 300 N·m)
+    assert np.all(np.abs(true_w) > 0.5 * np.abs(STATIC_WRENCH))
+    rel = np.abs(est_w - true_w) / np.abs(true_w)
+    assert np.all(rel < 0.005), f"relative wrench error {rel}"  # seed 0: ≤ 0.36 % (My)
+
+
+def test_static_load_deformation_matches_truth(
+    sim_machine: SimMachine, paper_steel: SpecimenConfig
+) -> None:
+    est = estimator_for(sim_machine)
+    _, est_d, _, true_d = load_statically(sim_machine, est, paper_steel)
+    assert np.all(np.abs(true_d[:3]) > 10e-6)  # m: tens of µm, far above the 9.5 nm encoder
+    rel = np.abs(est_d - true_d) / np.abs(true_d)
+    assert np.all(rel < 0.01), f"relative deformation error {rel}"  # seed 0: ≤ 0.13 %
+
+
+def test_deformation_without_compression_correction_is_wrong(
+    sim_machine: SimMachine, paper_steel: SpecimenConfig
+) -> None:
+    """The legs' own compression (f/k_s) is comparable to the specimen's: leaving out the
+    correction l = q − f/k_s misses the translations by tens of per cent."""
+    est = estimator_for(sim_machine)
+    _, _, _, true_d = load_statically(sim_machine, est, paper_steel)
+    est.k_s = np.inf  # l = q: correction off
+    state = est.update(sim_machine.read())
+    rel = np.abs(state.deformation - true_d) / np.abs(true_d)
+    assert rel[2] > 0.1  # z (seed 0: 22 %)
+    assert np.max(rel[:3]) > 0.5  # x, y (seed 0: 219 %, 107 %)
+
+
+# -- sensor faults --------------------------------------------------------------------------------
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("field", ["leg_force_n", "nut_position_m"])
+def test_non_finite_reading_raises_machine_fault(
+    sim_machine: SimMachine, field: str, value: float
+) -> None:
+    est = estimator_for(sim_machine)
+    good = sim_machine.read()
+    est.tare(good)
+    est.update(good)
+    bad_values = getattr(good, field).copy()
+    bad_values[3] = value
+    bad = dataclasses.replace(good, **{field: bad_values})
+    with pytest.raises(MachineFault, match="non-finite"):
+        est.update(bad)
+    # the estimator is not poisoned: the next good reading estimates ~0 again
+    w = est.update(good).wrench
+    assert np.all(np.isfinite(w))
+    assert np.max(np.abs(w[:3])) < 50.0

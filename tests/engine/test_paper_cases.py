@@ -1,0 +1,140 @@
+"""Acceptance figures of the paper's two cases (issue #2), measured on the recorded samples.
+
+Each case runs the built-in profile through the same path as ``hexatest simulate`` and asserts the
+figures with the issue's thresholds. Where the present controller does not yet meet a threshold the
+test is marked xfail(strict=True) with the figure measured, so the gap is visible and a fix shows.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+from engine import analysis
+from server.outputs import run_figures
+from server.simulate import simulate
+
+pytestmark = pytest.mark.slow
+
+
+@cache
+def _run(profile: str, variant: str, controller: str, specimen: str | None = None):
+    data, summary, ctx = simulate(
+        profile,
+        variant=variant,
+        specimen_ref=specimen,
+        controller=controller,
+        machine_file=None,
+        seed=0,
+    )
+    assert summary.end_reason == "program completed"
+    assert summary.rows == len(data)
+    figures = run_figures(data, ctx["program"], ctx["specimen_schedule"])
+    return data, figures
+
+
+def _dofs(figs: dict) -> dict[str, dict]:
+    return {f["dof"]: f for f in figs["dofs"]}
+
+
+# -- case 5.1: tension-bending-torsion, constant stiffness -------------------------------------
+@pytest.mark.parametrize("specimen", [None, "paper-steel-5x-stiffer", "paper-steel-5x-softer"])
+def test_case_5_1_triangle_adaptive_tracks_and_estimates(specimen: str | None) -> None:
+    _, figs = _run("tension-bending-torsion", "triangle", "adaptive", specimen)
+    dofs = _dofs(figs)
+    assert set(dofs) == {"Fz", "Mx", "Mz"}
+    for name, f in dofs.items():
+        assert f["error_p95"] < 0.04, f"{name}: following error p95 {f['error_p95']:.2%}"
+        # estimated stiffness within 2 % wherever |F| > 10 % A, from 0.05 s after load onset
+        kerr = f["stiffness_error_max"]
+        assert kerr < 0.02, f"{name}: stiffness error {kerr:.2%}"
+
+
+def test_case_5_1_square_overshoot_rotations() -> None:
+    _, figs = _run("tension-bending-torsion", "square", "adaptive")
+    dofs = _dofs(figs)
+    for name in ("Mx", "Mz"):
+        assert dofs[name]["overshoot"] < 0.05, f"{name}: overshoot {dofs[name]['overshoot']:.2%}"
+
+
+@pytest.mark.xfail(strict=True, reason="measured: Fz square-wave overshoot 12.4 % (target < 5 %)")
+def test_case_5_1_square_overshoot_axial() -> None:
+    _, figs = _run("tension-bending-torsion", "square", "adaptive")
+    assert _dofs(figs)["Fz"]["overshoot"] < 0.05
+
+
+def test_case_5_1_square_overshoot_5x_stiffer() -> None:
+    _, figs = _run("tension-bending-torsion", "square", "adaptive", "paper-steel-5x-stiffer")
+    for name, f in _dofs(figs).items():
+        assert f["overshoot"] < 0.05, f"{name}: overshoot {f['overshoot']:.2%}"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured: 5× softer square wave oscillates (overshoot > 80 %): the "
+    "feed-forward step exceeds the drives' velocity limit and the loop winds up",
+)
+def test_case_5_1_square_overshoot_5x_softer() -> None:
+    _, figs = _run("tension-bending-torsion", "square", "adaptive", "paper-steel-5x-softer")
+    for f in _dofs(figs).values():
+        assert f["overshoot"] < 0.05
+
+
+# -- case 5.2: six-component, stiffness falls to 10 % between 0.7 and 0.8 s ---------------------
+def test_case_5_2_sine_adaptive_recovers() -> None:
+    _, figs = _run("six-component", "sine", "adaptive")
+    drop = figs["drop"]
+    assert len(drop) == 6
+    for d in drop:
+        # error back within 1.5× its pre-drop level from 0.2 s after the drop ends
+        assert d["ratio"] < 1.5, f"{d['dof']}: {d['ratio']:.2f}× pre-drop error"
+        # estimate within 5 % of the new stiffness from 0.1 s after the drop ends
+        assert d["stiffness_error_after"] < 0.05, d
+        # proportional gains rise ~10× (the stiffness fell to 10 %)
+        assert 8.0 < d["gain_ratio"] < 12.0, d["gain_ratio"]
+
+
+def test_case_5_2_sine_classic_pid_degrades() -> None:
+    _, figs = _run("six-component", "sine", "pid")
+    for d in figs["drop"]:
+        assert d["ratio"] >= 5.0, f"{d['dof']}: only {d['ratio']:.2f}× pre-drop error"
+        assert d["gain_ratio"] == pytest.approx(1.0, abs=0.02)
+
+
+def test_case_5_2_triangle_classic_pid_degrades() -> None:
+    _, figs = _run("six-component", "triangle", "pid")
+    for d in figs["drop"]:
+        assert d["ratio"] >= 5.0, f"{d['dof']}: only {d['ratio']:.2f}× pre-drop error"
+
+
+def test_case_5_2_triangle_adaptive_stiffness_and_gains() -> None:
+    _, figs = _run("six-component", "triangle", "adaptive")
+    for d in figs["drop"]:
+        assert d["stiffness_error_after"] < 0.05, d
+        assert 8.0 < d["gain_ratio"] < 12.0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured: triangle after the drop 1.1–1.8× the pre-drop error (Fy, Mx, My > 1.5×): "
+    "the triangle corners excite the platform's inertia on the tenfold softer rotations",
+)
+def test_case_5_2_triangle_adaptive_recovers() -> None:
+    _, figs = _run("six-component", "triangle", "adaptive")
+    for d in figs["drop"]:
+        assert d["ratio"] < 1.5
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured: rectangular variant oscillates after the drop (error ~30× pre-drop): "
+    "a square edge on the softened specimen saturates the drives' velocity",
+)
+def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
+    data, figs = _run("six-component", "rectangular", "adaptive")
+    amps = np.array([f["amplitude"] for f in figs["dofs"]])
+    after = data[data[:, 0] > 0.8]
+    for i, a in enumerate(amps):
+        assert analysis.overshoot(after, i, a) < 0.05

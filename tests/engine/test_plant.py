@@ -1,0 +1,392 @@
+"""The simulated plant (engine/plant.py) and its servo drives (engine/actuators.py).
+
+Machine: the default machine file. Specimen: the paper's (2e8 N/m, 2e4 N·m/rad; paper-steel),
+or the softening one for the six-component case. Figures checked:
+
+- at rest the legs hold the platform's weight: J_lᵀ f = G, Σ f_i e_iz = m g within 0.1 %;
+- a static nut displacement Δq gives the wrench of the stiffness model, F = J_lᵀ K_av Δq with
+  K_av = (J_l K_e⁻¹ J_lᵀ + C_legs)⁻¹ (eq. 10 plus the legs' series compliance), within 1 %;
+- the servo's step response is the analytic second-order one (exact discretisation), and the
+  force, velocity and stroke limits hold with their flags set;
+- step halving: the closed-loop six-component case gives the same wrench with 2 and 4 plant
+  substeps per control period.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from engine import channels as ch
+from engine.actuators import ActuatorBank
+from engine.analysis import dof_figures
+from engine.build import ControllerSettings, build_hexapod, build_machine, build_run
+from engine.machine_config import ActuatorConfig, MachineConfig, load_machine
+from engine.plant import Plant
+from engine.profile import load_profile
+from engine.specimens import SpecimenConfig, build_specimen, load_specimen
+from engine.units import GRAVITY_M_S2, WRENCH_NAMES
+
+Array = NDArray[np.float64]
+
+PROFILES = Path(__file__).resolve().parents[2] / "profiles"
+HOME_LENGTH_M = 0.5  # any leg length will do for the actuator bank alone
+
+
+# -- fixtures -----------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def machine_config() -> MachineConfig:
+    return load_machine()
+
+
+@pytest.fixture(scope="module")
+def paper_steel() -> SpecimenConfig:
+    return load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
+
+
+@pytest.fixture
+def plant(machine_config: MachineConfig, paper_steel: SpecimenConfig) -> Plant:
+    hexapod, dynamics = build_hexapod(machine_config)
+    return Plant(machine_config, hexapod, dynamics, build_specimen(paper_steel))
+
+
+def hold(plant: Plant, q: Array, seconds: float) -> None:
+    """Drives on, nut set-points held at ``q`` (zero velocity feed-forward) for ``seconds``."""
+    plant.actuators.enabled = True
+    for _ in range(round(seconds / plant.machine.dt_s)):
+        plant.advance(q, np.zeros(6))
+
+
+# -- the plant at rest ------------------------------------------------------------------------
+def test_legs_hold_the_platform_weight(plant: Plant) -> None:
+    legs = plant.hexapod.legs(plant.pose)
+    f = plant.leg_force_n
+    weight_n = plant.dynamics.total_mass_kg * GRAVITY_M_S2
+    # 45 kg platform + 6 × 3 kg upper leg parts lumped at the platform joints
+    assert weight_n == pytest.approx(63.0 * GRAVITY_M_S2, rel=1e-12)
+    assert np.sum(f * legs.units[:, 2]) == pytest.approx(weight_n, rel=1e-3)
+    np.testing.assert_allclose(legs.jacobian.T @ f, plant.dynamics.gravity(plant.pose), atol=1e-6)
+    np.testing.assert_allclose(plant.truth().wrench, 0.0, atol=1e-9)
+
+
+def test_rest_is_an_equilibrium(plant: Plant) -> None:
+    """Half a second with the drives holding their rest position: nothing moves or drifts."""
+    f0 = plant.leg_force_n.copy()
+    weight_n = plant.dynamics.total_mass_kg * GRAVITY_M_S2
+    hold(plant, plant.actuators.q.copy(), 0.5)
+    truth = plant.truth()
+    legs = plant.hexapod.legs(truth.pose)
+    assert np.sum(truth.leg_force_n * legs.units[:, 2]) == pytest.approx(weight_n, rel=1e-3)
+    np.testing.assert_allclose(truth.leg_force_n, f0, rtol=1e-6)
+    assert np.max(np.abs(truth.deformation)) < 1e-12  # m, rad
+    assert np.max(np.abs(truth.twist)) < 1e-9
+    assert np.max(np.abs(truth.wrench)) < 1e-3  # N, N·m
+
+
+def test_disabled_drives_hold_on_the_brake(plant: Plant) -> None:
+    q0 = plant.actuators.q.copy()
+    plant.actuators.enabled = False
+    for _ in range(50):
+        plant.advance(q0 + 1e-3, np.full(6, 0.1))  # commands are ignored with the drive off
+    np.testing.assert_array_equal(plant.actuators.q, q0)
+    np.testing.assert_array_equal(plant.actuators.qd, 0.0)
+
+
+# -- static stiffness -------------------------------------------------------------------------
+# A wrench pattern loading all six components. The moments are kept small (≤ 30 N·m → 1.5 mrad on
+# the paper's 2e4 N·m/rad): at 300 N·m the 15 mrad rotation moves the joints by ~2 mm and the
+# second-order leg-length change (Δ²/2l ≈ 4 µm ≈ 1 kN of leg force) makes the linear model
+# K_av miss the plant by 15–40 %. The linear model is what is under test here.
+STATIC_WRENCH = np.array([4.0e3, -3.0e3, 15.0e3, 30.0, -25.0, 20.0])  # N, N·m
+
+
+def test_static_nut_displacement_gives_the_stiffness_model_wrench(
+    plant: Plant, paper_steel: SpecimenConfig
+) -> None:
+    jac = plant.hexapod.legs(plant.hexapod.home).jacobian
+    k_e = paper_steel.stiffness_matrix
+    c_legs = np.eye(6) / plant.k_s
+    k_av = np.linalg.inv(jac @ np.linalg.inv(k_e) @ jac.T + c_legs)
+    # the nut pattern that the model says loads STATIC_WRENCH (f = J⁻ᵀ F, Δq = K_av⁻¹ f)
+    dq = np.linalg.solve(k_av, np.linalg.solve(jac.T, STATIC_WRENCH))
+    q_rest = plant.actuators.q.copy()
+    hold(plant, q_rest + dq, 0.3)  # servo and platform settle in ~30 ms
+    truth = plant.truth()
+    predicted = jac.T @ k_av @ dq
+    np.testing.assert_allclose(predicted, STATIC_WRENCH, rtol=1e-9)
+    np.testing.assert_allclose(truth.nut_position_m, q_rest + dq, atol=1e-12)
+    assert not plant.actuators.saturated.any()
+    assert np.max(np.abs(truth.twist)) < 1e-9  # static
+    rel = np.abs(truth.wrench - predicted) / np.abs(predicted)
+    assert np.max(rel) < 0.01, f"relative wrench error per component {rel}"
+    # and the deformation is the specimen's compliance applied to it
+    np.testing.assert_allclose(
+        truth.deformation, np.linalg.solve(k_e, truth.wrench), rtol=1e-6, atol=1e-12
+    )
+
+
+# -- the servo drives ---------------------------------------------------------------------------
+def step_response_analytic(t: Array, omega: float, zeta: float) -> Array:
+    """Unit step response of q̈ = ω² (1 − q) − 2ζω q̇ from rest (underdamped, ζ < 1)."""
+    wd = omega * math.sqrt(1 - zeta**2)
+    return 1 - np.exp(-zeta * omega * t) * (
+        np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t)
+    )
+
+
+@dataclass
+class StepRecord:
+    t: Array
+    q: Array  # (n, 6) nut position relative to the start
+    qd: Array
+    motor_force: Array
+    saturated: Array
+    at_end_stop: Array
+
+
+def step_bank(
+    config: ActuatorConfig, step_m: float, *, h_s: float, seconds: float, leg_force_n: float = 0.0
+) -> StepRecord:
+    """Step the set-point of all six drives by ``step_m`` from rest, zero velocity feed-forward."""
+    home = np.full(6, HOME_LENGTH_M)
+    bank = ActuatorBank(config, home, h_s)
+    bank.enabled = True
+    n = round(seconds / h_s)
+    rec = StepRecord(
+        t=h_s * np.arange(1, n + 1),
+        q=np.empty((n, 6)),
+        qd=np.empty((n, 6)),
+        motor_force=np.empty((n, 6)),
+        saturated=np.empty((n, 6), bool),
+        at_end_stop=np.empty((n, 6), bool),
+    )
+    for k in range(n):
+        bank.step(home + step_m, np.zeros(6), np.full(6, leg_force_n))
+        rec.q[k] = bank.q - home
+        rec.qd[k] = bank.qd
+        rec.motor_force[k] = bank.motor_force_n
+        rec.saturated[k] = bank.saturated
+        rec.at_end_stop[k] = bank.at_end_stop
+    return rec
+
+
+SERVOS = [(60.0, 0.8), (25.0, 0.4)]  # the default drive, and a slower, less damped one
+SMALL_STEP_M = 1e-4  # 0.1 mm: ~2.8 kN of motor force and 16 mm/s, far inside every limit
+
+
+@pytest.mark.parametrize(("bandwidth_hz", "damping"), SERVOS)
+@pytest.mark.parametrize("h_s", [1e-3, 1e-4])
+def test_servo_step_response_is_the_analytic_second_order(
+    machine_config: MachineConfig, bandwidth_hz: float, damping: float, h_s: float
+) -> None:
+    cfg = machine_config.actuator.model_copy(
+        update={"servo_bandwidth_hz": bandwidth_hz, "servo_damping": damping}
+    )
+    rec = step_bank(cfg, SMALL_STEP_M, h_s=h_s, seconds=0.3)
+    assert not rec.saturated.any()
+    omega = 2 * math.pi * bandwidth_hz
+    y = rec.q[:, 0] / SMALL_STEP_M
+    # exact discretisation: every sample lies on the continuous response
+    np.testing.assert_allclose(y, step_response_analytic(rec.t, omega, damping), atol=1e-6)
+    np.testing.assert_allclose(rec.q, rec.q[:, :1].repeat(6, axis=1), atol=1e-15)
+    # overshoot exp(−πζ/√(1−ζ²)) at the peak time π/ω_d
+    wd = omega * math.sqrt(1 - damping**2)
+    overshoot = math.exp(-math.pi * damping / math.sqrt(1 - damping**2))
+    fine_h = 1e-4  # the 1 ms sampling misses the true peak by up to (ω_d h)²/2 of the overshoot
+    if h_s <= fine_h:
+        assert y.max() - 1 == pytest.approx(overshoot, rel=0.01)
+        assert rec.t[np.argmax(y)] == pytest.approx(math.pi / wd, abs=h_s)
+    # time to 63 % of the step, against the analytic crossing found on a fine grid
+    t_fine = np.linspace(0, 0.3, 300_001)
+    t63 = t_fine[np.argmax(step_response_analytic(t_fine, omega, damping) >= 0.632)]
+    assert rec.t[np.argmax(y >= 0.632)] == pytest.approx(t63, abs=h_s)
+    # settles on the set-point (the drive rejects the load: no steady-state error)
+    assert abs(y[-1] - 1) < 1e-3
+
+
+def test_servo_obeys_the_force_limit(machine_config: MachineConfig) -> None:
+    cfg = machine_config.actuator
+    leg_force = 5e3
+    h = 1e-4
+    rec = step_bank(cfg, 0.02, h_s=h, seconds=0.05, leg_force_n=leg_force)
+    assert np.all(np.abs(rec.motor_force) <= cfg.force_limit_n)
+    assert rec.saturated[:50].all()  # a 20 mm step asks ~560 kN of the 30 kN drive
+    # while saturated the nut accelerates with (F_max − f_leg − b q̇)/m_r
+    first_acc = rec.qd[0, 0] / h
+    expected = (cfg.force_limit_n - leg_force) / cfg.reflected_mass_kg
+    assert first_acc == pytest.approx(expected, rel=0.01)
+    acc = np.diff(rec.qd[:20, 0]) / h
+    bound = (cfg.force_limit_n - leg_force) / cfg.reflected_mass_kg
+    assert np.all(acc <= bound * 1.001)
+
+
+def test_servo_velocity_state_is_clipped(machine_config: MachineConfig) -> None:
+    cfg = machine_config.actuator
+    rec = step_bank(cfg, 0.05, h_s=1e-4, seconds=0.3)
+    assert np.max(np.abs(rec.qd)) <= cfg.velocity_limit_m_s * (1 + 1e-12)
+    assert np.max(rec.qd) == pytest.approx(cfg.velocity_limit_m_s, rel=1e-9)  # it is reached
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "engine bug: ActuatorBank.step clips the velocity state but integrates the position with "
+        "the unclipped velocity, so the nut moves faster than velocity_limit_m_s (0.25 m/s): "
+        "measured nut rate 0.40 m/s (force-saturated, h = 1 ms), 0.265 m/s (h = 0.1 ms) and "
+        "2.9 m/s below the force limit (h = 1 ms)"
+    ),
+)
+@pytest.mark.parametrize(
+    ("h_s", "force_limit_n"), [(1e-3, None), (1e-4, None), (1e-3, 1e9)], ids=str
+)
+def test_nut_rate_obeys_the_velocity_limit(
+    machine_config: MachineConfig, h_s: float, force_limit_n: float | None
+) -> None:
+    cfg = machine_config.actuator
+    if force_limit_n is not None:
+        cfg = cfg.model_copy(update={"force_limit_n": force_limit_n})
+    rec = step_bank(cfg, 0.05, h_s=h_s, seconds=0.3)
+    rate = np.abs(np.diff(rec.q[:, 0])) / h_s
+    assert rate.max() <= cfg.velocity_limit_m_s * 1.01, f"nut rate {rate.max():.3f} m/s"
+
+
+def test_servo_obeys_the_stroke(machine_config: MachineConfig) -> None:
+    cfg = machine_config.actuator
+    half = cfg.stroke_m / 2
+    rec = step_bank(cfg, 0.1, h_s=1e-3, seconds=0.6)  # asks 100 mm, the stroke allows 60 mm
+    assert rec.q.max() <= half + 1e-12
+    assert rec.q[-1, 0] == pytest.approx(half, abs=1e-12)
+    assert rec.at_end_stop[-1].all()
+    assert not rec.at_end_stop[0].any()
+    np.testing.assert_array_equal(rec.qd[-1], 0.0)  # stopped on the end stop
+    rec_down = step_bank(cfg, -0.1, h_s=1e-3, seconds=0.6)
+    assert rec_down.q.min() >= -half - 1e-12
+    assert rec_down.at_end_stop[-1].all()
+
+
+# -- step halving ---------------------------------------------------------------------------------
+# Paper case 5.2 (profiles/six-component.yaml, sine variant, 2 s, adaptive controller, specimen
+# paper-softening). The plant integrates with h = dt / plant_substeps; halving h must not change
+# the test-relevant response: 0.5 % of each channel's amplitude on the wrench time series.
+HALVING_TOLERANCE = 0.005
+
+
+def open_loop_wrench(machine: MachineConfig, specimen: SpecimenConfig, substeps: int) -> Array:
+    """(n, 6) true wrench for 0.6 s of a 2.5 Hz nut sine loading STATIC_WRENCH at its peak."""
+    rates = machine.rates.model_copy(update={"plant_substeps": substeps})
+    config = machine.model_copy(update={"rates": rates})
+    hexapod, dynamics = build_hexapod(config)
+    plant = Plant(config, hexapod, dynamics, build_specimen(specimen))
+    plant.actuators.enabled = True
+    jac = hexapod.legs(hexapod.home).jacobian
+    compliance = jac @ np.linalg.inv(specimen.stiffness_matrix) @ jac.T + np.eye(6) / plant.k_s
+    dq = compliance @ np.linalg.solve(jac.T, STATIC_WRENCH)
+    q0 = plant.actuators.q.copy()
+    omega = 2 * math.pi * 2.5
+    out = np.empty((600, 6))
+    for k in range(600):
+        t = k * config.dt_s
+        plant.advance(q0 + dq * math.sin(omega * t), dq * omega * math.cos(omega * t))
+        out[k] = plant.truth().wrench
+    return out
+
+
+def test_plant_alone_converges_in_the_step(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    """Open loop (smooth nut commands, no controller), halving h changes the wrench by far less
+    than 0.5 % of its amplitude (measured ≤ 0.007 %): the integrator itself is converged for
+    test-rate inputs, whatever the closed loop below does."""
+    w2, w4 = (open_loop_wrench(machine_config, paper_steel, n) for n in (2, 4))
+    diff = np.abs(w2 - w4) / np.abs(STATIC_WRENCH)
+    assert np.max(np.sqrt(np.mean(diff**2, axis=0))) < 0.1 * HALVING_TOLERANCE
+    assert np.max(np.percentile(diff, 99, axis=0)) < 0.1 * HALVING_TOLERANCE
+
+
+@dataclass(frozen=True)
+class CaseRun:
+    data: Array
+    amplitudes: Array
+
+
+def run_six_component(machine: MachineConfig, substeps: int) -> CaseRun:
+    profile = load_profile(PROFILES / "six-component.yaml")
+    specimen = load_specimen(PROFILES / "specimens" / f"{profile.specimen_for('sine')}.yaml")
+    rates = machine.rates.model_copy(update={"plant_substeps": substeps})
+    config = machine.model_copy(update={"rates": rates})
+    program = profile.program("sine")
+    sim = build_machine("sim", config, specimen=specimen, seed=0)
+    loop = build_run(sim, program, ControllerSettings(kind="adaptive"))
+    loop.submit("start")
+    summary = loop.run()
+    assert summary.end_reason == "program completed"
+    amplitudes = np.zeros(6)
+    for info in program.channel_info():
+        amplitudes[info.dof_index] = info.amplitude
+    return CaseRun(np.concatenate(loop.recorder.drain()), amplitudes)
+
+
+@pytest.fixture(scope="module")
+def six_component_runs(machine_config: MachineConfig) -> dict[int, CaseRun]:
+    return {n: run_six_component(machine_config, n) for n in (2, 4)}
+
+
+def halving_differences(a: CaseRun, b: CaseRun, prefix: str) -> tuple[Array, Array]:
+    """(RMS, p99) of |a − b| / A per channel for the ``prefix`` wrench columns."""
+    assert a.data.shape == b.data.shape
+    diff = np.abs(a.data[:, ch.span(prefix)] - b.data[:, ch.span(prefix)]) / a.amplitudes
+    return np.sqrt(np.mean(diff**2, axis=0)), np.percentile(diff, 99, axis=0)
+
+
+def _table(values: Array) -> str:
+    return ", ".join(f"{n} {100 * v:.3g} %" for n, v in zip(WRENCH_NAMES, values, strict=True))
+
+
+HALVING_XFAIL = pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "engine: the closed loop is not converged in the plant step (the plant alone is, see "
+        "test_plant_alone_converges_in_the_step). Six-component sine, adaptive, paper-softening; "
+        "|Δ|/A per channel Fx..Mz, substeps 2 vs 4: measured wrench RMS "
+        "172/168/34/250/246/1621 %, p99 589/568/101/933/825/5384 %; true wrench RMS "
+        "165/160/33/25/28/27 %, p99 561/543/99/77/92/92 %. p95 following error (% of A): "
+        "1 substep 2.5/5.6/5.5/5.8/7.5/6.7, 2 substeps 241/226/56/264/272/2076, 4 substeps "
+        "310/274/66/488/484/3716: with 2 or more substeps the loop goes unstable after the "
+        "0.7-0.8 s softening (with 8, even on paper-steel with the classic PID). Implicit Euler "
+        "at h = 1 ms damps the platform modes numerically and the PID's margin depends on it"
+    ),
+)
+
+
+@pytest.mark.slow
+@HALVING_XFAIL
+@pytest.mark.parametrize("prefix", ["meas", "true"])
+def test_step_halving_wrench_time_series(
+    six_component_runs: dict[int, CaseRun], prefix: str
+) -> None:
+    rms, p99 = halving_differences(six_component_runs[2], six_component_runs[4], prefix)
+    assert np.all(rms < HALVING_TOLERANCE), f"{prefix} RMS |Δ|/A: {_table(rms)}"
+    assert np.all(p99 < HALVING_TOLERANCE), f"{prefix} p99 |Δ|/A: {_table(p99)}"
+
+
+@pytest.mark.slow
+@HALVING_XFAIL
+def test_step_halving_following_error(six_component_runs: dict[int, CaseRun]) -> None:
+    # The p95 following error is already normalised by the amplitude (|cmd − meas|/A, a few % of
+    # A). A 0.5 % *relative* change of it is 0.01-0.03 % of A: below the load-cell noise (3 N on
+    # 5 kN is 0.06 %) and 20-50 times stricter than the time-series criterion above, which it
+    # follows from. So the criterion is the amplitude-normalised absolute one: the two p95
+    # figures differ by less than 0.5 % of the amplitude.
+    figs = {
+        n: np.array([f.error_p95 for f in dof_figures(r.data, r.amplitudes)])
+        for n, r in six_component_runs.items()
+    }
+    diff = np.abs(figs[2] - figs[4])
+    assert np.all(diff < HALVING_TOLERANCE), (
+        f"p95 following error, 2 substeps: {_table(figs[2])}; 4 substeps: {_table(figs[4])}"
+    )
