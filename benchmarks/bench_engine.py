@@ -4,13 +4,14 @@ Runs the 2-s six-component case (profile ``six-component``, variant ``sine``, sp
 ``paper-softening``, adaptive controller, sensor seed 0) at the machine's 1 kHz control rate with
 the :class:`~engine.pacing.SimulatedTime` pacer, i.e. as fast as the CPU allows, and prints
 
-- the wall time of ``RunLoop.run`` (best of ``--runs`` uninstrumented runs; building the machine
-  and loading the files is not timed),
+- the wall time of ``RunLoop.run`` (the quickest of ``--runs`` uninstrumented runs; building
+  the machine and loading the files is not timed),
 - the speed factor, simulated seconds per wall second, against the 10× target and the 50× goal;
   simulated time is ticks × dt: the 2 s program plus the 0.1 s controlled unload ramp,
 - the cost per tick split into kinematics, dynamics, estimator, controller, plant and other, from
-  one separate *instrumented* run with timers wrapped around the component methods (exclusive
-  time: a wrapped call inside another is charged to its own component only).
+  separate *instrumented* runs (the quickest of ``--runs``) with timers wrapped around the
+  component methods (exclusive time: a wrapped call inside another is charged to its own
+  component only). The speed factor never comes from an instrumented run.
 
 Usage::
 
@@ -41,12 +42,16 @@ SEED = 0
 TARGET = 10.0  # speed factor the engine must reach (simulated s per wall s)
 GOAL = 50.0  # speed factor we aim for
 
-# Component → the methods whose (exclusive) time is charged to it. Methods are wrapped on the
-# instances of one run only; a name an object does not have is skipped.
-KINEMATICS = ("legs", "forward", "leg_lengths", "jacobian")
-DYNAMICS = ("terms", "gravity", "mass_matrix", "bias")
-COMPONENTS = ("kinematics", "dynamics", "estimator", "controller", "plant", "other")
-OTHER_PARTS = ("sensors", "truth", "setpoint", "recording", "loop")
+# The split: component → its parts, each charged with the exclusive time of some wrapped methods
+# (see ``instrument``). Methods are wrapped on the instances of one run only.
+COMPONENTS: dict[str, tuple[str, ...]] = {
+    "kinematics": ("ik", "fk"),  # Hexapod.legs from anywhere; Newton FK apart from its IK
+    "dynamics": ("terms",),  # PlatformDynamics (Pinocchio), estimator and plant
+    "estimator": ("state", "stiffness"),  # StateEstimator.update, StiffnessObserver.update
+    "controller": ("update",),  # ForceController.update
+    "plant": ("advance",),  # Plant.advance: drives, specimen, integration
+    "other": ("sensors", "truth", "setpoint", "recording", "loop", "run"),
+}
 
 
 def pin_to_one_core(cpu: int | None) -> str:
@@ -80,18 +85,18 @@ def build_loop() -> Any:
 @dataclass
 class RunFigures:
     wall_s: float
+    cpu_s: float  # process CPU time: wall minus the time other processes held the core
     ticks: int
     sim_s: float
-    end_reason: str
 
 
 def timed_run(loop: Any) -> RunFigures:
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     summary = loop.run()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     if summary.end_reason != "program completed":
         raise SystemExit(f"benchmark run did not complete: {summary.end_reason}")
-    return RunFigures(wall, summary.ticks, summary.ticks * loop.dt_s, summary.end_reason)
+    return RunFigures(wall, cpu, summary.ticks, summary.ticks * loop.dt_s)
 
 
 @dataclass
@@ -129,23 +134,26 @@ def instrument(loop: Any) -> Split:
     split = Split()
     machine = loop.machine
     plant = machine.plant
-    for hexapod in {id(h): h for h in (plant.hexapod, loop.estimator.hexapod)}.values():
-        for name in KINEMATICS:
-            split.wrap(hexapod, name, "kinematics")
+    hexapods = (plant.hexapod, loop.estimator.hexapod, getattr(loop.controller, "hexapod", None))
+    for hexapod in {id(h): h for h in hexapods if h is not None}.values():
+        for name in ("legs", "leg_lengths", "jacobian"):
+            split.wrap(hexapod, name, "kinematics/ik")
+        split.wrap(hexapod, "forward", "kinematics/fk")
     for dynamics in {id(d): d for d in (plant.dynamics, loop.estimator.dynamics)}.values():
-        for name in DYNAMICS:
-            split.wrap(dynamics, name, "dynamics")
-    split.wrap(loop.estimator, "update", "estimator")
-    split.wrap(loop.stiffness, "update", "estimator")
-    split.wrap(loop.controller, "update", "controller")
-    split.wrap(plant, "advance", "plant")
+        for name in ("terms", "gravity", "mass_matrix", "bias"):
+            split.wrap(dynamics, name, "dynamics/terms")
+    split.wrap(loop.estimator, "update", "estimator/state")
+    split.wrap(loop.stiffness, "update", "estimator/stiffness")
+    split.wrap(loop.controller, "update", "controller/update")
+    split.wrap(plant, "advance", "plant/advance")
     # 'other', itemised: sensor models, the truth record, the set-point (command program and
-    # state logic), the recorder row, and the rest of the tick (commands, loop overhead).
-    split.wrap(machine, "read", "sensors")
-    split.wrap(machine, "truth", "truth")
-    split.wrap(loop, "_setpoint", "setpoint")
-    split.wrap(loop, "_record", "recording")
-    split.wrap(loop, "_tick", "loop")
+    # state logic), the recorder row, the rest of the tick ('loop', which also carries the
+    # timers' own overhead) and, computed in ``measure``, RunLoop.run around the ticks ('run').
+    split.wrap(machine, "read", "other/sensors")
+    split.wrap(machine, "truth", "other/truth")
+    split.wrap(loop, "_setpoint", "other/setpoint")
+    split.wrap(loop, "_record", "other/recording")
+    split.wrap(loop, "_tick", "other/loop")
     return split
 
 
@@ -172,17 +180,27 @@ def timer_overhead_s() -> float:
     return max(0.0, (time.perf_counter() - t0 - bare) / n)
 
 
+def instrumented_run() -> tuple[Split, RunFigures, float]:
+    loop = build_loop()
+    split = instrument(loop)
+    return split, timed_run(loop), loop.dt_s
+
+
 def measure(runs: int) -> dict[str, Any]:
     results = [timed_run(build_loop()) for _ in range(runs)]
     best = min(results, key=lambda r: r.wall_s)
-    loop = build_loop()
-    split = instrument(loop)
-    inst = timed_run(loop)
+    # The split from the quickest of as many instrumented runs (the machine is shared: noise only
+    # ever adds time).
+    split, inst, dt_s = min((instrumented_run() for _ in range(runs)), key=lambda r: r[1].wall_s)
     ticks = inst.ticks
-    us = {k: 1e6 * v / ticks for k, v in split.exclusive.items()}
-    other = {part: us.get(part, 0.0) for part in OTHER_PARTS}
-    breakdown = {c: us.get(c, 0.0) for c in COMPONENTS[:-1]}
-    breakdown["other"] = sum(other.values())
+    parts = {
+        f"{c}/{p}": 1e6 * split.exclusive.get(f"{c}/{p}", 0.0) / ticks
+        for c, names in COMPONENTS.items()
+        for p in names
+    }
+    # What the wrapped calls do not cover: RunLoop.run's own loop (pacer, command queue poll).
+    parts["other/run"] = max(0.0, 1e6 * inst.wall_s / ticks - sum(parts.values()))
+    breakdown = {c: sum(parts[f"{c}/{p}"] for p in names) for c, names in COMPONENTS.items()}
     n_calls = sum(split.calls.values())
     speed = best.sim_s / best.wall_s
     return {
@@ -192,12 +210,13 @@ def measure(runs: int) -> dict[str, Any]:
             "specimen": SPECIMEN.stem,
             "controller": CONTROLLER,
             "seed": SEED,
-            "control_rate_hz": 1.0 / loop.dt_s,
+            "control_rate_hz": 1.0 / dt_s,
         },
         "ticks": best.ticks,
         "sim_s": best.sim_s,
         "wall_s": best.wall_s,
         "wall_s_runs": [r.wall_s for r in results],
+        "cpu_s": best.cpu_s,
         "speed_factor": speed,
         "us_per_tick": 1e6 * best.wall_s / best.ticks,
         "target": TARGET,
@@ -205,7 +224,7 @@ def measure(runs: int) -> dict[str, Any]:
         "ratio_to_target": speed / TARGET,
         "ratio_to_goal": speed / GOAL,
         "split_us_per_tick": breakdown,
-        "other_us_per_tick": other,
+        "parts_us_per_tick": parts,
         "instrumented_us_per_tick": 1e6 * inst.wall_s / ticks,
         "timer_overhead_us_per_tick": 1e6 * timer_overhead_s() * n_calls / ticks,
         "wrapped_calls_per_tick": n_calls / ticks,
@@ -223,6 +242,7 @@ def print_report(fig: dict[str, Any], pinning: str) -> None:
     runs = ", ".join(f"{w:.3f}" for w in fig["wall_s_runs"])
     print()
     print(f"  wall time      {fig['wall_s']:8.3f} s   (best of {len(fig['wall_s_runs'])}: {runs})")
+    print(f"  cpu time       {fig['cpu_s']:8.3f} s   (same run; wall ≫ cpu means a busy machine)")
     print(f"  simulated      {fig['sim_s']:8.3f} s   ({fig['ticks']} ticks)")
     print(f"  per tick       {fig['us_per_tick']:8.1f} µs")
     print(
@@ -232,13 +252,13 @@ def print_report(fig: dict[str, Any], pinning: str) -> None:
     )
     print()
     total = fig["instrumented_us_per_tick"]
-    print("  µs per tick (instrumented run, exclusive time)")
+    print("  µs per tick (quickest instrumented run, exclusive time)")
     print(f"  {'component':<14}{'µs':>9}{'share':>9}")
     for name, value in fig["split_us_per_tick"].items():
         print(f"  {name:<14}{value:9.1f}{100 * value / total:8.1f}%")
-        if name == "other":
-            for part, v in fig["other_us_per_tick"].items():
-                print(f"    {part:<12}{v:9.1f}{100 * v / total:8.1f}%")
+        parts = [(k, v) for k, v in fig["parts_us_per_tick"].items() if k.startswith(name + "/")]
+        for key, v in parts if len(parts) > 1 else []:
+            print(f"    {key.split('/', 1)[1]:<12}{v:9.1f}{100 * v / total:8.1f}%")
     print(f"  {'total':<14}{total:9.1f}")
     print(
         f"  (timers: {fig['wrapped_calls_per_tick']:.1f} wrapped calls per tick, "
@@ -248,7 +268,9 @@ def print_report(fig: dict[str, Any], pinning: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=3, help="uninstrumented runs (best is kept)")
+    parser.add_argument(
+        "--runs", type=int, default=3, help="runs of each kind (the quickest is kept)"
+    )
     parser.add_argument("--cpu", type=int, help="CPU to pin to (default: the last allowed)")
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)

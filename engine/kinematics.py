@@ -148,7 +148,7 @@ class Hexapod:
         arms = self.A @ pose.R.T  # (6, 3): R A_i
         px, py, pz = pose.p.tolist()
         sqrt = math.sqrt
-        rows = []
+        rows: list[float] = []  # the Jacobian, row after row
         lengths = []
         for (wx, wy, wz), (bx, by, bz) in zip(arms.tolist(), self._base, strict=True):
             vx = px + wx - bx  # eq. (1): l_i = p + R A_i − B_i
@@ -157,9 +157,9 @@ class Hexapod:
             length = sqrt(vx * vx + vz * vz + vy * vy)
             ux, uy, uz = vx / length, vy / length, vz / length
             # eq. (2): row i = [e_i^T, ((R A_i) × e_i)^T]
-            rows.append((ux, uy, uz, wy * uz - wz * uy, wz * ux - wx * uz, wx * uy - wy * ux))
+            rows += (ux, uy, uz, wy * uz - wz * uy, wz * ux - wx * uz, wx * uy - wy * ux)
             lengths.append(length)
-        jac = np.array(rows)
+        jac = np.array(rows).reshape(-1, 6)
         return LegState(np.array(lengths), jac[:, :3].copy(), arms, jac)
 
     def leg_lengths(self, pose: Pose) -> Array:

@@ -24,7 +24,10 @@ Array = NDArray[np.float64]
 
 
 class Biquad:
-    """Second-order IIR filter (transposed direct form II) on a 6-vector per call."""
+    """Second-order IIR filter (transposed direct form II) on a 6-vector per call.
+
+    Elementwise, so any fixed shape works: the state takes the shape of the first sample.
+    """
 
     def __init__(self, cutoff_hz: float, rate_hz: float) -> None:
         b, a = butter(2, cutoff_hz / (rate_hz / 2))
@@ -68,12 +71,14 @@ class StiffnessObserver:
 
     def reset(self) -> None:
         self.estimator.reset()
-        self._f_filter = Biquad(self._filter_hz, self._rate_hz)
-        self._d_filter = Biquad(self._filter_hz, self._rate_hz)
+        # One filter on [F_e, δ] (12 values): the same elementwise arithmetic as two 6-wide
+        # filters with the same coefficients, at half the numpy calls.
+        self._filter = Biquad(self._filter_hz, self._rate_hz)
         self._compliance = self.estimator.compliance.copy()
 
     def update(self, wrench: Array, deformation: Array) -> None:
-        self.estimator.update(self._f_filter(wrench), self._d_filter(deformation))
+        filtered = self._filter(np.concatenate((wrench, deformation)))
+        self.estimator.update(filtered[:N_DOF], filtered[N_DOF:])
         self._compliance += self._alpha * (self.estimator.compliance - self._compliance)
 
     @property

@@ -21,6 +21,7 @@ quasi-statically; implicit Euler keeps them stable and the test-relevant respons
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -50,8 +51,7 @@ class PlantTruth:
     stiffness: Array  # (6, 6) true specimen tangent stiffness
 
 
-@dataclass(frozen=True, slots=True)
-class _Evaluated:
+class _Evaluated(NamedTuple):
     """The specimen evaluated at one plant state: ``evaluate`` has no side effects, so the
     result at the end of a substep is also the one the next substep starts from."""
 

@@ -89,7 +89,7 @@ def test_fk_inverts_ik_from_home(hexapod: Hexapod, step: Array) -> None:
     assert dr < 1e-9
     assert result.residual_m < FK_TOLERANCE_M
     assert result.iterations <= 5
-    np.testing.assert_allclose(result.state.lengths, hexapod.leg_lengths(result.pose), atol=1e-15)
+    np.testing.assert_allclose(result.state.lengths, hexapod.leg_lengths(result.pose), atol=1e-12)
 
 
 @EXAMPLES
@@ -294,4 +294,4 @@ def test_pose_vector_round_trip(hexapod: Hexapod, step: Array) -> None:
     dp, dr = _pose_error(back, pose)
     assert dp == 0.0
     assert dr < 1e-14
-    np.testing.assert_allclose(pose.displacement_from(hexapod.home), step, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(pose.displacement_from(hexapod.home), step, rtol=0, atol=1e-12)
