@@ -115,6 +115,11 @@ class ActuatorBank:
                 qd_new = vmax
             elif qd_new < -vmax:
                 qd_new = -vmax
+            # The drive's speed limit bounds the position too: no faster than v_max over the step.
+            if q_new > q + h * vmax:
+                q_new = q + h * vmax
+            elif q_new < q - h * vmax:
+                q_new = q - h * vmax
             stop = q_new < lo or q_new > hi
             if stop:
                 q_new = lo if q_new < lo else hi

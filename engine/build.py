@@ -73,13 +73,22 @@ def build_controller(
     settings: ControllerSettings,
     stiffness: StiffnessObserver,
     hexapod: Hexapod,
+    dynamics: PlatformDynamics,
 ) -> ForceController:
     """Classic PID (fixed nominal compliance) or adaptive PID (estimated compliance)."""
+    inertia = np.diag(dynamics.mass_matrix(hexapod.home)).copy()
     if settings.kind == "pid":
         fixed = nominal_compliance(np.array(settings.nominal_stiffness))
-        return ForceController(machine, settings.gains, lambda: fixed, hexapod, name="pid")
+        return ForceController(
+            machine, settings.gains, lambda: fixed, hexapod, name="pid", inertia_diag=inertia
+        )
     return ForceController(
-        machine, settings.gains, stiffness.compliance_matrix, hexapod, name="adaptive"
+        machine,
+        settings.gains,
+        stiffness.compliance_matrix,
+        hexapod,
+        name="adaptive",
+        inertia_diag=inertia,
     )
 
 
@@ -102,7 +111,7 @@ def build_run(
         affine=settings.estimator.affine,
     )
     stiffness = StiffnessObserver(rls, rate_hz=cfg.rates.control_rate_hz)
-    controller = build_controller(cfg, settings, stiffness, hexapod)
+    controller = build_controller(cfg, settings, stiffness, hexapod, dynamics)
     half = cfg.actuator.stroke_m / 2
     controller.set_stroke(hexapod.home_lengths - half, hexapod.home_lengths + half)
     return RunLoop(

@@ -71,6 +71,12 @@ class PidGains(BaseModel):
     feedback_filter_hz: float = Field(
         80.0, gt=0, le=500, description="low-pass on the wrench error fed back (0 = off)"
     )
+    bandwidth_ratio: float = Field(
+        0.0,
+        ge=0,
+        le=10,
+        description="cap each DOF's feedback crossover at this fraction of √(K̂/M) (0 = off)",
+    )
     reference_model: bool = Field(
         True, description="feed back the error against the modelled response (2-DOF PID)"
     )
@@ -95,9 +101,11 @@ class ForceController:
         hexapod: Hexapod,
         *,
         name: str,
+        inertia_diag: Array | None = None,
     ) -> None:
         self.name = name
         self.hexapod = hexapod
+        self.inertia_diag = np.ones(6) if inertia_diag is None else np.asarray(inertia_diag)
         self.gains = gains
         self._compliance = compliance
         self.dt_s = machine.dt_s
@@ -140,13 +148,32 @@ class ForceController:
         raw force answers with the wrong sign; an integral loop on it goes unstable. The
         estimator's F̂_e (eq. 4) subtracts M̂θ̈, so the loop regulates the specimen's wrench.
         """
-        err = self._error_filter(wrench_cmd - state.wrench)
+        err = self._error_filter(wrench_cmd - state.wrench) * self.bandwidth_scale()
         return solve(state.legs.jacobian.T, err)
+
+    def bandwidth_scale(self) -> Array:
+        """Per-DOF factor ≤ 1 that keeps the feedback crossover below the specimen–platform
+        anti-resonance √(K̂_i/M_ii).
+
+        Above it the platform's inertia, not the specimen, carries the leg forces, and F̂_e then
+        depends on an acceleration estimate that is half a tick late: on the softened torsion
+        axis (2e3 N·m/rad, ~1 kg·m²) the anti-resonance is at 43 rad/s, below the 120 rad/s the
+        integral gain aims for. The scale lowers K_p and K_i of that DOF together (the
+        feed-forward still carries the command); the paper's law keeps the loop gain, this keeps
+        it only where the physics allows.
+        """
+        ratio = self.gains.bandwidth_ratio
+        if ratio <= 0 or self.gains.ki <= 0:
+            return np.ones(6)
+        k_hat = 1.0 / np.diag(self._compliance())
+        omega_max = ratio * np.sqrt(k_hat / self.inertia_diag)
+        return np.minimum(1.0, omega_max / self.gains.ki)
 
     def start(self, state: MachineState) -> None:
         """Bumpless start from the present nut positions and leg forces."""
         self._q0 = state.nut_position_m.copy()
         self._f0 = state.leg_force_n.copy()
+        self.slewing = False
         self._pose0 = state.pose
         self._ff_offset = np.zeros(6)
         self._ff_offset = self._q0 - self._feedforward(np.zeros(6), state)
@@ -185,6 +212,18 @@ class ForceController:
         action = g.kp * e - g.kd * self._dmeas
         q_ff = self._feedforward(wrench_cmd, state) if g.feedforward else self._q0
         integral_step = comp @ (g.ki * e * self.dt_s)
+        # Slewing: a set-point more than two ticks of full drive speed away from the nuts (a
+        # square edge) cannot be followed at the modelled response; the drives run at their
+        # speed limit. Feedback against the reference model would only wind up, so it rests
+        # (anti-windup) and the model restarts from the measurement when the nuts arrive.
+        self.slewing = bool(
+            np.max(np.abs(q_ff + self._integral_m - state.nut_position_m))
+            > 2.0 * self.v_max * self.dt_s
+        )
+        if self.slewing:
+            integral_step = np.zeros(6)
+            action = np.zeros(6)
+            self._ref = np.array([state.wrench, np.zeros(6)])
         smooth = q_ff + self._integral_m + integral_step
         q_cmd = smooth + comp @ action
         clipped = np.clip(q_cmd, self.q_min, self.q_max)

@@ -8,8 +8,18 @@ load cells and the six motor encoders.
   its screw actuators).
 - Pose θ: Newton–Raphson forward kinematics, eq. (3), warm-started from the previous tick.
 - Velocity θ̇: eq. (2) inverted, θ̇ = J_l⁻¹ l̇, low-pass filtered.
-- Acceleration θ̈: filtered difference of θ̇. The paper solves it with Newton–Euler; with a 45 kg
-  platform the inertia term is < 0.1 % of the loads, so a robust filtered estimate is enough.
+- Acceleration θ̈ (``accel_source``): ``"difference"`` (default) differentiates θ̇ once more;
+  ``"drive-model"`` takes it from the drives' own motion law instead of differentiating twice.
+  The legs are stiff, so below the leg modes the platform moves with the nuts: θ̈ ≈ J_l⁻¹ q̈.
+  The nut acceleration is what the drive's position loop commands, q̈ = ω_s²(q_c − q) +
+  2ζω_s(q̇_c − q̇), known at the tick without delay from the last set-point (``note_command``)
+  and a model of the drive corrected by the encoder. A double difference at 1 kHz is 1–1.5 ticks
+  late and aliases the 300–700 Hz leg modes; on a softened torsion specimen (2e3 N·m/rad against
+  ~1 kg·m²) the inertia moment exceeds the specimen's above ~7 Hz, so that lag made F̂_e useless
+  for feedback. With the plant resolved (``plant_substeps`` ≥ 4) the drive model tracks the
+  true acceleration within ~4 % and halves the torsion error on the paper's specimen; it is not
+  the default yet because the present PID tuning (done at one plant sub-step) is not stable with
+  it after the case-5.2 stiffness drop — see the closing notes of issue #2.
 - External wrench: eq. (4), F_e = J_lᵀ f − M θ̈ − C θ̇ − G, with M, C, G from Pinocchio.
 """
 
@@ -21,10 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .actuators import second_order_discretization
 from .dynamics import PlatformDynamics
 from .errors import MachineFault
 from .kinematics import FkResult, Hexapod, LegState, Pose, solve
-from .machine import Reading
+from .machine import LegCommand, Reading
 from .machine_config import MachineConfig
 
 Array = NDArray[np.float64]
@@ -63,7 +74,18 @@ class StateEstimator:
         *,
         velocity_cutoff_hz: float = 1000.0,
         accel_cutoff_hz: float = 1000.0,
+        accel_source: str = "difference",
     ) -> None:
+        if accel_source not in ("drive-model", "difference"):
+            raise ValueError(
+                f"accel_source must be 'drive-model' or 'difference', not {accel_source!r}"
+            )
+        self.accel_source = accel_source
+        act = machine.actuator
+        omega = 2 * math.pi * act.servo_bandwidth_hz
+        self._omega2 = omega**2
+        self._two_zeta_omega = 2 * act.servo_damping * omega
+        self._phi, self._gamma = second_order_discretization(omega, act.servo_damping, machine.dt_s)
         self.hexapod = hexapod
         self.dynamics = dynamics
         self.dt_s = machine.dt_s
@@ -80,6 +102,44 @@ class StateEstimator:
         self._accel = np.zeros(6)
         self._prev_lengths: Array | None = None
         self._last_fk: FkResult | None = None
+        self._command: LegCommand | None = None
+        self._q_hat: Array | None = None
+        self._qd_hat = np.zeros(6)
+
+    def note_command(self, command: LegCommand) -> None:
+        """The set-point just written to the drives (held until the next tick)."""
+        self._command = command
+
+    def _drive_acceleration(self, q_meas: Array, enabled: bool) -> Array:
+        """Nut acceleration at this tick from the drive model, corrected by the encoder."""
+        cmd = self._command
+        if self._q_hat is None or cmd is None or not enabled:
+            self._q_hat = q_meas.copy()
+            self._qd_hat = np.zeros(6)
+            return np.zeros(6)
+        phi, gam = self._phi, self._gamma
+        q, qd = self._q_hat, self._qd_hat
+        q_pred = (
+            phi[0, 0] * q
+            + phi[0, 1] * qd
+            + gam[0, 0] * cmd.position_m
+            + gam[0, 1] * cmd.velocity_m_s
+        )
+        qd_pred = (
+            phi[1, 0] * q
+            + phi[1, 1] * qd
+            + gam[1, 0] * cmd.position_m
+            + gam[1, 1] * cmd.velocity_m_s
+        )
+        # The encoder is exact to a count: take its position, and let the residual nudge the
+        # velocity (a fixed-gain observer; the model is the drive's own law).
+        residual = q_meas - q_pred
+        self._q_hat = q_meas.copy()
+        self._qd_hat = qd_pred + 0.2 * residual / self.dt_s
+        # The mean acceleration over the tick just ended: with the set-point held (zero-order
+        # hold) the drive's instantaneous acceleration is a saw-tooth within the tick; the
+        # platform, behind the legs, follows its mean.
+        return (self._qd_hat - qd) / self.dt_s
 
     def _forward(self, lengths: Array) -> FkResult:
         """FK warm-started from ``self.pose``, reusing the IK of the last solution when it is
@@ -109,6 +169,7 @@ class StateEstimator:
         self._twist = np.zeros(6)
         self._accel = np.zeros(6)
         self._prev_lengths = None
+        self._q_hat = None
 
     def update(self, reading: Reading) -> MachineState:
         raw = reading.leg_force_n
@@ -127,8 +188,12 @@ class StateEstimator:
         twist_raw = solve(jac, rate)  # eq. (2) inverted
         prev_twist = self._twist
         self._twist = prev_twist + self._a_v * (twist_raw - prev_twist)
-        accel_raw = (self._twist - prev_twist) / self.dt_s
-        self._accel = self._accel + self._a_a * (accel_raw - self._accel)
+        nut_accel = self._drive_acceleration(reading.nut_position_m, reading.enabled)
+        if self.accel_source == "drive-model":
+            self._accel = solve(jac, nut_accel)  # θ̈ ≈ J_l⁻¹ q̈ (J̇θ̇ and leg compression neglected)
+        else:
+            accel_raw = (self._twist - prev_twist) / self.dt_s
+            self._accel = self._accel + self._a_a * (accel_raw - self._accel)
         mass, bias = self.dynamics.terms(fk.pose, self._twist)
         platform = mass @ self._accel + bias
         wrench = jac.T @ force - platform  # eq. (4)

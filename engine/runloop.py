@@ -236,6 +236,7 @@ class RunLoop:
         # limit: the limits layer (its own component) comes with the safety issue; the stroke is
         # already enforced on the set-point by the controller.
         self.machine.write(out.command)  # write
+        self.estimator.note_command(out.command)
         if recording:
             self._record(rec_state, wrench_cmd, state, out, truth)
             self._t += self.dt_s

@@ -232,15 +232,6 @@ def test_servo_velocity_state_is_clipped(machine_config: MachineConfig) -> None:
     assert np.max(rec.qd) == pytest.approx(cfg.velocity_limit_m_s, rel=1e-9)  # it is reached
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "engine bug: ActuatorBank.step clips the velocity state but integrates the position with "
-        "the unclipped velocity, so the nut moves faster than velocity_limit_m_s (0.25 m/s): "
-        "measured nut rate 0.40 m/s (force-saturated, h = 1 ms), 0.265 m/s (h = 0.1 ms) and "
-        "2.9 m/s below the force limit (h = 1 ms)"
-    ),
-)
 @pytest.mark.parametrize(
     ("h_s", "force_limit_n"), [(1e-3, None), (1e-4, None), (1e-3, 1e9)], ids=str
 )
