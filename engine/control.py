@@ -116,6 +116,9 @@ class ForceController:
         self._phi, self._gamma = second_order_discretization(
             2 * math.pi * act.servo_bandwidth_hz, act.servo_damping, self.dt_s
         )
+        # Python floats: numpy scalar × array costs more than float × array.
+        self._phi_f = tuple(float(v) for v in self._phi.ravel())
+        self._gamma_f = tuple(float(v) for v in self._gamma.ravel())
         self._started = False
         self.q_min = np.full(6, -np.inf)
         self.q_max = np.full(6, np.inf)
@@ -226,12 +229,13 @@ class ForceController:
             self._ref = np.array([state.wrench, np.zeros(6)])
         smooth = q_ff + self._integral_m + integral_step
         q_cmd = smooth + comp @ action
-        clipped = np.clip(q_cmd, self.q_min, self.q_max)
+        clipped = np.minimum(np.maximum(q_cmd, self.q_min), self.q_max)
         # Conditional integration: do not integrate a leg whose set-point is held at the stroke.
         held = clipped != q_cmd
         self._integral_m += np.where(held, 0.0, integral_step)
         if g.velocity_feedforward and not self._step:
-            qd_cmd = np.clip((smooth - self._smooth_prev) / self.dt_s, -self.v_max, self.v_max)
+            rate_m_s = (smooth - self._smooth_prev) / self.dt_s
+            qd_cmd = np.minimum(np.maximum(rate_m_s, -self.v_max), self.v_max)
         else:
             qd_cmd = np.zeros(6)
         self._smooth_prev = smooth
@@ -265,12 +269,13 @@ class ForceController:
         rate = (wrench_cmd - prev) / self.dt_s
         if not self.gains.velocity_feedforward or self._step:
             rate = np.zeros(6)
-        phi, gam = self._phi, self._gamma
+        p00, p01, p10, p11 = self._phi_f
+        g00, g01, g10, g11 = self._gamma_f
         x, xd = self._ref
         self._ref = np.array(
             [
-                phi[0, 0] * x + phi[0, 1] * xd + gam[0, 0] * wrench_cmd + gam[0, 1] * rate,
-                phi[1, 0] * x + phi[1, 1] * xd + gam[1, 0] * wrench_cmd + gam[1, 1] * rate,
+                p00 * x + p01 * xd + g00 * wrench_cmd + g01 * rate,
+                p10 * x + p11 * xd + g10 * wrench_cmd + g11 * rate,
             ]
         )
         self._cmd_prev = wrench_cmd

@@ -34,7 +34,8 @@ from numpy.typing import NDArray
 from .actuators import second_order_discretization
 from .dynamics import PlatformDynamics
 from .errors import MachineFault
-from .kinematics import FkResult, Hexapod, LegState, Pose, solve
+from .kinematics import FkResult, Hexapod, LegState, Pose
+from .linalg import solve
 from .machine import LegCommand, Reading
 from .machine_config import MachineConfig
 
@@ -188,8 +189,8 @@ class StateEstimator:
         twist_raw = solve(jac, rate)  # eq. (2) inverted
         prev_twist = self._twist
         self._twist = prev_twist + self._a_v * (twist_raw - prev_twist)
-        nut_accel = self._drive_acceleration(reading.nut_position_m, reading.enabled)
         if self.accel_source == "drive-model":
+            nut_accel = self._drive_acceleration(reading.nut_position_m, reading.enabled)
             self._accel = solve(jac, nut_accel)  # θ̈ ≈ J_l⁻¹ q̈ (J̇θ̇ and leg compression neglected)
         else:
             accel_raw = (self._twist - prev_twist) / self.dt_s

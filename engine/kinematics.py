@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
 from .errors import KinematicsError, WorkspaceViolation
+from .linalg import solve
 from .machine_config import GeometryConfig
 
 Array = NDArray[np.float64]
@@ -23,28 +23,6 @@ Array = NDArray[np.float64]
 FK_TOLERANCE_M = 1e-10  # residual on leg lengths; the pose then agrees to ~1e-10 m
 FK_MAX_ITERATIONS = 25
 FK_MAX_STEP = 0.3  # a Newton step above 300 mm / 0.3 rad (beyond the workspace) means divergence
-
-
-_dgesv = lapack.dgesv
-
-
-def solve(a: Array, b: Array) -> Array:
-    """x with ``a @ x = b`` for a small dense system: ``np.linalg.solve`` without its overhead.
-
-    The same LAPACK routine numpy calls (dgesv: LU with partial pivoting), called directly:
-    ~1.5 µs for a 6×6 system against ~5 µs through ``np.linalg.solve``, whose Python-level
-    checks dominate at this size. ``a`` and ``b`` are not modified.
-
-    Raises:
-        numpy.linalg.LinAlgError: ``a`` is exactly singular (as ``np.linalg.solve``).
-    """
-    _, _, x, info = _dgesv(a, b)
-    if info != 0:
-        if info > 0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        raise ValueError(f"dgesv: illegal value in argument {-info}")
-    result: Array = x
-    return result
 
 
 @dataclass(frozen=True, slots=True)

@@ -29,7 +29,8 @@ from numpy.typing import NDArray
 
 from .actuators import ActuatorBank
 from .dynamics import PlatformDynamics
-from .kinematics import Hexapod, LegState, Pose, solve
+from .kinematics import Hexapod, LegState, Pose
+from .linalg import solve
 from .machine_config import MachineConfig
 from .specimens import Specimen
 
