@@ -95,12 +95,6 @@ def assert_rel(actual: Array, expected: Array, rel: float, floor: float = 0.0) -
     assert err <= rel * scale + floor, f"error {err:.3g} vs scale {scale:.3g}"
 
 
-@pytest.fixture(scope="module")
-def hexapod() -> Hexapod:
-    m = load_machine()
-    return Hexapod(m.geometry, m.actuator.stroke_m)
-
-
 @pytest.fixture(scope="module", params=["default", "offset"])
 def inertia(request: pytest.FixtureRequest) -> InertiaConfig:
     return load_machine().inertia if request.param == "default" else OFFSET_INERTIA

@@ -9,7 +9,6 @@ Per-tick noise of the estimated wrench with these cells: σ ≈ 4.5 N on Fx, Fy,
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,12 +18,11 @@ from engine.build import build_hexapod, build_machine
 from engine.errors import MachineFault
 from engine.estimator import StateEstimator
 from engine.machine import LegCommand, SimMachine
-from engine.machine_config import MachineConfig, load_machine
-from engine.specimens import SpecimenConfig, load_specimen
+from engine.machine_config import MachineConfig
+from engine.specimens import SpecimenConfig
 
 Array = NDArray[np.float64]
 
-PROFILES = Path(__file__).resolve().parents[2] / "profiles"
 REST_TICKS = 500
 # All six components loaded; 300 N·m is ~15 mrad on the paper's torsion stiffness, so the
 # geometry is far from linear (see tests/engine/test_plant.py): the estimator must be exact anyway.
@@ -33,20 +31,10 @@ STATIC_WRENCH = np.array([4.0e3, -3.0e3, 15.0e3, 300.0, -250.0, 200.0])  # N, N�
 
 # -- fixtures -----------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def machine_config() -> MachineConfig:
-    return load_machine()
-
-
-@pytest.fixture(scope="module")
 def quiet_machine_config(machine_config: MachineConfig) -> MachineConfig:
     """The default machine with noise-free load cells (offsets and quantisation kept)."""
     sensors = machine_config.sensors.model_copy(update={"load_cell_noise_n": 0.0})
     return machine_config.model_copy(update={"sensors": sensors})
-
-
-@pytest.fixture(scope="module")
-def paper_steel() -> SpecimenConfig:
-    return load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
 
 
 @pytest.fixture

@@ -25,12 +25,6 @@ MAX_ROT_RAD = math.radians(3.0)
 EXAMPLES = settings(max_examples=80, deadline=None)
 
 
-@pytest.fixture(scope="module")
-def hexapod() -> Hexapod:
-    m = load_machine()
-    return Hexapod(m.geometry, m.actuator.stroke_m)
-
-
 def _floats(bound: float) -> st.SearchStrategy[float]:
     return st.floats(-bound, bound, allow_nan=False, allow_infinity=False, allow_subnormal=False)
 

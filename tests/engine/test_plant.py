@@ -26,7 +26,7 @@ from engine import channels as ch
 from engine.actuators import ActuatorBank
 from engine.analysis import dof_figures
 from engine.build import ControllerSettings, build_hexapod, build_machine, build_run
-from engine.machine_config import ActuatorConfig, MachineConfig, load_machine
+from engine.machine_config import ActuatorConfig, MachineConfig
 from engine.plant import Plant
 from engine.profile import load_profile
 from engine.specimens import SpecimenConfig, build_specimen, load_specimen
@@ -39,16 +39,6 @@ HOME_LENGTH_M = 0.5  # any leg length will do for the actuator bank alone
 
 
 # -- fixtures -----------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def machine_config() -> MachineConfig:
-    return load_machine()
-
-
-@pytest.fixture(scope="module")
-def paper_steel() -> SpecimenConfig:
-    return load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
-
-
 @pytest.fixture
 def plant(machine_config: MachineConfig, paper_steel: SpecimenConfig) -> Plant:
     hexapod, dynamics = build_hexapod(machine_config)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,17 +20,16 @@ from engine import channels as ch
 from engine.build import ControllerSettings, build_machine, build_run
 from engine.commands import Program, Sine
 from engine.machine import LegCommand, Machine, Reading, SimMachine
-from engine.machine_config import MachineConfig, load_machine
+from engine.machine_config import MachineConfig
 from engine.pacing import WallClock
 from engine.plant import PlantTruth
 from engine.recorder import SampleRecorder
 from engine.runloop import Event, RunLoop, RunSummary
-from engine.specimens import SpecimenConfig, load_specimen
+from engine.specimens import SpecimenConfig
 from engine.states import STATE_CODES, RunState
 
 Array = NDArray[np.float64]
 
-PROFILES = Path(__file__).resolve().parents[2] / "profiles"
 DURATION_S = 0.3
 AMPLITUDE = np.array([0.0, 0.0, 10e3, 100.0, 0.0, 0.0])  # N, N·m
 _CMD, _MEAS = ch.span("cmd"), ch.span("meas")
@@ -40,16 +38,6 @@ JOIN_TIMEOUT_S = 60.0  # generous: the machine is shared; a hang is what these g
 
 
 # -- fixtures and helpers -----------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def machine_config() -> MachineConfig:
-    return load_machine()
-
-
-@pytest.fixture(scope="module")
-def paper_steel() -> SpecimenConfig:
-    return load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
-
-
 @pytest.fixture
 def sim_machine(machine_config: MachineConfig, paper_steel: SpecimenConfig) -> SimMachine:
     machine = build_machine("sim", machine_config, specimen=paper_steel, seed=0)
