@@ -11,9 +11,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .config_files import parse_yaml_mapping, read_yaml_mapping
 from .errors import ConfigError
 
 Positive = Annotated[float, Field(gt=0)]
@@ -147,11 +147,6 @@ def load_machine(path: str | Path | None = None) -> MachineConfig:
     """Load a machine file, or the default one shipped with the package when ``path`` is None."""
     if path is None:
         text = resources.files("engine.data").joinpath("machine-default.yaml").read_text()
-        source = "machine-default.yaml"
-    else:
-        text = Path(path).read_text()
-        source = str(path)
-    data = yaml.safe_load(text) or {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a machine file is a mapping")
-    return machine_from_dict(data, source)
+        data = parse_yaml_mapping(text, "machine-default.yaml", "machine file")
+        return machine_from_dict(data, "machine-default.yaml")
+    return machine_from_dict(read_yaml_mapping(path, "machine file"), str(path))

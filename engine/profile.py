@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -25,6 +24,7 @@ from pydantic import (
 )
 
 from . import commands
+from .config_files import read_yaml_mapping
 from .errors import ConfigError
 
 MAX_FREQUENCY_HZ = 100.0  # well above what a ball-screw hexapod follows at full load; typo guard
@@ -246,18 +246,7 @@ def load_profile(path: str | Path) -> Profile:
     Raises:
         ConfigError: the file cannot be read, is not YAML, or is not a valid profile.
     """
-    source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as err:
-        raise ConfigError(f"{source}: cannot read profile file ({err.strerror})") from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{source}: not valid YAML: {err}") from err
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a profile file is a mapping")
-    return profile_from_dict(data, source)
+    return profile_from_dict(read_yaml_mapping(path, "profile file"), str(path))
 
 
 def available_profiles(search_dirs: Sequence[Path]) -> list[str]:

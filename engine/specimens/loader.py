@@ -7,9 +7,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from pydantic import ValidationError
 
+from ..config_files import read_yaml_mapping
 from ..errors import ConfigError
 from .base import FractureCriterion, Specimen
 from .config import SpecimenConfig
@@ -43,16 +43,7 @@ def specimen_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Speci
 
 def load_specimen(path: str | Path) -> SpecimenConfig:
     """Read and validate one specimen YAML file."""
-    source = str(path)
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise ConfigError(f"{source}: cannot read specimen file ({err.strerror})") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{source}: not valid YAML ({err})") from err
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a specimen file is a mapping")
-    return specimen_from_dict(data, source)
+    return specimen_from_dict(read_yaml_mapping(path, "specimen file"), str(path))
 
 
 def available_specimens(search_dirs: Sequence[Path]) -> list[str]:
