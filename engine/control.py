@@ -127,10 +127,13 @@ class ForceController:
         """Nut positions the set-point may not leave (the limits layer is behind this)."""
         self.q_min, self.q_max = q_min.copy(), q_max.copy()
 
-    def compliance_matrix(self, state: MachineState) -> Array:
-        """K̂_av⁻¹ = J_l K̂_e⁻¹ J_lᵀ + C_legs, eq. (10) inverted plus the legs' own compliance."""
+    def compliance_matrix(self, state: MachineState, c_e: Array | None = None) -> Array:
+        """K̂_av⁻¹ = J_l K̂_e⁻¹ J_lᵀ + C_legs, eq. (10) inverted plus the legs' own compliance.
+
+        ``c_e`` is the specimen compliance K̂_e⁻¹ when the caller has already read it this tick.
+        """
         jac = state.legs.jacobian
-        c = jac @ self._compliance() @ jac.T
+        c = jac @ (self._compliance() if c_e is None else c_e) @ jac.T
         c[np.diag_indices(6)] += self.c_legs
         return c
 
@@ -143,7 +146,9 @@ class ForceController:
         """
         return solve(state.legs.jacobian.T, wrench_cmd + state.bias)
 
-    def force_error(self, wrench_cmd: Array, state: MachineState) -> Array:
+    def force_error(
+        self, wrench_cmd: Array, state: MachineState, c_e: Array | None = None
+    ) -> Array:
         """e = J_l⁻ᵀ (F_d − F̂_e) = f_d − (f_a − J_l⁻ᵀ M̂θ̈): the leg-force error with inertia removed.
 
         With the paper's torsional stiffness (2e4 N·m/rad) and the platform's ~0.7 kg·m²,
@@ -151,10 +156,11 @@ class ForceController:
         raw force answers with the wrong sign; an integral loop on it goes unstable. The
         estimator's F̂_e (eq. 4) subtracts M̂θ̈, so the loop regulates the specimen's wrench.
         """
-        err = self._error_filter(wrench_cmd - state.wrench) * self.bandwidth_scale()
+        scale = self.bandwidth_scale(self._compliance() if c_e is None else c_e)
+        err = self._error_filter(wrench_cmd - state.wrench) * scale
         return solve(state.legs.jacobian.T, err)
 
-    def bandwidth_scale(self) -> Array:
+    def bandwidth_scale(self, c_e: Array) -> Array:
         """Per-DOF factor ≤ 1 that keeps the feedback crossover below the specimen–platform
         anti-resonance √(K̂_i/M_ii).
 
@@ -168,18 +174,17 @@ class ForceController:
         ratio = self.gains.bandwidth_ratio
         if ratio <= 0 or self.gains.ki <= 0:
             return np.ones(6)
-        k_hat = 1.0 / np.diag(self._compliance())
+        k_hat = 1.0 / np.diag(c_e)
         omega_max = ratio * np.sqrt(k_hat / self.inertia_diag)
         return np.minimum(1.0, omega_max / self.gains.ki)
 
     def start(self, state: MachineState) -> None:
         """Bumpless start from the present nut positions and leg forces."""
         self._q0 = state.nut_position_m.copy()
-        self._f0 = state.leg_force_n.copy()
         self.slewing = False
         self._pose0 = state.pose
-        self._ff_offset = np.zeros(6)
-        self._ff_offset = self._q0 - self._feedforward(np.zeros(6), state)
+        self._ff_offset = np.zeros(6)  # _feedforward adds it: zero while it is measured
+        self._ff_offset = self._q0 - self._feedforward(np.zeros(6), state, self._compliance())
         self._integral_m = np.zeros(6)
         self._dmeas = np.zeros(6)
         self._f_prev = state.leg_force_n.copy()
@@ -197,23 +202,25 @@ class ForceController:
             self.start(state)
         g = self.gains
         f_a = state.leg_force_n
+        c_e = self._compliance()  # the specimen compliance K̂_e⁻¹, read once per tick
         f_d = self.desired_leg_force(wrench_cmd, state)
         prev = self._cmd_prev if self._cmd_prev is not None else wrench_cmd
+        self._cmd_prev = wrench_cmd
         jump = np.abs(wrench_cmd - prev)
         # A discontinuity of the command (a square-wave edge) is a step, not a ramp: it gets no
         # velocity feed-forward (which would kick the drives past the target), here and in the
         # reference model alike. Smooth commands move a small part of their range per tick.
         np.maximum(self._peak, np.abs(wrench_cmd), out=self._peak)
         self._step = bool(np.any(jump > 0.2 * self._peak + 1e-9))
-        ref = self._reference(wrench_cmd)
-        e = self.force_error(ref, state)
-        comp = self.compliance_matrix(state)
+        ref = self._reference(wrench_cmd, (wrench_cmd - prev) / self.dt_s)
+        e = self.force_error(ref, state, c_e)
+        comp = self.compliance_matrix(state, c_e)
         # Derivative on the filtered measurement: −d f_a/dt (no kick when f_d steps).
         rate = (f_a - self._f_prev) / self.dt_s
         self._f_prev = f_a
         self._dmeas += self._a_d * (rate - self._dmeas)
         action = g.kp * e - g.kd * self._dmeas
-        q_ff = self._feedforward(wrench_cmd, state) if g.feedforward else self._q0
+        q_ff = self._feedforward(wrench_cmd, state, c_e) if g.feedforward else self._q0
         integral_step = comp @ (g.ki * e * self.dt_s)
         # Slewing: a set-point more than two ticks of full drive speed away from the nuts (a
         # square edge) cannot be followed at the modelled response; the drives run at their
@@ -246,7 +253,7 @@ class ForceController:
             kp_effective_m_n=g.kp * np.diag(comp).copy(),
         )
 
-    def _feedforward(self, wrench_cmd: Array, state: MachineState) -> Array:
+    def _feedforward(self, wrench_cmd: Array, state: MachineState, c_e: Array) -> Array:
         """Nut positions that put ``wrench_cmd`` on the specimen if the model were exact.
 
         The specimen deflects by δ_d = K̂_e⁻¹ F_d (eq. 6 inverted) from its unloaded pose; the
@@ -255,18 +262,20 @@ class ForceController:
         ~0.4 mm of leg length — 8 kN on a 2e7 N/m shear axis. The nuts add the legs' own
         compression C_legs f_d.
         """
-        delta = self._compliance() @ wrench_cmd
+        delta = c_e @ wrench_cmd
         legs = self.hexapod.legs(self._pose0.displaced(delta))
         f_d = solve(legs.jacobian.T, wrench_cmd + state.bias)
         return legs.lengths + self.c_legs * f_d + self._ff_offset
 
-    def _reference(self, wrench_cmd: Array) -> Array:
-        """F_ref(k): the modelled drive response to the commands up to tick k − 1."""
+    def _reference(self, wrench_cmd: Array, rate: Array) -> Array:
+        """F_ref(k): the modelled drive response to the commands up to tick k − 1.
+
+        ``rate`` is the command's rate over the last tick, fed to the model as the drives get
+        the set-point rate (not for a step, nor without velocity feed-forward).
+        """
         if not self.gains.reference_model:
             return wrench_cmd
         out = self._ref[0].copy()
-        prev = self._cmd_prev if self._cmd_prev is not None else wrench_cmd
-        rate = (wrench_cmd - prev) / self.dt_s
         if not self.gains.velocity_feedforward or self._step:
             rate = np.zeros(6)
         p00, p01, p10, p11 = self._phi_f
@@ -278,13 +287,7 @@ class ForceController:
                 p10 * x + p11 * xd + g10 * wrench_cmd + g11 * rate,
             ]
         )
-        self._cmd_prev = wrench_cmd
         return out
-
-    def hold_command(self, state: MachineState) -> LegCommand:
-        """Freeze the set-point where it is (the 'hold' action of the limits ladder)."""
-        q = self._smooth_prev if self._started else state.nut_position_m
-        return LegCommand(q.copy(), np.zeros(6))
 
 
 def nominal_compliance(stiffness: Array) -> Array:
