@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import channels as ch
-from .units import DOF_NAMES, WRENCH_NAMES
+from .units import WRENCH_NAMES
 
 Array = NDArray[np.float64]
 
@@ -162,4 +162,4 @@ def drop_figures(
     return out
 
 
-__all__ = ["DOF_NAMES", "DofFigures", "DropFigures", "dof_figures", "drop_figures", "overshoot"]
+__all__ = ["DofFigures", "DropFigures", "dof_figures", "drop_figures", "overshoot"]

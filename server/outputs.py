@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,13 @@ import numpy as np
 from engine import analysis
 from engine import channels as ch
 from engine.commands import Program
-from engine.units import DOF_NAMES, WRENCH_NAMES, display_displacement
+from engine.units import (
+    DOF_NAMES,
+    WRENCH_NAMES,
+    display_displacement,
+    display_stiffness,
+    display_wrench,
+)
 
 
 def write_timeseries_csv(path: Path, data: np.ndarray) -> None:
@@ -60,10 +67,38 @@ def run_figures(
     return doc
 
 
+Display = Callable[[float, int], tuple[float, str]]
+
+
 def _grid(title: str) -> tuple[Any, Any]:
     fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True, constrained_layout=True)
     fig.suptitle(title)
     return fig, axes.T.ravel()
+
+
+def _compare(
+    title: str,
+    t: np.ndarray,
+    reference: tuple[str, np.ndarray],
+    actual: tuple[str, np.ndarray],
+    *,
+    names: Sequence[str],
+    display: Display,
+    log: bool = False,
+) -> Any:
+    """Six panels, a reference (dashed) against an actual signal, in display units."""
+    fig, axes = _grid(title)
+    for i, ax in enumerate(axes):
+        scale, unit = display(1.0, i)
+        ax.plot(t, reference[1][:, i] * scale, "k--", lw=1, label=reference[0])
+        ax.plot(t, actual[1][:, i] * scale, lw=1, label=actual[0])
+        ax.set_ylabel(f"{names[i]} [{unit}]")
+        if log:
+            ax.set_yscale("log")
+    axes[0].legend(loc="best")
+    axes[2].set_xlabel("t [s]")
+    axes[5].set_xlabel("t [s]")
+    return fig
 
 
 def write_plots(out: Path, data: np.ndarray, program: Program) -> list[Path]:
@@ -79,15 +114,8 @@ def write_plots(out: Path, data: np.ndarray, program: Program) -> list[Path]:
         written.append(path)
 
     cmd, meas = data[:, ch.span("cmd")], data[:, ch.span("meas")]
-    fig, axes = _grid("Command vs response")
-    for i, ax in enumerate(axes):
-        scale, unit = (1.0, "N·m") if i >= 3 else (1e-3, "kN")
-        ax.plot(t, cmd[:, i] * scale, "k--", lw=1, label="command")
-        ax.plot(t, meas[:, i] * scale, lw=1, label="measured")
-        ax.set_ylabel(f"{WRENCH_NAMES[i]} [{unit}]")
-    axes[0].legend(loc="upper right")
-    axes[2].set_xlabel("t [s]")
-    axes[5].set_xlabel("t [s]")
+    wrench = ("command", cmd), ("measured", meas)
+    fig = _compare("Command vs response", t, *wrench, names=WRENCH_NAMES, display=display_wrench)
     save(fig, "command_response.png")
 
     fig, axes = _grid("Following error (command − measured) / amplitude")
@@ -97,15 +125,10 @@ def write_plots(out: Path, data: np.ndarray, program: Program) -> list[Path]:
         ax.set_ylabel(f"{WRENCH_NAMES[i]} [%]")
     save(fig, "following_error.png")
 
-    kest, ktrue = data[:, ch.span("kest")], data[:, ch.span("ktrue")]
-    fig, axes = _grid("Specimen stiffness: estimated vs true")
-    for i, ax in enumerate(axes):
-        scale, unit = (1.0, "N·m/rad") if i >= 3 else (1e-3, "N/mm")
-        ax.plot(t, ktrue[:, i] * scale, "k--", lw=1, label="true")
-        ax.plot(t, kest[:, i] * scale, lw=1, label="estimated")
-        ax.set_ylabel(f"k_{DOF_NAMES[i]} [{unit}]")
-        ax.set_yscale("log")
-    axes[0].legend(loc="lower left")
+    stiffness = ("true", data[:, ch.span("ktrue")]), ("estimated", data[:, ch.span("kest")])
+    k_names = [f"k_{n}" for n in DOF_NAMES]
+    title = "Specimen stiffness: estimated vs true"
+    fig = _compare(title, t, *stiffness, names=k_names, display=display_stiffness, log=True)
     save(fig, "stiffness.png")
 
     disp = data[:, ch.span("disp")]
@@ -113,7 +136,7 @@ def write_plots(out: Path, data: np.ndarray, program: Program) -> list[Path]:
     fig.suptitle("Load–deformation")
     for i, ax in enumerate(axes.ravel()):
         d, dunit = display_displacement(1.0, i)
-        scale, unit = (1.0, "N·m") if i >= 3 else (1e-3, "kN")
+        scale, unit = display_wrench(1.0, i)
         ax.plot(disp[:, i] * d, meas[:, i] * scale, lw=0.8)
         ax.set_xlabel(f"{DOF_NAMES[i]} [{dunit}]")
         ax.set_ylabel(f"{WRENCH_NAMES[i]} [{unit}]")
