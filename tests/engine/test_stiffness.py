@@ -1,4 +1,4 @@
-"""Online stiffness estimation (engine/stiffness.py) on synthetic 1 kHz data.
+"""Online stiffness estimation (engine/stiffness/) on synthetic 1 kHz data.
 
 Specimen: the paper's stiffness, 2e8 N/m on x, y, z and 2e4 N·m/rad on rx, ry, rz. Loads: sines
 and triangles at 2.5–3 Hz with amplitudes 10 kN (x, y), 20 kN (z) and 200 N·m (moments), so the
