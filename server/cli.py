@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from engine.errors import EngineError
 
+from .serve import add_serve_parser
 from .simulate import add_simulate_parser
 
 
@@ -18,6 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     add_simulate_parser(sub)
+    add_serve_parser(sub)
     return parser
 
 

@@ -1,0 +1,97 @@
+"""Can the machine run this program on this specimen? Checked before a profile is accepted.
+
+A force program asks the legs for force (statics, eq. 5: F = J_lᵀ f, so f = J_l⁻ᵀ F) and, through
+the specimen's compliance, for motion (δ = K_e⁻¹ F, leg length change J_l δ). Both are checked at
+the sampled command against the actuator force limit, the stroke (±stroke/2 about home) and the
+joint cones. Displacement uses the specimen's softest scheduled state (the largest motion).
+Each violation names the profile field that causes it — the channel contributing most to the
+worst leg — and the limit, so an API can answer 422 with both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .commands import Program
+from .kinematics import Hexapod
+from .linalg import solve
+from .machine_config import MachineConfig
+from .specimens import SpecimenConfig
+from .units import WRENCH_NAMES
+
+Array = NDArray[np.float64]
+MAX_SAMPLES = 40_000
+SAMPLES_PER_CYCLE = 64
+
+
+@dataclass(frozen=True, slots=True)
+class Violation:
+    field: str  # e.g. "channels.Fz" (the caller prefixes the variant's location)
+    message: str
+    value: float  # SI
+    limit: float  # SI
+
+
+def _sample_times(program: Program) -> Array:
+    freqs = [i.frequency_hz for i in program.channel_info() if i.frequency_hz]
+    rate = SAMPLES_PER_CYCLE * max(freqs) if freqs else 100.0
+    n = int(min(MAX_SAMPLES, max(200, program.duration_s * rate)))
+    return np.linspace(0.0, program.duration_s, n)
+
+
+def _blame(contrib: Array) -> str:
+    """The channel with the largest share of a leg's demand."""
+    return f"channels.{WRENCH_NAMES[int(np.argmax(np.abs(contrib)))]}"
+
+
+def check_program(
+    machine: MachineConfig, hexapod: Hexapod, program: Program, specimen: SpecimenConfig
+) -> list[Violation]:
+    """Every way in which ``program`` on ``specimen`` exceeds ``machine`` (empty: feasible)."""
+    wrench = program.sample_many(_sample_times(program))  # (n, 6) N, N·m
+    jac = hexapod.jacobian(hexapod.home)
+    jt_inv = solve(jac.T, np.eye(6))  # f = J_l⁻ᵀ F (eq. 5)
+    out: list[Violation] = []
+
+    leg_force = wrench @ jt_inv.T  # (n, 6)
+    limit_n = machine.actuator.force_limit_n
+    k, leg = np.unravel_index(int(np.argmax(np.abs(leg_force))), leg_force.shape)
+    peak = float(abs(leg_force[k, leg]))
+    if peak > limit_n:
+        out.append(
+            Violation(
+                _blame(jt_inv[leg] * wrench[k]),
+                f"needs {peak / 1e3:.1f} kN in leg {leg + 1}; the actuator force limit is "
+                f"{limit_n / 1e3:.1f} kN",
+                peak,
+                limit_n,
+            )
+        )
+
+    factors = [e.factor for e in specimen.schedule]
+    softest = min([1.0, *factors])
+    compliance = solve(specimen.stiffness_matrix * softest, np.eye(6))
+    deform = wrench @ compliance.T  # δ (n, 6) m, rad
+    dl = deform @ jac.T  # leg length change ≈ J_l δ
+    half = hexapod.stroke_m / 2
+    k, leg = np.unravel_index(int(np.argmax(np.abs(dl))), dl.shape)
+    need = float(abs(dl[k, leg]))
+    if need > half:
+        out.append(
+            Violation(
+                _blame(jac[leg] * deform[k]),
+                f"moves leg {leg + 1} by {need * 1e3:.1f} mm on this specimen "
+                f"(softest stiffness ×{softest:g}); the stroke is ±{half * 1e3:.0f} mm",
+                need,
+                half,
+            )
+        )
+    else:
+        worst = int(np.argmax(np.linalg.norm(deform, axis=1)))
+        pose = hexapod.home.displaced(deform[worst])
+        for problem in hexapod.workspace_violations(pose):
+            out.append(Violation(_blame(deform[worst]), problem, 0.0, 0.0))
+    return out

@@ -1,0 +1,24 @@
+"""Exceptions → HTTP: service errors keep their status; engine config errors are 422."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+
+from engine.errors import ConfigError, EngineError
+
+from ..errors import ServiceError
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(ServiceError)
+    async def _service(_: Request, err: ServiceError) -> JSONResponse:
+        return JSONResponse({"detail": err.detail()}, status_code=err.status)
+
+    @app.exception_handler(ConfigError)
+    async def _config(_: Request, err: ConfigError) -> JSONResponse:
+        return JSONResponse({"detail": {"message": str(err)}}, status_code=422)
+
+    @app.exception_handler(EngineError)
+    async def _engine(_: Request, err: EngineError) -> JSONResponse:
+        return JSONResponse({"detail": {"message": str(err)}}, status_code=409)

@@ -1,0 +1,85 @@
+"""Live data: a WebSocket for the UI, Server-Sent Events for read-only automation clients.
+
+Both carry the same messages: ``frame`` (decimated samples since the last frame, run state and
+progress), ``event`` (state changes, faults, trips) and ``done``. A client that reads too slowly
+loses its oldest frames (``dropped`` counts them); it never slows the engine or other clients.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import AsyncIterator
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
+from fastapi.sse import EventSourceResponse, ServerSentEvent
+
+from ...live import LIVE_CHANNELS, Subscriber
+from ..deps import ConsoleDep
+
+router = APIRouter(tags=["live"])
+KEEPALIVE_S = 5.0
+
+
+def _filter(message: dict[str, Any], channels: set[str] | None, sub: Subscriber) -> dict[str, Any]:
+    if message.get("type") == "frame":
+        samples = message["samples"]
+        if channels is not None:
+            samples = {k: v for k, v in samples.items() if k in channels or k == "t"}
+        message = {**message, "samples": samples, "dropped": sub.dropped}
+    return message
+
+
+def _channels(value: str | None) -> set[str] | None:
+    return None if not value else {c.strip() for c in value.split(",") if c.strip()}
+
+
+async def _messages(sub: Subscriber) -> AsyncIterator[dict[str, Any] | None]:
+    while True:
+        try:
+            yield await asyncio.wait_for(sub.queue.get(), KEEPALIVE_S)
+        except TimeoutError:
+            yield None
+
+
+@router.get("/api/live", response_class=EventSourceResponse)
+async def live_sse(
+    console: ConsoleDep,
+    run_id: Annotated[int | None, Query(ge=1, description="only this run")] = None,
+    channels: Annotated[
+        str | None, Query(max_length=2000, description=f"comma-separated of {len(LIVE_CHANNELS)}")
+    ] = None,
+) -> AsyncIterator[ServerSentEvent]:
+    """Server-Sent Events of the live run (``event:`` frame / event / done)."""
+    sub = console.hub.subscribe(run_id)
+    wanted = _channels(channels)
+    try:
+        async for msg in _messages(sub):
+            if msg is None:
+                yield ServerSentEvent(comment="keep-alive")
+                continue
+            yield ServerSentEvent(data=_filter(msg, wanted, sub), event=msg.get("type"))
+    finally:
+        console.hub.unsubscribe(sub)
+
+
+@router.websocket("/ws/live")
+async def live_ws(
+    websocket: WebSocket,
+    run_id: Annotated[int | None, Query(ge=1)] = None,
+    channels: Annotated[str | None, Query(max_length=2000)] = None,
+) -> None:
+    console = websocket.app.state.console
+    await websocket.accept()
+    sub = console.hub.subscribe(run_id)
+    wanted = _channels(channels)
+    try:
+        async for msg in _messages(sub):
+            if msg is None:
+                await websocket.send_json({"type": "keepalive"})
+                continue
+            await websocket.send_json(_filter(msg, wanted, sub))
+    except WebSocketDisconnect:
+        pass
+    finally:
+        console.hub.unsubscribe(sub)

@@ -1,0 +1,171 @@
+"""Runs: create, start, pause/resume/stop/abort, status and progress, list, events, cycles."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Path, Query, status
+
+from ...db.models import Run
+from ...errors import NotFound
+from ...services.runs import create_run
+from ...store import audit
+from ...store import profiles as profile_store
+from ...store import runs as store
+from ..deps import ActorDep, ConsoleDep, SessionDep
+from ..schemas import (
+    AuditPublic,
+    CyclePublic,
+    EventPublic,
+    Progress,
+    RunCreate,
+    RunDetail,
+    RunPage,
+    RunPublic,
+)
+
+router = APIRouter(prefix="/api/runs", tags=["runs"])
+RunId = Annotated[int, Path(ge=1, le=2**63 - 1, description="run id")]
+Command = Literal["pause", "resume", "stop", "abort"]
+
+
+def public(s: SessionDep, console: ConsoleDep, run: Run, *, detail: bool = False) -> RunPublic:
+    found = profile_store.by_id(s, run.profile_version_id)
+    assert found is not None
+    live = console.runs.live_status(run.id)
+    data = {
+        **{c: getattr(run, c) for c in RunPublic.model_fields if hasattr(run, c)},
+        "profile": found[0].name,
+        "profile_version": found[1].version,
+        "progress": Progress(**live) if live is not None else None,
+    }
+    if live is not None:
+        data["state"] = live["state"]
+        data["cycles_target"] = live["cycles_target"]
+        data["cycles_done"] = live["cycles_done"]
+    if detail:
+        return RunDetail(
+            **data, specimen_model=run.specimen_model, summary=run.summary, channels=run.channels
+        )
+    return RunPublic(**data)
+
+
+def get_run(s: SessionDep, run_id: int) -> Run:
+    run = store.get(s, run_id)
+    if run is None:
+        raise NotFound(f"run {run_id} not found")
+    return run
+
+
+@router.post("", response_model=RunDetail, status_code=status.HTTP_201_CREATED)
+def create(body: RunCreate, s: SessionDep, console: ConsoleDep, actor: ActorDep) -> RunPublic:
+    """Create a run of an exact profile version on a specimen; ``start: true`` starts it too."""
+    run = create_run(
+        s,
+        profile_name=body.profile,
+        version=body.version,
+        variant=body.variant,
+        specimen_id=body.specimen_id,
+        specimen_model=body.specimen_model,
+        controller=body.controller,
+        operator=body.operator or actor,
+        pacing=body.pacing or console.settings.default_pacing,
+        seed=body.seed,
+        station=console.settings.station,
+        machine_kind=console.settings.machine,
+        machine=console.machine,
+        hexapod=console.hexapod,
+        specimen_dirs=console.specimen_dirs(),
+    )
+    s.commit()
+    if body.start:
+        console.runs.start(run.id, actor)
+    s.expire_all()
+    return public(s, console, get_run(s, run.id), detail=True)
+
+
+@router.get("", response_model=RunPage)
+def list_runs(
+    s: SessionDep,
+    console: ConsoleDep,
+    state: Annotated[list[str] | None, Query(max_length=16)] = None,
+    profile: Annotated[str | None, Query(max_length=80)] = None,
+    operator: Annotated[str | None, Query(max_length=80)] = None,
+    station: Annotated[str | None, Query(max_length=64)] = None,
+    since: datetime | None = None,
+    until: datetime | None = None,
+    search: Annotated[str | None, Query(max_length=80)] = None,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    offset: Annotated[int, Query(ge=0)] = 0,
+) -> RunPage:
+    rows, total = store.listing(
+        s,
+        state=state,
+        profile=profile,
+        operator=operator,
+        station=station,
+        since=since,
+        until=until,
+        search=search,
+        limit=limit,
+        offset=offset,
+    )
+    return RunPage(total=total, items=[public(s, console, r) for r in rows])
+
+
+@router.get("/{run_id}", response_model=RunDetail)
+def read(run_id: RunId, s: SessionDep, console: ConsoleDep) -> RunPublic:
+    return public(s, console, get_run(s, run_id), detail=True)
+
+
+@router.post("/{run_id}/start", response_model=RunDetail)
+def start(run_id: RunId, s: SessionDep, console: ConsoleDep, actor: ActorDep) -> RunPublic:
+    get_run(s, run_id)
+    console.runs.start(run_id, actor)
+    s.expire_all()
+    return public(s, console, get_run(s, run_id), detail=True)
+
+
+@router.post("/{run_id}/{command}", response_model=RunPublic)
+def command(
+    run_id: RunId, command: Command, s: SessionDep, console: ConsoleDep, actor: ActorDep
+) -> RunPublic:
+    """Pause, resume, stop (controlled unload) or abort (drives off at once) the live run."""
+    get_run(s, run_id)
+    console.runs.command(run_id, command, actor)
+    return public(s, console, get_run(s, run_id))
+
+
+@router.get("/{run_id}/events", response_model=list[EventPublic])
+def events(
+    run_id: RunId,
+    s: SessionDep,
+    kind: Annotated[str | None, Query(max_length=32)] = None,
+    limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
+    offset: Annotated[int, Query(ge=0)] = 0,
+) -> list[object]:
+    get_run(s, run_id)
+    return list(store.events(s, run_id, kind=kind, limit=limit, offset=offset))
+
+
+@router.get("/{run_id}/cycles", response_model=list[CyclePublic])
+def cycles(
+    run_id: RunId,
+    s: SessionDep,
+    channel: Annotated[str | None, Query(pattern=r"^(Fx|Fy|Fz|Mx|My|Mz)$")] = None,
+    first: Annotated[int | None, Query(ge=1)] = None,
+    last: Annotated[int | None, Query(ge=1)] = None,
+    limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
+    offset: Annotated[int, Query(ge=0)] = 0,
+) -> list[object]:
+    get_run(s, run_id)
+    return list(
+        store.cycles(s, run_id, channel=channel, first=first, last=last, limit=limit, offset=offset)
+    )
+
+
+@router.get("/{run_id}/audit", response_model=list[AuditPublic])
+def run_audit(run_id: RunId, s: SessionDep) -> list[object]:
+    get_run(s, run_id)
+    return list(audit.entries(s, target=f"run:{run_id}"))

@@ -1,0 +1,186 @@
+"""Request and response bodies: separate Create / Update / Public models per resource."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from engine.build import ControllerSettings
+
+Name = Annotated[str, Field(min_length=1, max_length=80)]
+
+
+class _In(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+
+# -- profiles ------------------------------------------------------------------------------
+class ProfileWrite(_In):
+    document: dict[str, Any] = Field(description="the profile (see GET /api/profiles/schema)")
+    reason: Annotated[str, Field(max_length=500)] = ""
+
+
+class ProfileVersionPublic(_Out):
+    version: int
+    created_at: datetime
+    author: str
+    reason: str
+    content_hash: str
+
+
+class ProfilePublic(BaseModel):
+    name: str
+    builtin: bool
+    archived: bool
+    version: int
+    title: str
+    variants: list[str]
+    duration_s: float
+    updated_at: datetime
+
+
+class ProfileDetail(ProfilePublic):
+    document: dict[str, Any]
+
+
+# -- specimens -----------------------------------------------------------------------------
+class SpecimenCreate(_In):
+    code: Name = Field(description="the lab's specimen ID")
+    material: Annotated[str, Field(max_length=120)] = ""
+    geometry: dict[str, Any] = Field(default_factory=dict, description="e.g. gauge_length_m")
+    notes: Annotated[str, Field(max_length=5000)] = ""
+    model: str | dict[str, Any] | None = Field(
+        None, description="simulator model: a built-in name or a specimen document"
+    )
+
+
+class SpecimenPublic(_Out):
+    id: int
+    code: str
+    material: str
+    geometry: dict[str, Any]
+    notes: str
+    model: dict[str, Any] | None
+    created_at: datetime
+
+
+# -- runs ----------------------------------------------------------------------------------
+class RunCreate(_In):
+    profile: Name
+    version: Annotated[int, Field(ge=1)] | None = Field(None, description="default: latest")
+    variant: Annotated[str, Field(min_length=1, max_length=80)] | None = None
+    specimen_id: Annotated[int, Field(ge=1)] | None = None
+    specimen_model: Annotated[str, Field(min_length=1, max_length=120)] | None = Field(
+        None, description="built-in simulator specimen (default: the profile's)"
+    )
+    controller: ControllerSettings = ControllerSettings()
+    operator: Annotated[str, Field(max_length=80)] = ""
+    pacing: Literal["realtime", "fast"] | None = Field(
+        None, description="follow the wall clock (default) or run as fast as possible (sim)"
+    )
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    start: bool = Field(False, description="start at once")
+
+
+class Progress(BaseModel):
+    state: str
+    elapsed_s: float
+    program_time_s: float
+    program_duration_s: float
+    percent: float
+    eta_s: float | None
+    cycles_done: int
+    cycles_target: int
+    missed_deadlines: int = 0
+    lateness: dict[str, float] = Field(default_factory=dict)
+
+
+class RunPublic(_Out):
+    id: int
+    station: str
+    machine_kind: str
+    machine_name: str
+    control_rate_hz: float
+    profile: str
+    profile_version: int
+    variant: str
+    specimen_id: int | None
+    controller: dict[str, Any]
+    pacing: str
+    seed: int
+    operator: str
+    state: str
+    created_at: datetime
+    started_at: datetime | None
+    ended_at: datetime | None
+    end_reason: str
+    duration_s: float
+    program_duration_s: float
+    cycles_done: int
+    cycles_target: int
+    rows: int
+    ticks: int
+    dropped_blocks: int
+    missed_deadlines: int
+    progress: Progress | None = None
+
+
+class RunDetail(RunPublic):
+    specimen_model: dict[str, Any]
+    summary: dict[str, Any]
+    channels: list[str]
+
+
+class RunPage(BaseModel):
+    total: int
+    items: list[RunPublic]
+
+
+class EventPublic(_Out):
+    id: int
+    t: float
+    at: datetime
+    kind: str
+    message: str
+    data: dict[str, Any]
+
+
+class CyclePublic(_Out):
+    channel: str
+    cycle: int
+    t_start: float
+    t_end: float
+    peak: float
+    valley: float
+    cmd_peak: float
+    cmd_valley: float
+    disp_peak: float
+    disp_valley: float
+    stiffness: float | None
+    energy: float
+
+
+class AuditPublic(_Out):
+    id: int
+    at: datetime
+    actor: str
+    action: str
+    target: str
+    reason: str
+    detail: dict[str, Any]
+
+
+class MachinePublic(BaseModel):
+    station: str
+    kind: str
+    name: str
+    control_rate_hz: float
+    connected: bool
+    live_run: int | None
+    stream_clients: int

@@ -1,0 +1,92 @@
+"""The console: everything one running instance owns, built from Settings (no globals).
+
+``Console.open`` migrates the database, brings the machine to a safe state by marking runs that
+were live when the last instance died as interrupted, loads the built-in profiles, and creates
+the run manager. ``close`` stops the live run under control before anything else goes away.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+from sqlalchemy import Engine
+from sqlalchemy.orm import Session, sessionmaker
+
+from engine.build import build_hexapod
+from engine.kinematics import Hexapod
+from engine.machine_config import MachineConfig, load_machine
+
+from . import paths
+from .db import make_engine, make_sessionmaker, upgrade_to_head
+from .live import Hub
+from .runs.manager import RunManager
+from .services import profiles as profile_service
+from .settings import Settings
+from .store import runs as run_store
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Console:
+    settings: Settings
+    db: Engine
+    sessions: sessionmaker[Session]
+    machine: MachineConfig
+    hexapod: Hexapod
+    hub: Hub
+    runs: RunManager
+    interrupted: list[int]
+
+    @classmethod
+    def open(cls, settings: Settings) -> Console:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        db = make_engine(settings.database_url, sqlite_synchronous=settings.sqlite_synchronous)
+        upgrade_to_head(db)
+        sessions = make_sessionmaker(db)
+        machine = load_machine(str(settings.machine_file) if settings.machine_file else None)
+        if settings.control_rate_hz is not None:
+            rates = machine.rates.model_copy(update={"control_rate_hz": settings.control_rate_hz})
+            machine = machine.model_copy(update={"rates": rates})
+        hexapod, _ = build_hexapod(machine)
+        with sessions() as s:
+            interrupted = run_store.mark_interrupted(s, settings.station)
+            s.commit()
+        if interrupted:
+            log.warning(
+                "runs %s were live when the console stopped: marked interrupted", interrupted
+            )
+        hub = Hub()
+        console = cls(
+            settings=settings,
+            db=db,
+            sessions=sessions,
+            machine=machine,
+            hexapod=hexapod,
+            hub=hub,
+            runs=RunManager(
+                station=settings.station,
+                machine=machine,
+                sessions=sessions,
+                hub=hub,
+                commit_interval_s=settings.commit_interval_s,
+                frame_hz=settings.live_rate_hz,
+            ),
+            interrupted=interrupted,
+        )
+        with sessions() as s:
+            profile_service.sync_builtins(s, console.profile_dirs())
+            s.commit()
+        return console
+
+    def profile_dirs(self) -> list[Path]:
+        return [*self.settings.profiles_dirs, *paths.profile_dirs()]
+
+    def specimen_dirs(self) -> list[Path]:
+        return [d / "specimens" for d in self.profile_dirs()]
+
+    def close(self) -> None:
+        self.runs.stop_all()
+        self.db.dispose()

@@ -1,0 +1,107 @@
+"""The engine process: builds one run from a RunSpec, runs it, forwards what comes out.
+
+The control loop runs in the engine's worker thread; this process's main thread only moves
+commands in and messages out (it sleeps on the command queue between forwards, so it holds the
+GIL for microseconds per forward). Nothing here imports the server's web or database layers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing.queues
+import queue
+import time
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from engine.build import build_machine, build_run
+from engine.pacing import Pacer, SimulatedTime
+from engine.profile import profile_from_dict
+from engine.recorder import SampleRecorder
+from engine.runloop import RunLoop
+
+from .lateness import MeasuredWallClock
+from .protocol import RunSpec
+
+FORWARD_S = 0.01
+
+Queue = multiprocessing.queues.Queue
+
+
+def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> None:
+    """Process entry point (spawned): never raises, reports failures as messages."""
+    try:
+        loop, pacer = _build(spec)
+    except Exception as err:
+        out.put(("error", {"message": f"{type(err).__name__}: {err}"}))
+        return
+    out.put(("ready", {"rate_hz": spec.machine.rates.control_rate_hz}))
+    # The host spawns a process only to run: start is queued before the first tick, so a run
+    # through the console is tick for tick the run `hexatest simulate` makes (same seed).
+    loop.submit("start")
+    thread = loop.start_thread()
+    last_status = 0.0
+    while thread.is_alive():
+        _take_commands(loop, commands, FORWARD_S)
+        _forward(loop, out)
+        now = time.monotonic()
+        if now - last_status >= spec.status_interval_s:
+            out.put(("status", _status(loop, pacer)))
+            last_status = now
+    thread.join()
+    _forward(loop, out)
+    summary = loop.last_summary
+    done = asdict(summary) if summary is not None else {}
+    done["end_state"] = str(loop.state)
+    done["lateness"] = _lateness(pacer)
+    out.put(("done", done))
+
+
+def _build(spec: RunSpec) -> tuple[RunLoop, Pacer]:
+    machine = build_machine(spec.machine_kind, spec.machine, specimen=spec.specimen, seed=spec.seed)
+    program = profile_from_dict(spec.profile, "run profile").program(spec.variant)
+    pacer: Pacer = (
+        MeasuredWallClock(spec.machine.dt_s) if spec.pacing == "realtime" else SimulatedTime()
+    )
+    recorder = SampleRecorder(block_rows=spec.block_rows, max_blocks=100_000)
+    loop = build_run(machine, program, spec.controller, pacer=pacer, recorder=recorder)
+    loop.unload_s = spec.unload_s
+    return loop, pacer
+
+
+def _take_commands(loop: RunLoop, commands: Queue[str], timeout: float) -> None:
+    try:
+        loop.submit(commands.get(timeout=timeout))
+        while True:
+            loop.submit(commands.get_nowait())
+    except queue.Empty:
+        return
+
+
+def _forward(loop: RunLoop, out: Queue[tuple[str, Any]]) -> None:
+    blocks = loop.recorder.drain()
+    if blocks:
+        out.put(("samples", np.concatenate(blocks) if len(blocks) > 1 else blocks[0]))
+    while True:
+        try:
+            ev = loop.events.get_nowait()
+        except queue.Empty:
+            break
+        out.put(("event", asdict(ev)))
+
+
+def _status(loop: RunLoop, pacer: Pacer) -> dict[str, Any]:
+    return {
+        "state": str(loop.state),
+        "program_time_s": loop.program_time_s,
+        "rows": loop.recorder.rows_written,
+        "dropped_blocks": loop.recorder.dropped_blocks,
+        "missed": getattr(pacer, "missed", 0),
+        "lateness": _lateness(pacer),
+    }
+
+
+def _lateness(pacer: Pacer) -> dict[str, float]:
+    hist = getattr(pacer, "histogram", None)
+    return hist.stats() if hist is not None else {}

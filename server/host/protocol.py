@@ -1,0 +1,38 @@
+"""What crosses the process boundary: plain, picklable values only."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from engine.build import ControllerSettings
+from engine.machine_config import MachineConfig
+from engine.specimens import SpecimenConfig
+
+Pacing = Literal["realtime", "fast"]
+
+# Messages out of the engine process: (kind, payload)
+#   ("ready",   {"rate_hz": ...})
+#   ("samples", ndarray rows × channels)          a few ms of control ticks
+#   ("event",   {"t", "kind", "message", "data"})
+#   ("status",  {"state", "tick", "program_time_s", "lateness": {...}, "missed": n})
+#   ("done",    {summary fields, "lateness": {...}})
+#   ("error",   {"message": ...})                   the process could not build the run
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything the engine process needs to build and run one test."""
+
+    machine_kind: str
+    machine: MachineConfig
+    specimen: SpecimenConfig
+    profile: dict[str, Any]
+    variant: str
+    controller: ControllerSettings
+    pacing: Pacing = "realtime"
+    seed: int = 0
+    block_rows: int = 10  # 10 ms at 1 kHz: live frames can go out at ≥ 30 Hz
+    status_interval_s: float = 0.1
+    unload_s: float = 0.1
+    extra: dict[str, Any] = field(default_factory=dict)

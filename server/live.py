@@ -1,0 +1,133 @@
+"""Live data to browsers and scripts: decimated frames at ≥ 30 Hz, never blocking the producer.
+
+The host's reader thread hands every sample block to :class:`FrameBuilder`, which batches the
+rows since the last frame (decimated to ``sample_hz``) and emits a frame dict every
+``1/frame_hz`` s. :class:`Hub` fans frames and events out to subscribers, each with a bounded
+asyncio queue filled from the producer thread through ``call_soon_threadsafe``; a full queue
+drops its oldest message (the subscriber is told how many it missed), so a slow client only
+loses its own frames.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from engine import channels as ch
+
+LIVE_GROUPS = ("cmd", "meas", "disp", "kest", "kp", "leg_force")
+LIVE_CHANNELS = ("t", *(n for n in ch.NAMES if n.split("_")[0] in LIVE_GROUPS), "state")
+_LIVE_IDX = [ch.INDEX[n] for n in LIVE_CHANNELS]
+
+
+def _finite(values: np.ndarray) -> list[float | None]:
+    return [None if not np.isfinite(v) else float(v) for v in values]
+
+
+class FrameBuilder:
+    """Batches sample rows into frames (decimated), one per 1/frame_hz seconds of wall time."""
+
+    def __init__(
+        self,
+        emit: Callable[[dict[str, Any]], None],
+        *,
+        rate_hz: float,
+        frame_hz: float = 30.0,
+        sample_hz: float = 200.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self._emit = emit
+        self._stride = max(1, round(rate_hz / sample_hz))
+        self._period = 1.0 / frame_hz
+        self._clock = clock
+        self._pending: list[np.ndarray] = []
+        self._row = 0
+        self._last = -1e9
+        self.status: dict[str, Any] = {}
+
+    def add(self, block: np.ndarray) -> None:
+        start = (-self._row) % self._stride
+        self._row += block.shape[0]
+        picked = block[start :: self._stride][:, _LIVE_IDX]
+        if picked.size:
+            self._pending.append(picked)
+        now = self._clock()
+        if now - self._last >= self._period * 0.9:
+            self.flush(now)
+
+    def flush(self, now: float | None = None) -> None:
+        self._last = self._clock() if now is None else now
+        rows = np.concatenate(self._pending) if self._pending else np.empty((0, len(_LIVE_IDX)))
+        self._pending = []
+        self._emit(
+            {
+                "type": "frame",
+                "status": self.status,
+                "n": int(rows.shape[0]),
+                "samples": {name: _finite(rows[:, j]) for j, name in enumerate(LIVE_CHANNELS)},
+            }
+        )
+
+
+@dataclass
+class Subscriber:
+    queue: asyncio.Queue[dict[str, Any]]
+    loop: asyncio.AbstractEventLoop
+    run_id: int | None
+    dropped: int = 0
+    id: int = field(default=0)
+
+
+class Hub:
+    """Publish/subscribe for live messages (frames, events, state); thread-safe publish."""
+
+    def __init__(self, max_queue: int = 64) -> None:
+        self._subs: dict[int, Subscriber] = {}
+        self._lock = threading.Lock()
+        self._ids = itertools.count(1)
+        self._max = max_queue
+        self.published = 0
+
+    @property
+    def clients(self) -> int:
+        return len(self._subs)
+
+    def subscribe(self, run_id: int | None = None) -> Subscriber:
+        """A new subscriber on the calling event loop (``run_id`` None: whatever run is live)."""
+        sub = Subscriber(asyncio.Queue(self._max), asyncio.get_running_loop(), run_id)
+        with self._lock:
+            sub.id = next(self._ids)
+            self._subs[sub.id] = sub
+        return sub
+
+    def unsubscribe(self, sub: Subscriber) -> None:
+        with self._lock:
+            self._subs.pop(sub.id, None)
+
+    def publish(self, run_id: int, message: dict[str, Any]) -> None:
+        """From any thread; never blocks."""
+        message = {**message, "run_id": run_id}
+        self.published += 1
+        with self._lock:
+            subs = list(self._subs.values())
+        for sub in subs:
+            if sub.run_id is not None and sub.run_id != run_id:
+                continue
+            try:
+                sub.loop.call_soon_threadsafe(self._put, sub, message)
+            except RuntimeError:  # its loop is closed: the client is gone
+                self.unsubscribe(sub)
+
+    @staticmethod
+    def _put(sub: Subscriber, message: dict[str, Any]) -> None:
+        if sub.queue.full():
+            sub.queue.get_nowait()
+            sub.dropped += 1
+        sub.queue.put_nowait(message)

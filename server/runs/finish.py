@@ -1,0 +1,68 @@
+"""What happens when a run ends: the final state, the end reason and the result figures."""
+
+from __future__ import annotations
+
+import math
+from datetime import UTC, datetime
+from typing import TYPE_CHECKING, Any
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from ..outputs import run_figures
+from ..store import profiles as profile_store
+from ..store import runs as run_store
+from ..store import samples as sample_store
+from .spec import program_of
+
+if TYPE_CHECKING:
+    from .manager import ActiveRun
+
+MAX_FIGURE_ROWS = 300_000  # longer runs: figures from every k-th row
+
+
+def _end_state(done: dict[str, Any]) -> str:
+    state = str(done.get("end_state", "fault"))
+    return state if state in run_store.ENDED else "fault"
+
+
+def finish_run(sessions: sessionmaker[Session], a: ActiveRun, done: dict[str, Any]) -> None:
+    with sessions() as s:
+        run = run_store.get(s, a.run_id)
+        assert run is not None
+        found = profile_store.by_id(s, run.profile_version_id)
+        assert found is not None
+        figures: dict[str, Any] = {}
+        rows = sample_store.stored_rows(s, a.run_id)
+        if rows:
+            stride = max(1, math.ceil(rows / MAX_FIGURE_ROWS))
+            data = sample_store.load_all(s, a.run_id, len(run.channels), stride=stride)
+            _, program = program_of(found[1].document, run.variant)
+            schedule = run.specimen_model.get("schedule", [])
+            try:
+                figures = run_figures(data, program, schedule)
+            except Exception as err:  # a report without figures beats a lost run
+                figures = {"error": f"{type(err).__name__}: {err}"}
+            figures["stride"] = stride
+        summary = {
+            "figures": figures,
+            "lateness": done.get("lateness", {}),
+            "engine_rows": done.get("rows"),
+            "stored_rows": rows,
+            "cycles_done": a.counter.done,
+            "cycles_target": a.counter.target,
+        }
+        run_store.set_fields(
+            s,
+            a.run_id,
+            state=_end_state(done),
+            end_reason=str(done.get("end_reason", "")),
+            ended_at=datetime.now(UTC),
+            ticks=int(done.get("ticks", 0) or 0),
+            rows=rows,
+            dropped_blocks=int(done.get("dropped_blocks", 0) or 0),
+            missed_deadlines=int(done.get("missed_deadlines", 0) or 0),
+            duration_s=float(done.get("duration_s", 0.0) or 0.0),
+            cycles_done=a.counter.done,
+            summary=summary,
+        )
+        s.commit()

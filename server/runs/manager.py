@@ -1,0 +1,243 @@
+"""The run manager: one machine, at most one live run, every result stored.
+
+It owns the engine host of the live run, its sample writer and its live frame builder, and is
+the only place where a run changes state in the database outside the writer. Exactly one run may
+hold the machine: a second start is refused (409) naming the holder — checked in this process
+and in the database, so two consoles on one database cannot both start a run on one station.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from engine.cycles import CycleCounter
+from engine.machine_config import MachineConfig
+
+from ..errors import Conflict, NotFound, Unavailable
+from ..host import EngineHost, HostCallbacks
+from ..live import FrameBuilder, Hub
+from ..store import audit
+from ..store import profiles as profile_store
+from ..store import runs as run_store
+from .finish import finish_run
+from .spec import program_of, run_spec
+from .writer import SampleWriter
+
+log = logging.getLogger(__name__)
+
+COMMANDS = ("pause", "resume", "stop", "abort")
+STOP_WAIT_S = 10.0
+
+
+@dataclass
+class ActiveRun:
+    run_id: int
+    host: EngineHost
+    writer: SampleWriter
+    frames: FrameBuilder
+    counter: CycleCounter
+    program_duration_s: float
+    pacing: str
+    started_wall: float = field(default_factory=time.monotonic)
+    status: dict[str, Any] = field(default_factory=dict)
+    finished: threading.Event = field(default_factory=threading.Event)
+
+
+class RunManager:
+    def __init__(
+        self,
+        *,
+        station: str,
+        machine: MachineConfig,
+        sessions: sessionmaker[Session],
+        hub: Hub,
+        commit_interval_s: float = 0.1,
+        frame_hz: float = 30.0,
+    ) -> None:
+        self.station = station
+        self.machine = machine
+        self._sessions = sessions
+        self._hub = hub
+        self._commit_interval = commit_interval_s
+        self._frame_hz = frame_hz
+        self._lock = threading.Lock()
+        self.active: ActiveRun | None = None
+
+    # -- queries ---------------------------------------------------------------------------
+    def live_status(self, run_id: int) -> dict[str, Any] | None:
+        a = self.active
+        if a is None or a.run_id != run_id or a.finished.is_set():
+            return None  # ended: the database has the final word
+        return progress(a)
+
+    # -- start -----------------------------------------------------------------------------
+    def start(self, run_id: int, actor: str) -> None:
+        """Start a created run on this console's machine.
+
+        Raises:
+            NotFound: no such run.
+            Conflict: the run is not startable, or another run holds the machine.
+        """
+        with self._lock:
+            a = self.active
+            if a is not None and not a.finished.is_set():
+                raise Conflict(f"the machine is held by run {a.run_id}; stop it first")
+            with self._sessions() as s:
+                run = run_store.get(s, run_id)
+                if run is None:
+                    raise NotFound(f"run {run_id} not found")
+                if run.station != self.station:
+                    raise Conflict(
+                        f"run {run_id} belongs to station {run.station!r}; "
+                        f"this console drives {self.station!r}"
+                    )
+                if run.state != "created":
+                    raise Conflict(f"run {run_id} is {run.state}; only a created run can start")
+                held = run_store.holder(s, self.station, exclude=run_id)
+                if held is not None:
+                    raise Conflict(
+                        f"the machine of station {self.station!r} is held by run {held.id} "
+                        f"({held.state})"
+                    )
+                found = profile_store.by_id(s, run.profile_version_id)
+                assert found is not None
+                document = found[1].document
+                # claim the machine in the database before spawning anything
+                run_store.set_fields(s, run_id, state="starting", started_at=datetime.now(UTC))
+                audit.record(s, actor, "run.start", f"run:{run_id}")
+                s.commit()
+            self.active = self._launch(run, document)
+
+    def _launch(self, run: Any, document: dict[str, Any]) -> ActiveRun:
+        _, program = program_of(document, run.variant)
+        counter = CycleCounter(program)
+        run_id = run.id
+        holder: dict[str, ActiveRun] = {}
+
+        def emit(frame: dict[str, Any]) -> None:
+            self._hub.publish(run_id, frame)
+
+        frames = FrameBuilder(
+            emit, rate_hz=self.machine.rates.control_rate_hz, frame_hz=self._frame_hz
+        )
+        writer = SampleWriter(
+            run_id,
+            self._sessions,
+            counter,
+            commit_interval_s=self._commit_interval,
+            on_finished=lambda done: self._finished(holder["a"], done),
+        )
+
+        def on_samples(block: Any) -> None:
+            writer.put("samples", block)
+            frames.add(block)
+
+        def on_event(ev: dict[str, Any]) -> None:
+            writer.put("event", ev)
+            self._hub.publish(run_id, {"type": "event", **ev})
+
+        def on_status(st: dict[str, Any]) -> None:
+            a = holder["a"]
+            a.status = st
+            writer.put("status", st)
+            frames.status = progress(a)
+
+        callbacks = HostCallbacks(on_samples, on_event, on_status, lambda d: writer.put("done", d))
+        host = EngineHost(run_spec(run, document, self.machine), callbacks)
+        a = ActiveRun(run_id, host, writer, frames, counter, program.duration_s, run.pacing)
+        holder["a"] = a
+        writer.start()
+        try:
+            host.start()
+        except RuntimeError as err:
+            writer.put("done", {"end_state": "failed", "end_reason": f"failed to start: {err}"})
+            writer.join(10)
+            raise Unavailable(f"run {run_id} could not start: {err}") from err
+        a.started_wall = time.monotonic()
+        return a
+
+    def _finished(self, a: ActiveRun, done: dict[str, Any]) -> None:
+        try:
+            finish_run(self._sessions, a, done)
+        except Exception:
+            log.exception("run %s: finishing failed", a.run_id)
+        finally:
+            a.finished.set()
+            self._hub.publish(
+                a.run_id,
+                {
+                    "type": "done",
+                    "state": done.get("end_state"),
+                    "end_reason": done.get("end_reason", ""),
+                },
+            )
+
+    # -- operator commands -----------------------------------------------------------------
+    def command(self, run_id: int, command: str, actor: str) -> None:
+        """Pause, resume, stop or abort the live run. Stop and abort are never refused for it.
+
+        Raises:
+            Conflict: the run is not the live one.
+        """
+        a = self.active
+        if a is None or a.run_id != run_id or a.finished.is_set():
+            with self._sessions() as s:
+                run = run_store.get(s, run_id)
+                if run is None:
+                    raise NotFound(f"run {run_id} not found")
+                raise Conflict(f"run {run_id} is not live on this console (state {run.state})")
+        a.host.send(command)
+        with self._sessions() as s:
+            audit.record(s, actor, f"run.{command}", f"run:{run_id}")
+            s.commit()
+
+    def stop_all(self, actor: str = "console") -> None:
+        """Shutdown: a controlled stop of the live run, abort if it does not unload in time."""
+        a = self.active
+        if a is None or a.finished.is_set():
+            return
+        a.host.send("stop")
+        if not a.finished.wait(STOP_WAIT_S):
+            a.host.send("abort")
+            if not a.finished.wait(STOP_WAIT_S):
+                a.host.kill()
+                a.finished.wait(STOP_WAIT_S)
+        log.info("run %s stopped at shutdown by %s", a.run_id, actor)
+
+    def wait(self, run_id: int, timeout: float | None = None) -> bool:
+        a = self.active
+        if a is None or a.run_id != run_id:
+            return True
+        return a.finished.wait(timeout)
+
+
+def progress(a: ActiveRun) -> dict[str, Any]:
+    """Elapsed, program time, %, cycles and ETA of a live run."""
+    st = a.status
+    elapsed = time.monotonic() - a.started_wall
+    t = float(st.get("program_time_s", 0.0))
+    dur = a.program_duration_s
+    frac = min(1.0, t / dur) if dur > 0 else 0.0
+    if a.pacing == "realtime":
+        eta = max(0.0, dur - t)
+    else:
+        eta = (dur - t) * elapsed / t if t > 0 else None
+    return {
+        "state": st.get("state", "starting"),
+        "elapsed_s": elapsed,
+        "program_time_s": t,
+        "program_duration_s": dur,
+        "percent": 100.0 * frac,
+        "eta_s": eta,
+        "cycles_done": a.counter.done,
+        "cycles_target": a.counter.target,
+        "missed_deadlines": st.get("missed", 0),
+        "lateness": st.get("lateness", {}),
+    }

@@ -1,0 +1,32 @@
+"""From a run's database record to the engine's RunSpec and Program (and back to figures)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from engine.build import ControllerSettings
+from engine.commands import Program
+from engine.machine_config import MachineConfig
+from engine.profile import Profile, profile_from_dict
+from engine.specimens import SpecimenConfig
+
+from ..db.models import Run
+from ..host.protocol import RunSpec
+
+
+def program_of(document: dict[str, Any], variant: str) -> tuple[Profile, Program]:
+    profile = profile_from_dict(document, "profile version")
+    return profile, profile.program(variant)
+
+
+def run_spec(run: Run, document: dict[str, Any], machine: MachineConfig) -> RunSpec:
+    return RunSpec(
+        machine_kind=run.machine_kind,
+        machine=machine,
+        specimen=SpecimenConfig.model_validate(run.specimen_model),
+        profile=document,
+        variant=run.variant,
+        controller=ControllerSettings.model_validate(run.controller),
+        pacing="fast" if run.pacing == "fast" else "realtime",
+        seed=run.seed,
+    )

@@ -1,0 +1,1 @@
+"""Use cases: validate, check against the machine, store, audit. No HTTP here."""

@@ -1,0 +1,96 @@
+"""Creating a run: the exact profile version, the specimen and its model, the machine check."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from engine import channels as ch
+from engine.build import ControllerSettings
+from engine.errors import ConfigError
+from engine.kinematics import Hexapod
+from engine.machine_config import MachineConfig
+from engine.specimens import SpecimenConfig
+
+from ..db.models import Run
+from ..errors import Invalid, NotFound
+from ..store import audit
+from ..store import profiles as profile_store
+from ..store import specimens as specimen_store
+from . import profiles as profile_service
+
+
+def create_run(
+    s: Session,
+    *,
+    profile_name: str,
+    version: int | None,
+    variant: str | None,
+    specimen_id: int | None,
+    specimen_model: str | None,
+    controller: ControllerSettings,
+    operator: str,
+    pacing: str,
+    seed: int,
+    station: str,
+    machine_kind: str,
+    machine: MachineConfig,
+    hexapod: Hexapod,
+    specimen_dirs: list[Path],
+) -> Run:
+    row = profile_store.get(s, profile_name)
+    if row is None:
+        raise NotFound(f"profile {profile_name!r} not found", field="profile")
+    pv = profile_store.latest(s, row) if version is None else profile_store.version(s, row, version)
+    if pv is None:
+        raise NotFound(f"profile {profile_name!r} has no version {version}", field="version")
+    profile = profile_service.validate(pv.document)
+    try:
+        vname = profile.default_variant if variant is None else variant
+        profile.variant(vname)
+    except ConfigError as err:
+        raise Invalid(str(err), field="variant") from None
+
+    record = None
+    model: SpecimenConfig | None = None
+    if specimen_id is not None:
+        record = specimen_store.get(s, specimen_id)
+        if record is None:
+            raise NotFound(f"specimen {specimen_id} not found", field="specimen_id")
+        if record.model is not None and specimen_model is None:
+            model = SpecimenConfig.model_validate(record.model)
+    if model is None:
+        model = profile_service.specimen_model(
+            specimen_model or profile.specimen_for(vname), specimen_dirs
+        )
+    single = profile.model_copy(
+        update={"variants": {vname: profile.variant(vname)}, "default_variant": vname}
+    )
+    profile_service.check_machine(single, machine, hexapod, specimen_dirs, specimen=model)
+
+    program = profile.program(vname)
+    run = Run(
+        station=station,
+        machine_kind=machine_kind,
+        machine_name=machine.name,
+        control_rate_hz=machine.rates.control_rate_hz,
+        profile_version_id=pv.id,
+        variant=vname,
+        specimen_id=record.id if record is not None else None,
+        specimen_model=model.model_dump(mode="json"),
+        controller=controller.model_dump(mode="json"),
+        pacing=pacing,
+        seed=seed,
+        operator=operator,
+        state="created",
+        program_duration_s=program.duration_s,
+        channels=list(ch.NAMES),
+        summary={},
+    )
+    s.add(run)
+    s.flush()
+    detail: dict[str, Any] = {"profile": profile_name, "version": pv.version, "variant": vname}
+    audit.record(s, operator, "run.create", f"run:{run.id}", detail=detail)
+    return run

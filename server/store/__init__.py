@@ -1,0 +1,1 @@
+"""Repositories: the only code that speaks SQL. Functions take a Session and plain values."""

@@ -1,0 +1,116 @@
+"""Runs, their events and cycles: queries and the few updates the run manager makes."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session
+
+from ..db.models import Cycle, Event, Profile, ProfileVersion, Run
+
+# States in which a run holds its machine (the database is the arbiter between consoles).
+HOLDING = ("starting", "armed", "running", "paused", "stopping")
+# What a run ends as; "interrupted": the console died while it was live.
+ENDED = ("finished", "aborted", "fault", "interrupted", "failed")
+
+
+def get(session: Session, run_id: int) -> Run | None:
+    return session.get(Run, run_id)
+
+
+def holder(session: Session, station: str, *, exclude: int | None = None) -> Run | None:
+    q = select(Run).where(Run.station == station, Run.state.in_(HOLDING))
+    if exclude is not None:
+        q = q.where(Run.id != exclude)
+    return session.scalar(q.order_by(Run.id).limit(1))
+
+
+def listing(
+    session: Session,
+    *,
+    state: Sequence[str] | None = None,
+    profile: str | None = None,
+    operator: str | None = None,
+    station: str | None = None,
+    since: datetime | None = None,
+    until: datetime | None = None,
+    search: str | None = None,
+    limit: int = 50,
+    offset: int = 0,
+) -> tuple[list[Run], int]:
+    q = select(Run)
+    if state:
+        q = q.where(Run.state.in_(state))
+    if profile:
+        q = (
+            q.join(ProfileVersion, ProfileVersion.id == Run.profile_version_id)
+            .join(Profile, Profile.id == ProfileVersion.profile_id)
+            .where(Profile.name == profile)
+        )
+    if operator:
+        q = q.where(Run.operator == operator)
+    if station:
+        q = q.where(Run.station == station)
+    if since:
+        q = q.where(Run.created_at >= since)
+    if until:
+        q = q.where(Run.created_at <= until)
+    if search:
+        q = q.where(Run.end_reason.ilike(f"%{search}%") | Run.operator.ilike(f"%{search}%"))
+    total = session.scalar(select(func.count()).select_from(q.subquery())) or 0
+    rows = session.scalars(q.order_by(Run.id.desc()).limit(limit).offset(offset)).all()
+    return list(rows), int(total)
+
+
+def events(
+    session: Session, run_id: int, *, kind: str | None = None, limit: int = 1000, offset: int = 0
+) -> list[Event]:
+    q = select(Event).where(Event.run_id == run_id)
+    if kind:
+        q = q.where(Event.kind == kind)
+    return list(session.scalars(q.order_by(Event.id).limit(limit).offset(offset)))
+
+
+def cycles(
+    session: Session,
+    run_id: int,
+    *,
+    channel: str | None = None,
+    first: int | None = None,
+    last: int | None = None,
+    limit: int = 1000,
+    offset: int = 0,
+) -> list[Cycle]:
+    q = select(Cycle).where(Cycle.run_id == run_id)
+    if channel:
+        q = q.where(Cycle.channel == channel)
+    if first is not None:
+        q = q.where(Cycle.cycle >= first)
+    if last is not None:
+        q = q.where(Cycle.cycle <= last)
+    return list(session.scalars(q.order_by(Cycle.cycle, Cycle.channel).limit(limit).offset(offset)))
+
+
+def mark_interrupted(session: Session, station: str) -> list[int]:
+    """At start after a crash: live runs of this station did not end; say so, keep their data."""
+    ids = list(
+        session.scalars(select(Run.id).where(Run.station == station, Run.state.in_(HOLDING)))
+    )
+    if ids:
+        session.execute(
+            update(Run)
+            .where(Run.id.in_(ids))
+            .values(
+                state="interrupted",
+                ended_at=datetime.now(UTC),
+                end_reason="interrupted: the console stopped while the run was live",
+            )
+        )
+    return ids
+
+
+def set_fields(session: Session, run_id: int, **values: Any) -> None:
+    session.execute(update(Run).where(Run.id == run_id).values(**values))
