@@ -11,11 +11,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import kernels
 from .errors import KinematicsError, WorkspaceViolation
-from .linalg import solve
 from .machine_config import GeometryConfig
 
 Array = NDArray[np.float64]
@@ -34,19 +33,29 @@ class Pose:
 
     def vector(self) -> Array:
         """Generalised coordinates θ = [x, y, z, rx, ry, rz] (rotation vector)."""
-        return np.concatenate((self.p, pin.log3(self.R)))
+        out = np.empty(6)
+        out[:3] = self.p
+        kernels.log3(np.ascontiguousarray(self.R, dtype=np.float64), out, 3)
+        return out
 
     @staticmethod
     def from_vector(theta: Array) -> Pose:
-        return Pose(np.array(theta[:3], dtype=float), pin.exp3(np.asarray(theta[3:], dtype=float)))
+        theta = np.ascontiguousarray(theta, dtype=np.float64)
+        rotation = np.empty((3, 3))
+        kernels.exp3(theta[3:], rotation)
+        return Pose(theta[:3].copy(), rotation)
 
     def displaced(self, twist_step: Array) -> Pose:
         """Apply a small generalised step [Δp, Δφ] with Δφ in base-frame axes."""
-        return Pose(self.p + twist_step[:3], pin.exp3(twist_step[3:]) @ self.R)
+        p, rotation = np.empty(3), np.empty((3, 3))
+        kernels.displaced(self.p, self.R, np.asarray(twist_step, dtype=np.float64), p, rotation)
+        return Pose(p, rotation)
 
     def displacement_from(self, ref: Pose) -> Array:
         """[Δp, log(R R_ref^T)]: the specimen's deformation when ``ref`` is the unloaded pose."""
-        return np.concatenate((self.p - ref.p, pin.log3(self.R @ ref.R.T)))
+        out = np.empty(6)
+        kernels.displacement(self.p, self.R, ref.p, ref.R, out)
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,8 +110,11 @@ class Hexapod:
                 )
         self.B: Array = base  # (6, 3) base frame
         self.A: Array = np.array(plat, dtype=float)  # (6, 3) platform frame
-        self.B.setflags(write=False)  # read-only: the IK works on the float copy below
-        self._base: list[list[float]] = self.B.tolist()
+        self.B.setflags(write=False)
+        # Writable C-contiguous copies for the compiled kernels (a read-only array would be
+        # another signature to compile).
+        self._A: Array = np.array(self.A, dtype=np.float64, order="C")
+        self._B: Array = np.array(self.B, dtype=np.float64, order="C")
         self.home = Pose(np.array([0.0, 0.0, g.home_height_m]), np.eye(3))
         home_state = self.legs(self.home)
         self.home_lengths: Array = home_state.lengths
@@ -116,29 +128,13 @@ class Hexapod:
     def legs(self, pose: Pose) -> LegState:
         """Closed-form inverse kinematics (eq. 1) and the Jacobian (eq. 2) at ``pose``.
 
-        R A_i is one matrix product; the rest runs on plain Python floats, where numpy's
-        per-call overhead on six 3-vectors would dominate (~8 µs against ~13 µs vectorised,
-        arrays included). Each float operation is the one the vectorised form does, in its
-        order — including |l_i|² summed as (x² + z²) + y², the order of numpy's
-        ``einsum("ij,ij->i")`` — so the results match it bit for bit (checked on the
-        development machine; elsewhere they agree to rounding).
+        One compiled call (:func:`engine.kernels.leg_state`, a loop over the six legs) into
+        fresh arrays: ~2 µs against ~8 µs for the same arithmetic on Python floats.
         """
-        arms = self.A @ pose.R.T  # (6, 3): R A_i
-        px, py, pz = pose.p.tolist()
-        sqrt = math.sqrt
-        rows: list[float] = []  # the Jacobian, row after row
-        lengths = []
-        for (wx, wy, wz), (bx, by, bz) in zip(arms.tolist(), self._base, strict=True):
-            vx = px + wx - bx  # eq. (1): l_i = p + R A_i − B_i
-            vy = py + wy - by
-            vz = pz + wz - bz
-            length = sqrt(vx * vx + vz * vz + vy * vy)
-            ux, uy, uz = vx / length, vy / length, vz / length
-            # eq. (2): row i = [e_i^T, ((R A_i) × e_i)^T]
-            rows += (ux, uy, uz, wy * uz - wz * uy, wz * ux - wx * uz, wx * uy - wy * ux)
-            lengths.append(length)
-        jac = np.array(rows).reshape(-1, 6)
-        return LegState(np.array(lengths), jac[:, :3].copy(), arms, jac)
+        lengths, units, arms = np.empty(6), np.empty((6, 3)), np.empty((6, 3))
+        jac = np.empty((6, 6))
+        kernels.leg_state(self._A, self._B, pose.p, pose.R, lengths, units, arms, jac)
+        return LegState(lengths, units, arms, jac)
 
     def leg_lengths(self, pose: Pose) -> Array:
         return self.legs(pose).lengths
@@ -164,37 +160,49 @@ class Hexapod:
             tol_m: convergence tolerance on the largest leg-length residual.
             max_iterations: Newton steps allowed.
             guess_state: ``self.legs(guess)`` if the caller already has it, e.g. the
-                :attr:`FkResult.state` of the previous solution; saves one IK.
+                :attr:`FkResult.state` of the previous solution; returned as the state when
+                the guess is already the solution (the compiled iteration recomputes it anyway).
 
         Raises:
             KinematicsError: no convergence within ``max_iterations``, a step larger than
                 FK_MAX_STEP (divergence guard), or a residual that grows three times running.
         """
-        pose = guess
-        state = self.legs(pose) if guess_state is None else guess_state
-        residual = lengths - state.lengths
-        res_norm = float(np.abs(residual).max())
-        growing = 0
-        for it in range(max_iterations + 1):
-            if res_norm < tol_m:
-                return FkResult(pose, it, res_norm, state)
-            if it == max_iterations:
-                break
-            step = solve(state.jacobian, residual)
-            step_max = float(np.abs(step).max())
-            if step_max > FK_MAX_STEP:
-                raise KinematicsError(
-                    f"forward kinematics diverging: Newton step {step_max:.3g} "
-                    f"exceeds {FK_MAX_STEP} (guess too far from the solution)"
-                )
-            pose = pose.displaced(step)
-            state = self.legs(pose)
-            residual = lengths - state.lengths
-            new_norm = float(np.abs(residual).max())
-            growing = growing + 1 if new_norm > res_norm else 0
-            if growing >= 3:
-                raise KinematicsError("forward kinematics diverging: residual grew 3 times")
-            res_norm = new_norm
+        # The whole iteration is one compiled call (engine.kernels.forward_kinematics); it
+        # recomputes the IK at the guess, which costs less there than passing guess_state in.
+        p = np.array(guess.p, dtype=np.float64)
+        rotation = np.array(guess.R, dtype=np.float64, order="C")
+        lengths_, units, arms = np.empty(6), np.empty((6, 3)), np.empty((6, 3))
+        jac, info = np.empty((6, 6)), np.empty(3)
+        status = kernels.forward_kinematics(
+            self._A,
+            self._B,
+            np.ascontiguousarray(lengths, dtype=np.float64),
+            p,
+            rotation,
+            tol_m,
+            max_iterations,
+            FK_MAX_STEP,
+            lengths_,
+            units,
+            arms,
+            jac,
+            info,
+        )
+        iterations, res_norm, step_max = int(info[0]), float(info[1]), float(info[2])
+        if status == kernels.FK_CONVERGED:
+            state = LegState(lengths_, units, arms, jac)
+            if iterations == 0:  # the guess is the solution: hand it back unchanged
+                return FkResult(guess, 0, res_norm, guess_state or state)
+            return FkResult(Pose(p, rotation), iterations, res_norm, state)
+        if status == kernels.FK_STEP_TOO_LARGE:
+            raise KinematicsError(
+                f"forward kinematics diverging: Newton step {step_max:.3g} "
+                f"exceeds {FK_MAX_STEP} (guess too far from the solution)"
+            )
+        if status == kernels.FK_RESIDUAL_GROWING:
+            raise KinematicsError("forward kinematics diverging: residual grew 3 times")
+        if status == kernels.FK_SINGULAR:
+            raise np.linalg.LinAlgError("Singular matrix")
         raise KinematicsError(
             f"forward kinematics did not converge in {max_iterations} iterations "
             f"(residual {res_norm:.3g} m)"

@@ -6,6 +6,7 @@ import math
 from typing import Final
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
@@ -76,12 +77,43 @@ def check_sample(force: ArrayLike, deformation: ArrayLike) -> tuple[Array, Array
     return f, d
 
 
+# Rows of InformationGate.buffer: constants, then state (one array, so a compiled update takes
+# the whole gate as one argument).
+(GATE_FLOOR2, GATE_RATIO2, GATE_DECAY2, GATE_GROWTH2) = range(4)
+(GATE_RELAX, GATE_PEAK2, GATE_F2, GATE_WEIGHT) = range(4, 8)
+
+
+@njit(cache=True)
+def gate_step(i: int, f: float, gate: Array, mask: NDArray[np.bool_]) -> bool:
+    """One sample of DOF i through the gate (see :class:`InformationGate`); returns its mask."""
+    floor2 = gate[GATE_FLOOR2, i]
+    f2 = f * f
+    t = min(gate[GATE_PEAK2, i] * gate[GATE_GROWTH2, i] + floor2, f2)  # what f may raise it to
+    peak2 = max(gate[GATE_PEAK2, i] * gate[GATE_DECAY2, i] + gate[GATE_RELAX, i], t)
+    ratio2 = gate[GATE_RATIO2, i]
+    passed = f2 >= floor2 if ratio2 == 0.0 else f2 >= max(peak2 * ratio2, floor2)
+    gate[GATE_PEAK2, i] = peak2
+    gate[GATE_F2, i] = f2
+    gate[GATE_WEIGHT, i] = 1.0 if passed else 0.0
+    mask[i] = passed
+    return passed
+
+
+@njit(cache=True)
+def _gate_all(force: Array, gate: Array, mask: NDArray[np.bool_]) -> None:
+    for i in range(force.shape[0]):
+        gate_step(i, force[i], gate, mask)
+
+
 class InformationGate:
-    """Per-DOF test F_i² ≥ max(floor_i², ratio² · peak_i²), with preallocated buffers.
+    """Per-DOF test F_i² ≥ max(floor_i², ratio² · peak_i²).
 
     It works in squares. The running peak² relaxes towards floor² (so it is never 0) by decay² per
     sample and rises at most by growth² plus floor² per sample, so that an isolated spike in the
     wrench estimate (a start-up transient, a glitch) cannot inflate it and blind the gate.
+
+    Constants and state live in the rows of one (8, 6) array, ``buffer`` (rows ``GATE_*``); the
+    named attributes are views of its rows. The arithmetic is :func:`gate_step`, compiled.
     """
 
     def __init__(self, floor: Array, ratio: float, decay: float) -> None:
@@ -89,18 +121,20 @@ class InformationGate:
             raise ConfigError(f"min_force_ratio must be in [0, 1), got {ratio}")
         if not 0.0 <= decay <= 1.0:
             raise ConfigError(f"peak_decay must be in [0, 1], got {decay}")
-        self.floor2 = floor**2
-        # Constants as (6,) arrays: a ufunc is ~40 % slower with a Python-float operand.
+        self.buffer = np.zeros((8, N_DOF))
+        b = self.buffer
+        self.floor2 = b[GATE_FLOOR2]
+        self.floor2[:] = floor**2
         self.ratio2 = float(ratio) ** 2
-        self._ratio2 = np.full(N_DOF, self.ratio2)
-        self._decay2 = np.full(N_DOF, float(decay) ** 2)
-        self._growth2 = np.full(N_DOF, PEAK_GROWTH2)
-        self._relax = (1.0 - self._decay2) * self.floor2
-        self.peak2 = self.floor2.copy()
-        self.f2 = np.empty(N_DOF)  # this sample's F²
-        self._t = np.empty(N_DOF)
+        b[GATE_RATIO2] = self.ratio2
+        b[GATE_DECAY2] = float(decay) ** 2
+        b[GATE_GROWTH2] = PEAK_GROWTH2
+        b[GATE_RELAX] = (1.0 - b[GATE_DECAY2]) * self.floor2
+        self.peak2 = b[GATE_PEAK2]
+        self.peak2[:] = self.floor2
+        self.f2 = b[GATE_F2]  # this sample's F²
+        self.weight = b[GATE_WEIGHT]  # the mask as 0.0 / 1.0
         self.mask = np.zeros(N_DOF, dtype=bool)
-        self.weight = np.zeros(N_DOF)  # the mask as 0.0 / 1.0 (float × float beats float × bool)
 
     def reset(self) -> None:
         self.peak2[:] = self.floor2
@@ -108,19 +142,5 @@ class InformationGate:
         self.weight[:] = 0.0
 
     def __call__(self, force: Array) -> NDArray[np.bool_]:
-        f2, peak2, t = self.f2, self.peak2, self._t
-        np.multiply(force, force, out=f2)
-        np.multiply(peak2, self._growth2, out=t)
-        t += self.floor2
-        np.minimum(t, f2, out=t)  # what this sample may raise the peak to
-        peak2 *= self._decay2
-        peak2 += self._relax
-        np.maximum(peak2, t, out=peak2)
-        if self.ratio2 == 0.0:
-            np.greater_equal(f2, self.floor2, out=self.mask)
-        else:
-            np.multiply(peak2, self._ratio2, out=t)
-            np.maximum(t, self.floor2, out=t)
-            np.greater_equal(f2, t, out=self.mask)
-        np.copyto(self.weight, self.mask)
+        _gate_all(force, self.buffer, self.mask)
         return self.mask

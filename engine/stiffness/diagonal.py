@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
@@ -17,14 +18,92 @@ from .common import (
     DEFAULT_MIN_FORCE_RATIO,
     DEFAULT_PEAK_DECAY,
     DETECTOR_DECAY,
+    GATE_F2,
+    GATE_PEAK2,
+    GATE_WEIGHT,
     SHAPE,
     InformationGate,
     check_forgetting,
+    gate_step,
     positive6,
-    zero_non_finite,
 )
 
 Array = NDArray[np.float64]
+
+# Rows of the estimator's state array and of its constants (one argument each for the kernel).
+THETA, OFFSET, P11, P12, P22, DET_FE, DET_F2 = range(7)
+RATE, BOOST, THRESHOLD, DETECTOR, THETA_LO, THETA_HI, P_MAX, OFFSET_SCALE = range(8)
+
+
+@njit(cache=True)
+def _rls_step(  # noqa: PLR0917 - numba kernels take positional arguments
+    force: Array,
+    deformation: Array,
+    gate: Array,
+    mask: NDArray[np.bool_],
+    state: Array,
+    const: Array,
+    changed: NDArray[np.bool_],
+    weighted: bool,
+    detect: bool,
+    affine: bool,
+) -> None:
+    """One step of the six scalar estimators (see the class notes), DOF by DOF.
+
+    The arithmetic is the vectorised form's, operation by operation, so the results match it.
+    """
+    for i in range(force.shape[0]):
+        f, d = force[i], deformation[i]
+        if not (math.isfinite(f) and math.isfinite(d)):
+            f, d = 0.0, 0.0  # a non-finite DOF is zeroed, so the gate freezes it
+        theta = state[THETA, i]
+        err = d - theta * f  # e = δ(k) − θ(k−1) F(k), eq. (14) with same-tick F
+        m = gate_step(i, f, gate, mask)
+        mf = gate[GATE_WEIGHT, i]
+        # A frozen DOF gets a zero regressor and λ = 1: the step is then the identity.
+        w = f * mf
+        w2 = gate[GATE_F2, i] * mf
+        if affine:
+            err -= state[OFFSET, i] * const[OFFSET_SCALE, i]  # e = δ − θF − c
+        pk2 = gate[GATE_PEAK2, i]  # ≥ min_force² > 0
+        # The share of a full forgetting step: F²/F_peak² (≤ 1, the peak may lag) or 1.
+        share = min(w2 / pk2, 1.0) if weighted else mf
+        rate = share * const[RATE, i]  # 1 − λ
+        if detect:
+            # Change detector: |Σ μ^j F e| > threshold · θ (F_peak² + Σ μ^j F²).
+            det_fe = state[DET_FE, i] * const[DETECTOR, i] + w * err
+            det_f2 = state[DET_F2, i] * const[DETECTOR, i] + w2
+            state[DET_FE, i], state[DET_F2, i] = det_fe, det_f2
+            change = m and abs(det_fe) > (pk2 + det_f2) * theta * const[THRESHOLD, i]
+            changed[i] = change
+            rate += const[BOOST, i] if change else 0.0  # unweighted: tracks a change fast
+        lam = 1.0 - rate  # λ, 1 where frozen
+        if affine:
+            # Regressor φ = [F, s], parameters [θ, b], covariance [[p11, p12], [p12, p22]].
+            p11, p12, p22 = state[P11, i], state[P12, i], state[P22, i]
+            u = const[OFFSET_SCALE, i] * mf
+            g1 = p11 * w + p12 * u  # (P φ)_1
+            g2 = p12 * w + p22 * u  # (P φ)_2
+            den = w * g1 + u * g2 + lam  # λ + φᵀ P φ
+            # P ← (P − P φ φᵀ P / den) / λ
+            p11 = (p11 - g1 * g1 / den) / lam
+            p12 = (p12 - g1 * g2 / den) / lam
+            p22 = (p22 - g2 * g2 / den) / lam
+            e = err / den
+            theta += g1 * e
+            state[OFFSET, i] += g2 * e
+            # Bound the largest eigenvalue of P by p_max (scaling keeps P positive definite).
+            half_diff = (p11 - p22) * 0.5
+            top = math.sqrt(half_diff * half_diff + p12 * p12) + (p11 + p22) * 0.5
+            scale = min(const[P_MAX, i] / top, 1.0)
+            state[P11, i], state[P12, i], state[P22, i] = p11 * scale, p12 * scale, p22 * scale
+        else:
+            # Secant model, eqs. (14)–(16) with same-tick F.
+            p = state[P11, i]
+            den = p * w2 + lam  # λ + P F²
+            theta += p * w / den * err  # eq. (16) K = P F / (λ + P F²), eq. (14) θ += K e
+            state[P11, i] = min(p / den, const[P_MAX, i])  # eq. (15): P / (λ + P F²), bounded
+        state[THETA, i] = min(max(theta, const[THETA_LO, i]), const[THETA_HI, i])
 
 
 class DiagonalStiffnessEstimator:
@@ -122,39 +201,29 @@ class DiagonalStiffnessEstimator:
         if change_threshold is not None and not change_threshold > 0:
             raise ConfigError(f"change_threshold must be positive or None, got {change_threshold}")
         self._detect = change_threshold is not None
-        self._change_threshold = np.full(N_DOF, float(change_threshold or 0.0))
         lam_c = check_forgetting(change_forgetting)
-        # Per-sample forgetting "rate" 1 − λ, and its increase while a change is detected.
-        # (Constants are (6,) arrays: a ufunc is ~40 % slower with a Python-float operand.)
-        self._rate = np.full(N_DOF, 1.0 - self._lambda)
-        self._ones = np.ones(N_DOF)
-        self._half = np.full(N_DOF, 0.5)
-        self._detector_decay = np.full((2, N_DOF), DETECTOR_DECAY)
-        self._rate_boost = np.full(N_DOF, max(0.0, self._lambda - lam_c))
+        # Constants, one (6,) row each: the per-sample forgetting "rate" 1 − λ and its increase
+        # while a change is detected, the detector's threshold and decay, the clamp and bounds.
+        self._const = np.empty((8, N_DOF))
+        c = self._const
+        c[RATE] = 1.0 - self._lambda
+        c[BOOST] = max(0.0, self._lambda - lam_c)
+        c[THRESHOLD] = float(change_threshold or 0.0)
+        c[DETECTOR] = DETECTOR_DECAY
+        c[THETA_LO], c[THETA_HI], c[P_MAX] = self._theta_lo, self._theta_hi, self._p_max
         # The affine offset is estimated as c = b · s with the regressor s = min_force, so that both
         # parameters see regressors in newtons and one covariance bound p_max makes sense for both.
-        self._offset_scale = floor
-        # State.
-        self._theta = np.empty(N_DOF)
-        self._b = np.empty(N_DOF)
-        self._p11 = np.empty(N_DOF)  # Var(θ) (relative to the noise variance)
-        self._p12 = np.empty(N_DOF)  # Cov(θ, b), affine only
-        self._p22 = np.empty(N_DOF)  # Var(b), affine only
-        self._det = np.zeros((2, N_DOF))  # detector sums [Σ μ^j F e, Σ μ^j F²]
+        c[OFFSET_SCALE] = floor
+        self._offset_scale = c[OFFSET_SCALE]
+        # State, one (6,) row each; the named attributes are views.
+        self._state = np.zeros((7, N_DOF))
+        self._theta = self._state[THETA]
+        self._b = self._state[OFFSET]
+        self._p11 = self._state[P11]  # Var(θ) (relative to the noise variance)
+        self._p12 = self._state[P12]  # Cov(θ, b), affine only
+        self._p22 = self._state[P22]  # Var(b), affine only
+        self._det = self._state[DET_FE : DET_F2 + 1]  # detector sums [Σ μ^j F e, Σ μ^j F²]
         self._changed = np.zeros(N_DOF, dtype=bool)
-        # Scratch buffers, so that update() allocates as little as possible.
-        self._w = np.empty(N_DOF)
-        self._det_in = np.empty((2, N_DOF))  # this sample's [F e, F²]
-        self._fe = self._det_in[0]
-        self._w2 = self._det_in[1]
-        self._share = np.empty(N_DOF)
-        self._u = np.empty(N_DOF)
-        self._lam = np.empty(N_DOF)
-        self._g1 = np.empty(N_DOF)
-        self._g2 = np.empty(N_DOF)
-        self._den = np.empty(N_DOF)
-        self._err = np.empty(N_DOF)
-        self._t = np.empty(N_DOF)
         self.reset()
 
     def reset(self) -> None:
@@ -182,119 +251,19 @@ class DiagonalStiffnessEstimator:
             raise ValueError(
                 f"force and deformation must have shape (6,), got {f.shape}, {d.shape}"
             )
-        theta, t, err = self._theta, self._t, self._err
-        np.multiply(theta, f, out=err)
-        np.subtract(d, err, out=err)  # e = δ(k) − θ(k−1) F(k), eq. (14) with same-tick F
-        # One test for the common case (θ is finite and positive): e·F is finite iff every F_i and
-        # δ_i is. Otherwise the non-finite DOFs are zeroed, so the gate freezes them (numpy may
-        # also warn on the way, e.g. for an infinite δ_i with F_i exactly 0).
-        if not math.isfinite(np.dot(err, f)):
-            f, d = zero_non_finite(f, d)
-            np.multiply(theta, f, out=err)
-            np.subtract(d, err, out=err)
-        m = self._gate(f)
-        mf = self._gate.weight
-        # Frozen DOFs get a zero regressor and λ = 1: the step below is then the identity for them.
-        w = np.multiply(f, mf, out=self._w)
-        w2 = np.multiply(self._gate.f2, mf, out=self._w2)
-        if self._affine:
-            np.multiply(self._b, self._offset_scale, out=t)
-            err -= t  # e = δ − θF − c
-        pk2 = self._gate.peak2  # ≥ min_force² > 0
-        # The share of a full forgetting step this sample takes: F²/F_peak² (≤ 1) or 1; 0 if frozen.
-        if self._weighted:
-            share = np.divide(w2, pk2, out=self._share)
-            np.minimum(share, self._ones, out=share)  # the peak may lag a fast rise
-        else:
-            share = mf
-        lam = self._lam  # first 1 − λ, then λ
-        if self._detect:
-            # Change detector: |Σ μ^j F e| > threshold · θ (F_peak² + Σ μ^j F²) over the last few
-            # informative samples: the F²-weighted relative compliance error exceeds the
-            # threshold. The prior weight of one peak-force sample keeps a window of low-force
-            # samples (a zero crossing) from raising an alarm on noise; written without a
-            # division, so that sums decaying to zero in a frozen stretch mean "no change".
-            det = self._det
-            np.multiply(w, err, out=self._fe)
-            det *= self._detector_decay
-            det += self._det_in
-            np.add(pk2, det[1], out=t)
-            t *= theta
-            t *= self._change_threshold
-            changed = np.greater(np.abs(det[0], out=self._g2), t, out=self._changed)
-            changed &= m
-            np.multiply(share, self._rate, out=lam)
-            np.multiply(changed, self._rate_boost, out=t)  # unweighted: tracks a change fast
-            lam += t
-        else:
-            np.multiply(share, self._rate, out=lam)
-        np.subtract(self._ones, lam, out=lam)  # λ per DOF, 1 where frozen
-        if self._affine:
-            self._step_affine(w, lam, err, mf)
-        else:
-            # Secant model, eqs. (14)–(16) with same-tick F.
-            p, g, den = self._p11, self._g1, self._den
-            np.multiply(p, w2, out=den)
-            den += lam  # λ + P F²
-            np.multiply(p, w, out=g)
-            g /= den  # eq. (16): K = P F / (λ + P F²)
-            g *= err
-            theta += g  # eq. (14)
-            p /= den  # eq. (15): P ← (1 − K F) P / λ = P / (λ + P F²)
-            np.minimum(p, self._p_max, out=p)
-        np.maximum(theta, self._theta_lo, out=theta)
-        np.minimum(theta, self._theta_hi, out=theta)
-
-    def _step_affine(self, w: Array, lam: Array, err: Array, m: Array) -> None:
-        # Regressor φ = [F, s], parameters [θ, b], 2×2 covariance [[p11, p12], [p12, p22]].
-        p11, p12, p22, t = self._p11, self._p12, self._p22, self._t
-        u = np.multiply(self._offset_scale, m, out=self._u)
-        g1, g2, den = self._g1, self._g2, self._den
-        np.multiply(p11, w, out=g1)
-        np.multiply(p12, u, out=t)
-        g1 += t  # (P φ)_1
-        np.multiply(p12, w, out=g2)
-        np.multiply(p22, u, out=t)
-        g2 += t  # (P φ)_2
-        np.multiply(w, g1, out=den)
-        np.multiply(u, g2, out=t)
-        den += t
-        den += lam  # λ + φᵀ P φ
-        # P ← (P − P φ φᵀ P / den) / λ
-        np.multiply(g1, g1, out=t)
-        t /= den
-        p11 -= t
-        np.multiply(g1, g2, out=t)
-        t /= den
-        p12 -= t
-        np.multiply(g2, g2, out=t)
-        t /= den
-        p22 -= t
-        p11 /= lam
-        p12 /= lam
-        p22 /= lam
-        # θ, b ← θ, b + P φ e / den
-        np.divide(err, den, out=err)
-        np.multiply(g1, err, out=t)
-        self._theta += t
-        np.multiply(g2, err, out=t)
-        self._b += t
-        # Bound the largest eigenvalue of P by p_max (scaling P keeps it positive definite).
-        half = self._half
-        half_tr = np.add(p11, p22, out=g1)
-        half_tr *= half
-        np.subtract(p11, p22, out=g2)
-        g2 *= half
-        np.multiply(g2, g2, out=g2)
-        np.multiply(p12, p12, out=t)
-        g2 += t
-        np.sqrt(g2, out=g2)
-        g2 += half_tr  # λ_max(P)
-        np.divide(self._p_max, g2, out=t)
-        np.minimum(t, self._ones, out=t)
-        p11 *= t
-        p12 *= t
-        p22 *= t
+        # One compiled call, DOF by DOF (_rls_step); ~1 µs against ~25 µs as numpy calls.
+        _rls_step(
+            f,
+            d,
+            self._gate.buffer,
+            self._gate.mask,
+            self._state,
+            self._const,
+            self._changed,
+            self._weighted,
+            self._detect,
+            self._affine,
+        )
 
     @property
     def compliance(self) -> Array:
