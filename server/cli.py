@@ -8,6 +8,8 @@ from collections.abc import Sequence
 
 from engine.errors import EngineError
 
+from .client import add_run_parser
+from .report_cli import add_report_parser
 from .serve import add_serve_parser
 from .simulate import add_simulate_parser
 
@@ -20,6 +22,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     add_simulate_parser(sub)
     add_serve_parser(sub)
+    add_run_parser(sub)
+    add_report_parser(sub)
     return parser
 
 

@@ -47,6 +47,9 @@ class Settings(BaseSettings):
     profiles_dirs: tuple[Path, ...] = Field(
         (), description="extra profile folders searched before the built-in profiles/"
     )
+    export_max_rows: int = Field(
+        5_000_000, ge=1, description="largest sample export in rows (413 beyond: use t0/t1/every)"
+    )
     live_rate_hz: float = Field(30.0, ge=5, le=120, description="live frames per second")
 
     @model_validator(mode="after")

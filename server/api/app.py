@@ -10,7 +10,7 @@ from fastapi import FastAPI
 from ..console import Console
 from ..settings import Settings
 from . import errors
-from .routes import live, machine, profiles, runs, specimens
+from .routes import live, machine, profiles, results, runs, specimens
 
 
 def create_app(settings: Settings) -> FastAPI:
@@ -30,6 +30,13 @@ def create_app(settings: Settings) -> FastAPI:
         lifespan=lifespan,
     )
     errors.install(app)
-    for r in (machine.router, profiles.router, specimens.router, runs.router, live.router):
+    for r in (
+        machine.router,
+        profiles.router,
+        specimens.router,
+        runs.router,
+        results.router,
+        live.router,
+    ):
         app.include_router(r)
     return app
