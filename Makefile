@@ -20,8 +20,8 @@ run: setup
 	$(BIN)/hexatest simulate six-component --variant sine --controller adaptive --out $(OUT)
 
 lint: setup
-	$(BIN)/ruff check engine server tests benchmarks
-	$(BIN)/ruff format --check engine server tests benchmarks
+	$(BIN)/ruff check engine server tests benchmarks docs/examples
+	$(BIN)/ruff format --check engine server tests benchmarks docs/examples
 
 typecheck: setup
 	$(BIN)/mypy

@@ -15,6 +15,7 @@ from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from ...live import LIVE_CHANNELS, Subscriber
+from ...store import runs as run_store
 from ..deps import ConsoleDep
 
 router = APIRouter(tags=["live"])
@@ -34,7 +35,32 @@ def _channels(value: str | None) -> set[str] | None:
     return None if not value else {c.strip() for c in value.split(",") if c.strip()}
 
 
-async def _messages(sub: Subscriber) -> AsyncIterator[dict[str, Any] | None]:
+def _ended(console: Any, run_id: int | None) -> dict[str, Any] | None:
+    """The ``done`` message of a run that has already ended (subscribers arriving late get it)."""
+    if run_id is None:
+        return None
+    with console.sessions() as s:
+        run = run_store.get(s, run_id)
+        if run is None:
+            return {"type": "done", "run_id": run_id, "state": None, "end_reason": "no such run"}
+        if run.state in run_store.ENDED:
+            return {
+                "type": "done",
+                "run_id": run_id,
+                "state": run.state,
+                "end_reason": run.end_reason,
+            }
+    return None
+
+
+async def _messages(
+    sub: Subscriber, console: Any, run_id: int | None
+) -> AsyncIterator[dict[str, Any] | None]:
+    # subscribed first, then checked: a run ending in between still delivers its done message
+    ended = await asyncio.to_thread(_ended, console, run_id)
+    if ended is not None:
+        yield ended
+        return
     while True:
         try:
             yield await asyncio.wait_for(sub.queue.get(), KEEPALIVE_S)
@@ -54,11 +80,13 @@ async def live_sse(
     sub = console.hub.subscribe(run_id)
     wanted = _channels(channels)
     try:
-        async for msg in _messages(sub):
+        async for msg in _messages(sub, console, run_id):
             if msg is None:
                 yield ServerSentEvent(comment="keep-alive")
                 continue
             yield ServerSentEvent(data=_filter(msg, wanted, sub), event=msg.get("type"))
+            if msg.get("type") == "done" and run_id is not None:
+                return
     finally:
         console.hub.unsubscribe(sub)
 
@@ -74,11 +102,14 @@ async def live_ws(
     sub = console.hub.subscribe(run_id)
     wanted = _channels(channels)
     try:
-        async for msg in _messages(sub):
+        async for msg in _messages(sub, console, run_id):
             if msg is None:
                 await websocket.send_json({"type": "keepalive"})
                 continue
             await websocket.send_json(_filter(msg, wanted, sub))
+            if msg.get("type") == "done" and run_id is not None:
+                await websocket.close()
+                return
     except WebSocketDisconnect:
         pass
     finally:
