@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import itertools
+import json
 import threading
 import time
 from collections.abc import Callable
@@ -59,7 +60,7 @@ class FrameBuilder:
         if picked.size:
             self._pending.append(picked)
         now = self._clock()
-        if now - self._last >= self._period * 0.9:
+        if now - self._last >= self._period * 0.75:  # blocks come every ~10 ms
             self.flush(now)
 
     def flush(self, now: float | None = None) -> None:
@@ -76,9 +77,17 @@ class FrameBuilder:
         )
 
 
+@dataclass(frozen=True, slots=True)
+class Message:
+    """A live message and its JSON text, serialised once for every subscriber."""
+
+    data: dict[str, Any]
+    text: str
+
+
 @dataclass
 class Subscriber:
-    queue: asyncio.Queue[dict[str, Any]]
+    queue: asyncio.Queue[Message]
     loop: asyncio.AbstractEventLoop
     run_id: int | None
     dropped: int = 0
@@ -111,9 +120,10 @@ class Hub:
         with self._lock:
             self._subs.pop(sub.id, None)
 
-    def publish(self, run_id: int, message: dict[str, Any]) -> None:
-        """From any thread; never blocks."""
-        message = {**message, "run_id": run_id}
+    def publish(self, run_id: int, data: dict[str, Any]) -> None:
+        """From any thread; never blocks. Serialises once, whatever the number of subscribers."""
+        data = {**data, "run_id": run_id}
+        message = Message(data, json.dumps(data, separators=(",", ":")))
         self.published += 1
         with self._lock:
             subs = list(self._subs.values())
@@ -126,7 +136,7 @@ class Hub:
                 self.unsubscribe(sub)
 
     @staticmethod
-    def _put(sub: Subscriber, message: dict[str, Any]) -> None:
+    def _put(sub: Subscriber, message: Message) -> None:
         if sub.queue.full():
             sub.queue.get_nowait()
             sub.dropped += 1

@@ -7,7 +7,9 @@ GIL for microseconds per forward). Nothing here imports the server's web or data
 
 from __future__ import annotations
 
+import copy
 import multiprocessing.queues
+import os
 import queue
 import time
 from dataclasses import asdict
@@ -29,6 +31,28 @@ FORWARD_S = 0.01
 Queue = multiprocessing.queues.Queue
 
 
+def realtime_priority(priority: int) -> str:
+    """Give this process (and the threads it starts next) real-time scheduling, if allowed.
+
+    A paced control loop must not wait for a web server's threads: SCHED_FIFO lets the engine
+    preempt them the moment a tick is due (the kernel's RT throttling keeps 5 % for others).
+    Without the privilege, a high nice value is the next best; otherwise the normal policy.
+    Returns what was obtained, for the run's events.
+    """
+    if priority <= 0:
+        return "normal scheduling (real-time priority disabled)"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return f"SCHED_FIFO priority {priority}"
+    except (PermissionError, OSError, AttributeError):
+        pass
+    try:
+        os.nice(-10)
+        return "nice -10 (no permission for SCHED_FIFO)"
+    except (PermissionError, OSError):
+        return "normal scheduling (no permission for SCHED_FIFO or a negative nice value)"
+
+
 def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> None:
     """Process entry point (spawned): never raises, reports failures as messages."""
     try:
@@ -36,7 +60,22 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
     except Exception as err:
         out.put(("error", {"message": f"{type(err).__name__}: {err}"}))
         return
+    _warm_up(loop)
+    scheduling = (
+        realtime_priority(spec.rt_priority) if spec.pacing == "realtime" else "normal (fast pacing)"
+    )
     out.put(("ready", {"rate_hz": spec.machine.rates.control_rate_hz}))
+    out.put(
+        (
+            "event",
+            {
+                "t": 0.0,
+                "kind": "engine",
+                "message": f"engine process: {scheduling}",
+                "data": {"scheduling": scheduling, "pid": os.getpid()},
+            },
+        )
+    )
     # The host spawns a process only to run: start is queued before the first tick, so a run
     # through the console is tick for tick the run `hexatest simulate` makes (same seed).
     loop.submit("start")
@@ -56,6 +95,16 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
     done["end_state"] = str(loop.state)
     done["lateness"] = _lateness(pacer)
     out.put(("done", done))
+
+
+def _warm_up(loop: RunLoop) -> None:
+    """Load the compiled kernels before the first paced tick (a first call costs milliseconds).
+
+    The stiffness estimator's kernels first run when loading starts; a scratch copy takes that
+    first call, so the run's own estimator is untouched (runs stay tick for tick reproducible).
+    """
+    scratch = copy.deepcopy(loop.stiffness)
+    scratch.update(np.full(6, 1.0e3), np.full(6, 1.0e-6))
 
 
 def _build(spec: RunSpec) -> tuple[RunLoop, Pacer]:

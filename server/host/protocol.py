@@ -35,4 +35,5 @@ class RunSpec:
     block_rows: int = 10  # 10 ms at 1 kHz: live frames can go out at ≥ 30 Hz
     status_interval_s: float = 0.1
     unload_s: float = 0.1
+    rt_priority: int = 50  # SCHED_FIFO priority of the paced engine process; 0: normal
     extra: dict[str, Any] = field(default_factory=dict)

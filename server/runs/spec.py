@@ -19,7 +19,9 @@ def program_of(document: dict[str, Any], variant: str) -> tuple[Profile, Program
     return profile, profile.program(variant)
 
 
-def run_spec(run: Run, document: dict[str, Any], machine: MachineConfig) -> RunSpec:
+def run_spec(
+    run: Run, document: dict[str, Any], machine: MachineConfig, *, rt_priority: int = 50
+) -> RunSpec:
     return RunSpec(
         machine_kind=run.machine_kind,
         machine=machine,
@@ -29,4 +31,5 @@ def run_spec(run: Run, document: dict[str, Any], machine: MachineConfig) -> RunS
         controller=ControllerSettings.model_validate(run.controller),
         pacing="fast" if run.pacing == "fast" else "realtime",
         seed=run.seed,
+        rt_priority=rt_priority,
     )

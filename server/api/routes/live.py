@@ -8,13 +8,14 @@ loses its oldest frames (``dropped`` counts them); it never slows the engine or 
 from __future__ import annotations
 
 import asyncio
+import json
 from collections.abc import AsyncIterator
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
-from ...live import LIVE_CHANNELS, Subscriber
+from ...live import LIVE_CHANNELS, Message, Subscriber
 from ...store import runs as run_store
 from ..deps import ConsoleDep
 
@@ -22,13 +23,15 @@ router = APIRouter(tags=["live"])
 KEEPALIVE_S = 5.0
 
 
-def _filter(message: dict[str, Any], channels: set[str] | None, sub: Subscriber) -> dict[str, Any]:
-    if message.get("type") == "frame":
-        samples = message["samples"]
-        if channels is not None:
-            samples = {k: v for k, v in samples.items() if k in channels or k == "t"}
-        message = {**message, "samples": samples, "dropped": sub.dropped}
-    return message
+def _text(message: Message, channels: set[str] | None, sub: Subscriber) -> str:
+    """The message as JSON for one subscriber: the shared text unless it selected channels."""
+    data = message.data
+    if data.get("type") != "frame" or (channels is None and not sub.dropped):
+        return message.text
+    samples = data["samples"]
+    if channels is not None:
+        samples = {k: v for k, v in samples.items() if k in channels or k == "t"}
+    return json.dumps({**data, "samples": samples, "dropped": sub.dropped}, separators=(",", ":"))
 
 
 def _channels(value: str | None) -> set[str] | None:
@@ -55,11 +58,11 @@ def _ended(console: Any, run_id: int | None) -> dict[str, Any] | None:
 
 async def _messages(
     sub: Subscriber, console: Any, run_id: int | None
-) -> AsyncIterator[dict[str, Any] | None]:
+) -> AsyncIterator[Message | None]:
     # subscribed first, then checked: a run ending in between still delivers its done message
     ended = await asyncio.to_thread(_ended, console, run_id)
     if ended is not None:
-        yield ended
+        yield Message(ended, json.dumps(ended))
         return
     while True:
         try:
@@ -84,8 +87,9 @@ async def live_sse(
             if msg is None:
                 yield ServerSentEvent(comment="keep-alive")
                 continue
-            yield ServerSentEvent(data=_filter(msg, wanted, sub), event=msg.get("type"))
-            if msg.get("type") == "done" and run_id is not None:
+            kind = msg.data.get("type")
+            yield ServerSentEvent(raw_data=_text(msg, wanted, sub), event=kind)
+            if kind == "done" and run_id is not None:
                 return
     finally:
         console.hub.unsubscribe(sub)
@@ -106,8 +110,8 @@ async def live_ws(
             if msg is None:
                 await websocket.send_json({"type": "keepalive"})
                 continue
-            await websocket.send_json(_filter(msg, wanted, sub))
-            if msg.get("type") == "done" and run_id is not None:
+            await websocket.send_text(_text(msg, wanted, sub))
+            if msg.data.get("type") == "done" and run_id is not None:
                 await websocket.close()
                 return
     except WebSocketDisconnect:
