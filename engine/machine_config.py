@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -59,6 +59,7 @@ class ActuatorConfig(_Model):
     servo_bandwidth_hz: Positive = 60.0
     servo_damping: Positive = 0.8
     viscous_friction_n_s_m: NonNegative = 2.0e3
+    setpoint_interpolation: Literal["hold", "linear"] = "hold"
 
     @property
     def reflected_mass_kg(self) -> float:

@@ -85,6 +85,7 @@ class Plant:
         self.k_s = st.series_stiffness_n_m
         self.c_s = st.leg_damping_n_s_m
         self.actuators = ActuatorBank(machine.actuator, hexapod.home_lengths, self.h_s)
+        self._interpolate = machine.actuator.setpoint_interpolation == "linear"
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
@@ -104,6 +105,7 @@ class Plant:
         self._wrench = np.zeros(6)
         self._evaluated: _Evaluated | None = None
         self._h_tangent: tuple[Array, Array] | None = None  # (K_t, h K_t) for a read-only K_t
+        self._last_command: tuple[Array, Array] | None = None  # the drives' last set-point
 
     @property
     def leg_force_n(self) -> Array:
@@ -115,15 +117,35 @@ class Plant:
 
     # -- integration --------------------------------------------------------------------------
     def advance(self, q_cmd: Array, qd_cmd: Array) -> None:
-        """Advance one control period with the command held (zero-order hold)."""
-        for _ in range(self.substeps):
-            self._substep(q_cmd, qd_cmd)
+        """Advance one control period towards the new set-point.
 
-    def _substep(self, q_cmd: Array, qd_cmd: Array) -> None:
+        With ``setpoint_interpolation: linear`` the drives ramp their set-point from the last
+        command to this one over the period (CSP interpolation); with ``hold`` they hold it.
+        """
+        prev = self._last_command
+        interpolate = self._interpolate and prev is not None and self.actuators.enabled
+        self._last_command = (q_cmd, qd_cmd) if self.actuators.enabled else None
+        if not interpolate or prev is None:
+            for _ in range(self.substeps):
+                self._substep(q_cmd, qd_cmd, None)
+            return
+        q0, qd0 = prev
+        dq, dqd = q_cmd - q0, qd_cmd - qd0
+        n = self.substeps
+        start = (q0, qd0)
+        for j in range(1, n + 1):
+            end = (q_cmd, qd_cmd) if j == n else (q0 + dq * (j / n), qd0 + dqd * (j / n))
+            self._substep(end[0], end[1], start)
+            start = end
+
+    def _substep(self, q_cmd: Array, qd_cmd: Array, start: tuple[Array, Array] | None) -> None:
         h = self.h_s
         legs = self._legs
         pose, twist = self.pose, self.twist
-        self.actuators.step(q_cmd, qd_cmd, self._leg_force)
+        if start is None:
+            self.actuators.step(q_cmd, qd_cmd, self._leg_force)
+        else:
+            self.actuators.step(q_cmd, qd_cmd, self._leg_force, start[0], start[1])
         act = self.actuators
         jac = legs.jacobian
         mass, bias = self.dynamics.terms(pose, twist)

@@ -28,6 +28,9 @@ actuator:
   servo_bandwidth_hz: 60.0        # assumption: closed position loop of the drive
   servo_damping: 0.8
   viscous_friction_n_s_m: 2000.0
+  # hold: each cyclic set-point is held for the period (zero-order hold). linear: the drive
+  # interpolates between set-points (CiA 402 CSP); the controller's drive models still assume hold.
+  setpoint_interpolation: hold
 stiffness:
   leg_stiffness_n_m: 3.0e8        # assumption: screw, nut, bearings and tube
   load_cell_stiffness_n_m: 2.0e9  # assumption: 50 kN strain-gauge cell

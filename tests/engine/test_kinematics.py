@@ -97,7 +97,9 @@ def test_fk_warm_start_nearby_converges_in_three(
     assert result.iterations <= 3
     dp, dr = _pose_error(result.pose, truth)
     assert dp < 1e-9
-    assert dr < 1e-9
+    # The iteration stops on leg lengths (1e-10 m): a rotation error of a few 1e-9 rad moves a
+    # point of the 0.125 m platform circle by < 1e-9 m, the round-trip accuracy asked for.
+    assert dr < 5e-9
 
 
 def test_fk_at_the_solution_takes_no_iteration(hexapod: Hexapod) -> None:

@@ -72,8 +72,8 @@ def test_case_5_1_square_overshoot_5x_stiffer() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: 5× softer square wave oscillates (overshoot > 80 %): the "
-    "feed-forward step exceeds the drives' velocity limit and the loop winds up",
+    reason="measured: 5× softer square-wave overshoot Fz 4.7 %, Mx 3.9 %, Mz 6.6 % (target "
+    "< 5 %): the edges need more than the drives' 0.25 m/s (set-point shaping is not in yet)",
 )
 def test_case_5_1_square_overshoot_5x_softer() -> None:
     _, figs = _run("tension-bending-torsion", "square", "adaptive", "paper-steel-5x-softer")

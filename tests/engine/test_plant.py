@@ -339,7 +339,13 @@ HALVING_XFAIL = pytest.mark.xfail(
         "1 substep 2.5/5.6/5.5/5.8/7.5/6.7, 2 substeps 241/226/56/264/272/2076, 4 substeps "
         "310/274/66/488/484/3716: with 2 or more substeps the loop goes unstable after the "
         "0.7-0.8 s softening (with 8, even on paper-steel with the classic PID). Implicit Euler "
-        "at h = 1 ms damps the platform modes numerically and the PID's margin depends on it"
+        "at h = 1 ms damps the platform modes numerically and the PID's margin depends on it. "
+        "Cause found: the held set-point's 1 kHz saw-tooth nut acceleration rings the 240-700 Hz "
+        "leg modes, which alias near 0 Hz in the 1 kHz load-cell samples (open loop at 10 % "
+        "stiffness, Mx rms difference 1 vs 16 substeps: 6.86 N·m with hold, 0.087 N·m with "
+        "actuator.setpoint_interpolation: linear); with interpolation, 4 substeps and the "
+        "drive-model acceleration only feed-forward stays stable after the drop: the integral "
+        "feedback through the estimator is what still needs rework"
     ),
 )
 
@@ -371,3 +377,21 @@ def test_step_halving_following_error(six_component_runs: dict[int, CaseRun]) ->
     assert np.all(diff < HALVING_TOLERANCE), (
         f"p95 following error, 2 substeps: {_table(figs[2])}; 4 substeps: {_table(figs[4])}"
     )
+
+
+def test_servo_ramp_input_is_integrated_exactly(machine_config: MachineConfig) -> None:
+    """A set-point ramping over one step (the drive's interpolation, first-order hold) gives the
+    same state as many fine zero-order-hold steps along the ramp."""
+    cfg = machine_config.actuator
+    home = np.full(6, HOME_LENGTH_M)
+    coarse = ActuatorBank(cfg, home, 1e-3)
+    fine = ActuatorBank(cfg, home, 1e-6)
+    coarse.enabled = fine.enabled = True
+    q_to, qd_to = home + 2e-5, np.full(6, 0.01)
+    coarse.step(q_to, qd_to, np.zeros(6), home, np.zeros(6))
+    for k in range(1, 1001):
+        s = (k - 0.5) / 1000  # mid-point of each fine step along the ramp
+        fine.step(home + 2e-5 * s, np.full(6, 0.01 * s), np.zeros(6))
+    assert not coarse.saturated.any()
+    np.testing.assert_allclose(coarse.q - home, fine.q - home, rtol=1e-5)
+    np.testing.assert_allclose(coarse.qd, fine.qd, rtol=1e-5)
