@@ -1,12 +1,13 @@
 # Two commands for a fresh machine (see README):
-#   make run   - set everything up, run the main job on the embedded default (simulated machine)
+#   make run   - set everything up, start the console on the embedded default (simulated
+#                machine, SQLite in ./data): http://127.0.0.1:8000
 #   make test  - set everything up, run every check and test
 PY ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out/simulate
 
-.PHONY: setup run test lint typecheck layers bench clean
+.PHONY: setup run simulate test lint typecheck layers bench clean
 
 $(BIN)/hexatest: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -17,6 +18,9 @@ $(BIN)/hexatest: pyproject.toml
 setup: $(BIN)/hexatest
 
 run: setup
+	$(BIN)/hexatest serve
+
+simulate: setup
 	$(BIN)/hexatest simulate six-component --variant sine --controller adaptive --out $(OUT)
 
 lint: setup
@@ -34,6 +38,7 @@ test: lint typecheck layers
 
 bench: setup
 	$(BIN)/python benchmarks/bench_engine.py
+	$(BIN)/python benchmarks/bench_hosting.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache
