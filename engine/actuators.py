@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
+from . import kernels_plant as kp
 from .machine_config import ActuatorConfig
 
 Array = NDArray[np.float64]
@@ -79,6 +80,15 @@ class ActuatorBank:
         self._ramp_f: tuple[float, ...] = tuple(ramp.ravel().tolist())
         self._omega2 = omega**2
         self._two_zeta_omega = 2 * config.servo_damping * omega
+        const = np.zeros(kp.N_ACTUATOR_CONST)
+        const[kp.OMEGA2], const[kp.TWO_ZETA_OMEGA] = self._omega2, self._two_zeta_omega
+        const[kp.MASS], const[kp.FRICTION] = self.mass_kg, config.viscous_friction_n_s_m
+        const[kp.H], const[kp.LIMIT] = h_s, config.force_limit_n
+        const[kp.V_MAX] = config.velocity_limit_m_s
+        const[kp.PHI : kp.PHI + 4] = self._phi_f
+        const[kp.GAMMA : kp.GAMMA + 4] = self._gamma_f
+        const[kp.RAMP : kp.RAMP + 4] = self._ramp_f
+        self._const = const
         self.q_min = home_lengths - config.stroke_m / 2
         self.q_max = home_lengths + config.stroke_m / 2
         self.q = home_lengths.copy()
@@ -107,73 +117,32 @@ class ActuatorBank:
         ``qd_from``, ramping linearly from those to ``q_cmd``, ``qd_cmd`` (the drive's
         interpolation between cyclic set-points).
 
-        Per leg in plain Python floats: numpy's per-call overhead on 6-vectors made the
-        vectorised form (~30 array operations) three times slower. Every expression is the
-        vectorised one, evaluated in the same order, so the results are bit-identical.
+        One compiled call (:func:`engine.kernels_plant.actuator_step`, a loop over the legs);
+        every expression is the vectorised one, evaluated in the same order (bit-identical).
         """
-        cfg = self.config
         if not self.enabled:
             # Drive off: the holding brake locks the screw (ball screws are not back-driven here).
             self.qd = np.zeros(6)
             self.motor_force_n = leg_force_n.copy()
             return
-        omega2, two_zeta_omega = self._omega2, self._two_zeta_omega
-        p00, p01, p10, p11 = self._phi_f
-        g00, g01, g10, g11 = self._gamma_f
-        r00, r01, r10, r11 = self._ramp_f
-        mass, friction, h = self.mass_kg, cfg.viscous_friction_n_s_m, self.h_s
-        q_a = q_cmd if q_from is None else q_from
-        qd_a = qd_cmd if qd_from is None else qd_from
-        limit, vmax = cfg.force_limit_n, cfg.velocity_limit_m_s
-        q_out: list[float] = []
-        qd_out: list[float] = []
-        force_out: list[float] = []
-        sat_out: list[bool] = []
-        stop_out: list[bool] = []
-        for q, qd, qa, qda, qc, qdc, f_leg, lo, hi in zip(
-            self.q.tolist(),
-            self.qd.tolist(),
-            q_a.tolist(),
-            qd_a.tolist(),
-            q_cmd.tolist(),
-            qd_cmd.tolist(),
-            leg_force_n.tolist(),
-            self.q_min.tolist(),
-            self.q_max.tolist(),
-            strict=True,
-        ):
-            acc = omega2 * (qc - q) + two_zeta_omega * (qdc - qd)
-            f_req = mass * acc + f_leg + friction * qd
-            sat = abs(f_req) > limit
-            if sat:
-                f_m = limit if f_req > limit else -limit
-                a_sat = (f_m - f_leg - friction * qd) / mass
-                qd_new = qd + h * a_sat  # semi-implicit Euler for the saturated legs
-                q_new = q + h * qd_new
-            else:
-                f_m = f_req  # equal to its clip within the limit (and NaN stays NaN)
-                dq_c, dqd_c = qc - qa, qdc - qda  # zero for a held set-point
-                q_new = p00 * q + p01 * qd + g00 * qa + g01 * qda + r00 * dq_c + r01 * dqd_c
-                qd_new = p10 * q + p11 * qd + g10 * qa + g11 * qda + r10 * dq_c + r11 * dqd_c
-            if qd_new > vmax:
-                qd_new = vmax
-            elif qd_new < -vmax:
-                qd_new = -vmax
-            # The drive's speed limit bounds the position too: no faster than v_max over the step.
-            if q_new > q + h * vmax:
-                q_new = q + h * vmax
-            elif q_new < q - h * vmax:
-                q_new = q - h * vmax
-            stop = q_new < lo or q_new > hi
-            if stop:
-                q_new = lo if q_new < lo else hi
-                qd_new = 0.0
-            q_out.append(q_new)
-            qd_out.append(qd_new)
-            force_out.append(f_m)
-            sat_out.append(sat)
-            stop_out.append(stop)
-        self.motor_force_n = np.array(force_out)
-        self.saturated = np.array(sat_out)
-        self.at_end_stop = np.array(stop_out)
-        self.q, self.qd = np.array(q_out), np.array(qd_out)
+        q, qd, force = np.empty(6), np.empty(6), np.empty(6)
+        saturated, at_end_stop = np.empty(6, dtype=bool), np.empty(6, dtype=bool)
+        kp.actuator_step(
+            self.q,
+            self.qd,
+            q_cmd if q_from is None else q_from,
+            qd_cmd if qd_from is None else qd_from,
+            q_cmd,
+            qd_cmd,
+            leg_force_n,
+            self.q_min,
+            self.q_max,
+            self._const,
+            q,
+            qd,
+            force,
+            saturated,
+            at_end_stop,
+        )
+        self.q, self.qd, self.motor_force_n = q, qd, force
+        self.saturated, self.at_end_stop = saturated, at_end_stop

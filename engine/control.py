@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
+from . import kernels_control as kc
 from .actuators import second_order_discretization
 from .estimator import MachineState
 from .kinematics import Hexapod
@@ -122,6 +123,22 @@ class ForceController:
         self._started = False
         self.q_min = np.full(6, -np.inf)
         self.q_max = np.full(6, np.inf)
+        # The compiled tick (engine.kernels_control) takes the geometry, constants and switches
+        # as arrays.
+        self._A = np.array(hexapod.A, dtype=np.float64, order="C")
+        self._B = np.array(hexapod.B, dtype=np.float64, order="C")
+        par = np.zeros(kc.N_PAR)
+        par[kc.DT], par[kc.C_LEGS], par[kc.V_MAX] = self.dt_s, self.c_legs, self.v_max
+        par[kc.A_D], par[kc.KP], par[kc.KI], par[kc.KD] = self._a_d, gains.kp, gains.ki, gains.kd
+        par[kc.BW_RATIO] = gains.bandwidth_ratio
+        par[kc.PHI : kc.PHI + 4] = self._phi_f
+        par[kc.GAMMA : kc.GAMMA + 4] = self._gamma_f
+        self._par = par
+        self._flags = np.zeros(kc.N_FLAGS, dtype=np.int64)
+        self._flags[kc.REFERENCE_MODEL] = gains.reference_model
+        self._flags[kc.VELOCITY_FF] = gains.velocity_feedforward
+        self._flags[kc.FEEDFORWARD] = gains.feedforward
+        self._flags[kc.BANDWIDTH] = gains.bandwidth_ratio > 0 and gains.ki > 0
 
     def set_stroke(self, q_min: Array, q_max: Array) -> None:
         """Nut positions the set-point may not leave (the limits layer is behind this)."""
@@ -134,7 +151,7 @@ class ForceController:
         """
         jac = state.legs.jacobian
         c = jac @ (self._compliance() if c_e is None else c_e) @ jac.T
-        c[np.diag_indices(6)] += self.c_legs
+        c.flat[::7] += self.c_legs
         return c
 
     def desired_leg_force(self, wrench_cmd: Array, state: MachineState) -> Array:
@@ -179,78 +196,73 @@ class ForceController:
         return np.minimum(1.0, omega_max / self.gains.ki)
 
     def start(self, state: MachineState) -> None:
-        """Bumpless start from the present nut positions and leg forces."""
-        self._q0 = state.nut_position_m.copy()
+        """Bumpless start from the present nut positions and leg forces.
+
+        The controller's state lives in one array (rows ``engine.kernels_control.REF_X`` …):
+        the reference model [F_ref, Ḟ_ref] in wrench space, the running peak |F_d| per channel
+        (the scale for step detection), the last command, the integral (in length units), the
+        filtered measurement derivative, the last leg forces and smooth set-point, the start
+        position q0 and the feed-forward offset.
+        """
+        st = np.zeros((kc.N_STATE_ROWS, 6))
+        st[kc.Q0] = state.nut_position_m
+        st[kc.F_PREV] = state.leg_force_n
+        st[kc.SMOOTH_PREV] = state.nut_position_m
+        st[kc.INERTIA] = self.inertia_diag
+        self._st = st
+        self._flags[kc.HAS_PREV] = 0
         self.slewing = False
-        self._pose0 = state.pose
-        self._ff_offset = np.zeros(6)  # _feedforward adds it: zero while it is measured
-        self._ff_offset = self._q0 - self._feedforward(np.zeros(6), state, self._compliance())
-        self._integral_m = np.zeros(6)
-        self._dmeas = np.zeros(6)
-        self._f_prev = state.leg_force_n.copy()
-        self._smooth_prev = self._q0.copy()
-        self._ref = np.zeros((2, 6))  # reference model state [F_ref, Ḟ_ref] in wrench space
-        self._cmd_prev: Array | None = None
         self._step = False
+        self._pose0 = state.pose
+        # _feedforward adds the offset: zero while it is measured.
+        st[kc.FF_OFFSET] = st[kc.Q0] - self._feedforward(np.zeros(6), state, self._compliance())
         self._error_filter = Biquad(self.gains.feedback_filter_hz, 1.0 / self.dt_s)
-        self._peak = np.zeros(6)  # running peak |F_d| per channel, the scale for step detection
         self._started = True
 
     def update(self, wrench_cmd: Array, state: MachineState) -> ControlOutput:
-        """One control step: eq. (17), then eq. (18) (classic) or (19)–(20) (adaptive)."""
+        """One control step: eq. (17), then eq. (18) (classic) or (19)–(20) (adaptive).
+
+        One compiled call (:func:`engine.kernels_control.control_step`) does the arithmetic of
+        :meth:`update_numpy`, the same law written with numpy, to rounding.
+        """
         if not self._started:
             self.start(state)
-        g = self.gains
-        f_a = state.leg_force_n
         c_e = self._compliance()  # the specimen compliance K̂_e⁻¹, read once per tick
-        f_d = self.desired_leg_force(wrench_cmd, state)
-        prev = self._cmd_prev if self._cmd_prev is not None else wrench_cmd
-        self._cmd_prev = wrench_cmd
-        jump = np.abs(wrench_cmd - prev)
-        # A discontinuity of the command (a square-wave edge) is a step, not a ramp: it gets no
-        # velocity feed-forward (which would kick the drives past the target), here and in the
-        # reference model alike. Smooth commands move a small part of their range per tick.
-        np.maximum(self._peak, np.abs(wrench_cmd), out=self._peak)
-        self._step = bool(np.any(jump > 0.2 * self._peak + 1e-9))
-        ref = self._reference(wrench_cmd, (wrench_cmd - prev) / self.dt_s)
-        e = self.force_error(ref, state, c_e)
-        comp = self.compliance_matrix(state, c_e)
-        # Derivative on the filtered measurement: −d f_a/dt (no kick when f_d steps).
-        rate = (f_a - self._f_prev) / self.dt_s
-        self._f_prev = f_a
-        self._dmeas += self._a_d * (rate - self._dmeas)
-        action = g.kp * e - g.kd * self._dmeas
-        q_ff = self._feedforward(wrench_cmd, state, c_e) if g.feedforward else self._q0
-        integral_step = comp @ (g.ki * e * self.dt_s)
-        # Slewing: a set-point more than two ticks of full drive speed away from the nuts (a
-        # square edge) cannot be followed at the modelled response; the drives run at their
-        # speed limit. Feedback against the reference model would only wind up, so it rests
-        # (anti-windup) and the model restarts from the measurement when the nuts arrive.
-        self.slewing = bool(
-            np.max(np.abs(q_ff + self._integral_m - state.nut_position_m))
-            > 2.0 * self.v_max * self.dt_s
+        if not c_e.flags.c_contiguous or c_e.dtype != np.float64:
+            c_e = np.ascontiguousarray(c_e, dtype=np.float64)
+        out = np.empty((kc.N_OUT, 6))
+        f = self._error_filter
+        status = kc.control_step(
+            np.asarray(wrench_cmd, dtype=np.float64),
+            state.legs.jacobian,
+            state.bias,
+            state.wrench,
+            state.leg_force_n,
+            state.nut_position_m,
+            c_e,
+            self.q_min,
+            self.q_max,
+            self._A,
+            self._B,
+            self._pose0.p,
+            self._pose0.R,
+            f.coef,
+            f.z,
+            self._st,
+            self._par,
+            self._flags,
+            out,
         )
-        if self.slewing:
-            integral_step = np.zeros(6)
-            action = np.zeros(6)
-            self._ref = np.array([state.wrench, np.zeros(6)])
-        smooth = q_ff + self._integral_m + integral_step
-        q_cmd = smooth + comp @ action
-        clipped = np.minimum(np.maximum(q_cmd, self.q_min), self.q_max)
-        # Conditional integration: do not integrate a leg whose set-point is held at the stroke.
-        held = clipped != q_cmd
-        self._integral_m += np.where(held, 0.0, integral_step)
-        if g.velocity_feedforward and not self._step:
-            rate_m_s = (smooth - self._smooth_prev) / self.dt_s
-            qd_cmd = np.minimum(np.maximum(rate_m_s, -self.v_max), self.v_max)
-        else:
-            qd_cmd = np.zeros(6)
-        self._smooth_prev = smooth
+        if status & kc.SINGULAR:
+            raise np.linalg.LinAlgError("Singular matrix")
+        f.primed = True
+        self.slewing = bool(status & kc.SLEWING)
+        self._step = bool(status & kc.STEP)
         return ControlOutput(
-            command=LegCommand(clipped, qd_cmd),
-            desired_leg_force_n=f_d,
-            error_n=e,
-            kp_effective_m_n=g.kp * np.diag(comp).copy(),
+            command=LegCommand(out[kc.OUT_Q], out[kc.OUT_QD]),
+            desired_leg_force_n=out[kc.OUT_FD],
+            error_n=out[kc.OUT_E],
+            kp_effective_m_n=out[kc.OUT_KP],
         )
 
     def _feedforward(self, wrench_cmd: Array, state: MachineState, c_e: Array) -> Array:
@@ -260,34 +272,24 @@ class ForceController:
         leg lengths for that pose come from the exact IK (eq. 1), not from J_l δ: after a
         stiffness drop the rotations reach ~0.05 rad, where the linear J_l δ is wrong by
         ~0.4 mm of leg length — 8 kN on a 2e7 N/m shear axis. The nuts add the legs' own
-        compression C_legs f_d.
+        compression C_legs f_d. (The compiled step calls the same kernel.)
         """
-        delta = c_e @ wrench_cmd
-        legs = self.hexapod.legs(self._pose0.displaced(delta))
-        f_d = solve(legs.jacobian.T, wrench_cmd + state.bias)
-        return legs.lengths + self.c_legs * f_d + self._ff_offset
-
-    def _reference(self, wrench_cmd: Array, rate: Array) -> Array:
-        """F_ref(k): the modelled drive response to the commands up to tick k − 1.
-
-        ``rate`` is the command's rate over the last tick, fed to the model as the drives get
-        the set-point rate (not for a step, nor without velocity feed-forward).
-        """
-        if not self.gains.reference_model:
-            return wrench_cmd
-        out = self._ref[0].copy()
-        if not self.gains.velocity_feedforward or self._step:
-            rate = np.zeros(6)
-        p00, p01, p10, p11 = self._phi_f
-        g00, g01, g10, g11 = self._gamma_f
-        x, xd = self._ref
-        self._ref = np.array(
-            [
-                p00 * x + p01 * xd + g00 * wrench_cmd + g01 * rate,
-                p10 * x + p11 * xd + g10 * wrench_cmd + g11 * rate,
-            ]
+        q_ff = np.empty(6)
+        ok = kc.feedforward(
+            np.asarray(wrench_cmd, dtype=np.float64),
+            state.bias,
+            np.ascontiguousarray(c_e, dtype=np.float64),
+            self._A,
+            self._B,
+            self._pose0.p,
+            self._pose0.R,
+            self.c_legs,
+            self._st[kc.FF_OFFSET],
+            q_ff,
         )
-        return out
+        if not ok:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return q_ff
 
 
 def nominal_compliance(stiffness: Array) -> Array:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from . import kernels_sensing as ks
 from .actuators import second_order_discretization
 from .dynamics import PlatformDynamics
 from .errors import MachineFault
@@ -173,41 +174,74 @@ class StateEstimator:
         self._q_hat = None
 
     def update(self, reading: Reading) -> MachineState:
-        raw = reading.leg_force_n
-        if not (np.isfinite(raw).all() and np.isfinite(reading.nut_position_m).all()):
+        """One tick: tared forces and leg lengths, FK, filtered θ̇ and θ̈, then eq. (4).
+
+        The arithmetic around FK and the dynamics terms is compiled
+        (:mod:`engine.kernels_sensing`): three calls instead of ~25 numpy calls.
+
+        Raises:
+            MachineFault: a load cell or encoder value is not finite.
+        """
+        nut = reading.nut_position_m
+        force, lengths = np.empty(6), np.empty(6)
+        if not ks.leg_lengths(reading.leg_force_n, nut, self.offset_n, self.k_s, force, lengths):
             raise MachineFault("non-finite sensor value")
-        force = raw - self.offset_n
-        lengths = self._leg_lengths(reading, force)
         fk = self._forward(lengths)
         legs = fk.state
         jac = legs.jacobian
-        if self._prev_lengths is None:
-            rate = np.zeros(6)
-        else:
-            rate = (lengths - self._prev_lengths) / self.dt_s
+        prev = self._prev_lengths
         self._prev_lengths = lengths
-        twist_raw = solve(jac, rate)  # eq. (2) inverted
-        prev_twist = self._twist
-        self._twist = prev_twist + self._a_v * (twist_raw - prev_twist)
-        if self.accel_source == "drive-model":
-            nut_accel = self._drive_acceleration(reading.nut_position_m, reading.enabled)
-            self._accel = solve(jac, nut_accel)  # θ̈ ≈ J_l⁻¹ q̈ (J̇θ̇ and leg compression neglected)
-        else:
-            accel_raw = (self._twist - prev_twist) / self.dt_s
-            self._accel = self._accel + self._a_a * (accel_raw - self._accel)
-        mass, bias = self.dynamics.terms(fk.pose, self._twist)
-        platform = mass @ self._accel + bias
-        wrench = jac.T @ force - platform  # eq. (4)
+        twist, accel = np.empty(6), np.empty(6)
+        difference = self.accel_source == "difference"
+        ok = ks.estimate_motion(
+            lengths,
+            lengths if prev is None else prev,
+            prev is not None,
+            jac,
+            self._twist,
+            self._accel,
+            self.dt_s,
+            self._a_v,
+            self._a_a,
+            difference,
+            twist,
+            accel,
+        )  # θ̇ = J_l⁻¹ l̇, eq. (2) inverted; θ̈ by difference
+        if not ok:
+            raise np.linalg.LinAlgError("Singular matrix")
+        self._twist = twist
+        if not difference:
+            nut_accel = self._drive_acceleration(nut, reading.enabled)
+            accel = solve(jac, nut_accel)  # θ̈ ≈ J_l⁻¹ q̈ (J̇θ̇ and leg compression neglected)
+        self._accel = accel
+        pose = fk.pose
+        mass, bias = self.dynamics.terms(pose, twist)
+        platform, wrench, deformation = np.empty(6), np.empty(6), np.empty(6)
+        ref = self.unloaded_pose
+        ks.estimate_wrench(
+            mass,
+            accel,
+            bias,
+            jac,
+            force,
+            pose.p,
+            pose.R,
+            ref.p,
+            ref.R,
+            platform,
+            wrench,
+            deformation,
+        )  # eq. (4): F_e = J_lᵀ f − M θ̈ − C θ̇ − G
         return MachineState(
             t=reading.t,
-            pose=fk.pose,
+            pose=pose,
             legs=legs,
-            twist=self._twist,
-            accel=self._accel,
+            twist=twist,
+            accel=accel,
             leg_force_n=force,
-            nut_position_m=reading.nut_position_m,
+            nut_position_m=nut,
             wrench=wrench,
-            deformation=fk.pose.displacement_from(self.unloaded_pose),
+            deformation=deformation,
             bias=bias,
             platform_wrench=platform,
         )

@@ -10,6 +10,11 @@ Conventions: every kernel writes into output arrays the caller allocates (a fres
 costs less from Python than one boxed by numba), all arrays are float64, vectors (6,) or (3,),
 matrices C-contiguous. ``cache=True`` keeps the machine code in ``__pycache__``: the first run on a
 machine compiles (a few seconds, see benchmarks/README.md), later runs load it.
+
+The component kernels live beside this module (``kernels_control``, ``kernels_plant``,
+``kernels_sensing``) and call the helpers here. numba's cache checks only the calling kernel's
+own source file: after editing a helper here, delete ``engine/__pycache__/kernels_*.nb[ic]`` or
+the sibling modules keep running their cached copy of the old helper.
 """
 
 from __future__ import annotations
@@ -265,3 +270,77 @@ def forward_kinematics(  # noqa: PLR0917 - numba kernels take positional argumen
             info[1] = res_norm
             return FK_RESIDUAL_GROWING
     return FK_NO_CONVERGENCE
+
+
+@njit(cache=True)
+def lu_factor(a: Array, transpose: bool, lu: Array, piv: NDArray[np.int64]) -> bool:
+    """LU with partial pivoting of ``a`` (or of aᵀ), for several solves with one matrix.
+
+    The elimination of :func:`solve_into` with the multipliers kept below the diagonal of
+    ``lu`` and the row exchanges in ``piv``; :func:`lu_solve` then repeats its arithmetic on a
+    right-hand side. Returns False for an exactly zero pivot (singular matrix).
+    """
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            lu[i, j] = a[j, i] if transpose else a[i, j]
+    for k in range(n):
+        p, big = k, abs(lu[k, k])
+        for i in range(k + 1, n):
+            v = abs(lu[i, k])
+            if v > big:
+                p, big = i, v
+        piv[k] = p
+        if big == 0.0:
+            return False
+        if p != k:  # the multipliers of earlier columns stay: lu_solve applies them in order
+            for j in range(k, n):
+                lu[k, j], lu[p, j] = lu[p, j], lu[k, j]
+        inv = 1.0 / lu[k, k]
+        for i in range(k + 1, n):
+            f = lu[i, k] * inv
+            lu[i, k] = f
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    lu[i, j] -= f * lu[k, j]
+    return True
+
+
+@njit(cache=True)
+def lu_solve(lu: Array, piv: NDArray[np.int64], b: Array, x: Array) -> None:
+    """x with a x = b from :func:`lu_factor`'s factors (``b`` is not modified)."""
+    n = b.shape[0]
+    for i in range(n):
+        x[i] = b[i]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            x[k], x[p] = x[p], x[k]
+        for i in range(k + 1, n):
+            f = lu[i, k]
+            if f != 0.0:
+                x[i] -= f * x[k]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for j in range(i + 1, n):
+            s -= lu[i, j] * x[j]
+        x[i] = s / lu[i, i]
+
+
+@njit(cache=True)
+def biquad(x: Array, coef: Array, z: Array, primed: bool, y: Array) -> None:
+    """Second-order IIR section, transposed direct form II, elementwise on a vector.
+
+    ``coef`` = [b0, b1, b2, a1, a2], ``z`` (2, n) the state [z1, z2], updated in place. An
+    unprimed filter first takes the steady state for the sample (no start transient).
+    """
+    b0, b1, b2, a1, a2 = coef[0], coef[1], coef[2], coef[3], coef[4]
+    for i in range(x.shape[0]):
+        xi = x[i]
+        if not primed:
+            z[0, i] = xi * (1.0 - b0)
+            z[1, i] = xi * (b2 - a2)
+        yi = b0 * xi + z[0, i]
+        z[0, i] = b1 * xi - a1 * yi + z[1, i]
+        z[1, i] = b2 * xi - a2 * yi
+        y[i] = yi

@@ -13,6 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from . import kernels_sensing as ks
 from .machine_config import MachineConfig, SensorConfig
 from .plant import Plant, PlantTruth
 
@@ -72,6 +73,7 @@ class LoadCells:
             -config.load_cell_offset_max_n, config.load_cell_offset_max_n, 6
         )
         self._q = config.load_cell_quantum_n
+        self._lim = config.load_cell_range_n
         self._noise = np.empty((0, 6))
         self._i = 0
 
@@ -79,12 +81,11 @@ class LoadCells:
         if self._i >= len(self._noise):
             self._noise = self._rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
             self._i = 0
-        raw = force_n + self.offset_n + self._noise[self._i]
+        out = np.empty(6)
+        # Quantised (np.rint, as np.round for 0 decimals) and clipped in one compiled call.
+        ks.load_cells(force_n, self.offset_n, self._noise[self._i], self._q, self._lim, out)
         self._i += 1
-        lim = self.config.load_cell_range_n
-        # rint is what np.round does for 0 decimals, maximum/minimum what np.clip does (NaN
-        # included); called directly they skip ~2.5 µs of wrapper overhead per tick.
-        return np.minimum(np.maximum(np.rint(raw / self._q) * self._q, -lim), lim)
+        return out
 
 
 class Encoders:
@@ -96,8 +97,17 @@ class Encoders:
         self._last: Array | None = None
 
     def measure(self, nut_position_m: Array) -> tuple[Array, Array]:
-        pos = np.rint(nut_position_m / self.quantum_m) * self.quantum_m  # = np.round, faster
-        vel = np.zeros(6) if self._last is None else (pos - self._last) / self._dt
+        pos, vel = np.empty(6), np.empty(6)
+        last = self._last
+        ks.encoders(
+            nut_position_m,
+            self.quantum_m,
+            nut_position_m if last is None else last,
+            last is not None,
+            self._dt,
+            pos,
+            vel,
+        )
         self._last = pos
         return pos, vel
 

@@ -17,6 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter
 
+from . import kernels
+from . import kernels_sensing as ks
 from .stiffness import DiagonalStiffnessEstimator
 from .units import N_DOF
 
@@ -24,31 +26,35 @@ Array = NDArray[np.float64]
 
 
 class Biquad:
-    """Second-order IIR filter (transposed direct form II) on a 6-vector per call.
+    """Second-order IIR filter (transposed direct form II) on a vector per call.
 
-    Elementwise, so any fixed shape works: the state takes the shape of the first sample.
+    Elementwise on a 1-D sample of fixed length (six by default; the state takes the length of
+    the first sample). One compiled call (:func:`engine.kernels.biquad`) per sample.
     """
 
-    def __init__(self, cutoff_hz: float, rate_hz: float) -> None:
+    def __init__(self, cutoff_hz: float, rate_hz: float, size: int = 6) -> None:
         b, a = butter(2, cutoff_hz / (rate_hz / 2))
         self.b = b.astype(float)
         self.a = a.astype(float)
-        # The same coefficients as Python floats: float × array skips numpy's scalar handling.
-        self._b0, self._b1, self._b2 = self.b.tolist()
-        self._a1, self._a2 = self.a[1:].tolist()
-        self.z1 = np.zeros(6)
-        self.z2 = np.zeros(6)
-        self._primed = False
+        self.coef = np.array([*self.b, *self.a[1:]], dtype=np.float64)  # b0, b1, b2, a1, a2
+        self.z = np.zeros((2, size))  # [z1, z2]
+        self.primed = False  # a first sample starts the filter at its steady state
+
+    @property
+    def z1(self) -> Array:
+        return self.z[0]
+
+    @property
+    def z2(self) -> Array:
+        return self.z[1]
 
     def __call__(self, x: Array) -> Array:
-        b0, b1, b2, a1, a2 = self._b0, self._b1, self._b2, self._a1, self._a2
-        if not self._primed:  # start at steady state for the first sample (no start transient)
-            self.z1 = x * (1.0 - b0)
-            self.z2 = x * (b2 - a2)
-            self._primed = True
-        y = b0 * x + self.z1
-        self.z1 = b1 * x - a1 * y + self.z2
-        self.z2 = b2 * x - a2 * y
+        x = np.asarray(x, dtype=np.float64)
+        if not self.primed and x.shape[0] != self.z.shape[1]:
+            self.z = np.zeros((2, x.shape[0]))
+        y = np.empty(x.shape[0])
+        kernels.biquad(x, self.coef, self.z, self.primed, y)
+        self.primed = True
         return y
 
 
@@ -72,14 +78,18 @@ class StiffnessObserver:
     def reset(self) -> None:
         self.estimator.reset()
         # One filter on [F_e, δ] (12 values): the same elementwise arithmetic as two 6-wide
-        # filters with the same coefficients, at half the numpy calls.
-        self._filter = Biquad(self._filter_hz, self._rate_hz)
+        # filters with the same coefficients.
+        self._filter = Biquad(self._filter_hz, self._rate_hz, size=2 * N_DOF)
         self._compliance = self.estimator.compliance.copy()
 
     def update(self, wrench: Array, deformation: Array) -> None:
-        filtered = self._filter(np.concatenate((wrench, deformation)))
+        """Filter [F_e, δ], one RLS step (eqs. 13–16), then smooth the compliance."""
+        f = self._filter
+        filtered = np.empty(2 * N_DOF)
+        ks.observer_filter(wrench, deformation, f.coef, f.z, f.primed, filtered)
+        f.primed = True
         self.estimator.update(filtered[:N_DOF], filtered[N_DOF:])
-        self._compliance += self._alpha * (self.estimator.compliance - self._compliance)
+        ks.smooth(self._compliance, self.estimator.compliance, self._alpha)
 
     @property
     def stiffness(self) -> Array:

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import kernels_plant as kp
 from .actuators import ActuatorBank
 from .dynamics import PlatformDynamics
 from .kinematics import Hexapod, LegState, Pose
@@ -86,6 +86,8 @@ class Plant:
         self.c_s = st.leg_damping_n_s_m
         self.actuators = ActuatorBank(machine.actuator, hexapod.home_lengths, self.h_s)
         self._interpolate = machine.actuator.setpoint_interpolation == "linear"
+        self._A = np.array(hexapod.A, dtype=np.float64, order="C")  # for the compiled step
+        self._B = np.array(hexapod.B, dtype=np.float64, order="C")
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
@@ -104,7 +106,6 @@ class Plant:
         self._leg_force = f0
         self._wrench = np.zeros(6)
         self._evaluated: _Evaluated | None = None
-        self._h_tangent: tuple[Array, Array] | None = None  # (K_t, h K_t) for a read-only K_t
         self._last_command: tuple[Array, Array] | None = None  # the drives' last set-point
 
     @property
@@ -147,7 +148,6 @@ class Plant:
         else:
             self.actuators.step(q_cmd, qd_cmd, self._leg_force, start[0], start[1])
         act = self.actuators
-        jac = legs.jacobian
         mass, bias = self.dynamics.terms(pose, twist)
         present = self._present_evaluation()
         if present is None:
@@ -156,18 +156,53 @@ class Plant:
         else:
             f_spec, k_tan = present.wrench, present.tangent
         d_spec = self.specimen.damping(self.t)
-        w = h * self.k_s + self.c_s
-        lhs = mass / h + w * (jac.T @ jac) + self._h_times(k_tan) + d_spec
-        f_known = self.k_s * (act.q - legs.lengths) + self.c_s * act.qd
-        rhs = mass @ twist / h + jac.T @ f_known - f_spec + d_spec @ twist - bias
-        v_new = solve(lhs, rhs)
-        step = h * v_new
-        self.pose = Pose(pose.p + step[:3], pin.exp3(step[3:]) @ pose.R)
+        # The step, the new pose, its IK and leg forces and δ in one compiled call.
+        v_new, p, rotation = np.empty(6), np.empty(3), np.empty((3, 3))
+        lengths, units, arms, jac = (
+            np.empty(6),
+            np.empty((6, 3)),
+            np.empty((6, 3)),
+            np.empty((6, 6)),
+        )
+        leg_force, delta = np.empty(6), np.empty(6)
+        ref = self.unloaded_pose
+        ok = kp.implicit_step(
+            mass,
+            bias,
+            legs.jacobian,
+            legs.lengths,
+            act.q,
+            act.qd,
+            twist,
+            f_spec,
+            k_tan,
+            d_spec,
+            pose.p,
+            pose.R,
+            self._A,
+            self._B,
+            ref.p,
+            ref.R,
+            h,
+            self.k_s,
+            self.c_s,
+            v_new,
+            p,
+            rotation,
+            lengths,
+            units,
+            arms,
+            jac,
+            leg_force,
+            delta,
+        )
+        if not ok:
+            raise np.linalg.LinAlgError("Singular matrix")
+        self.pose = Pose(p, rotation)
         self.twist = v_new
         self.t += h
-        self._legs = self.hexapod.legs(self.pose)
-        self._leg_force = self.leg_force(self._legs, v_new)
-        delta = self.pose.displacement_from(self.unloaded_pose)
+        self._legs = LegState(lengths, units, arms, jac)
+        self._leg_force = leg_force
         self.specimen.commit(self.t, delta, v_new)
         f_e, k_e = self.specimen.evaluate(self.t, delta, v_new)
         self._wrench = f_e
@@ -186,17 +221,6 @@ class Plant:
         ):
             return e
         return None
-
-    def _h_times(self, k_tan: Array) -> Array:
-        """h K_t, kept while the specimen hands back the same read-only tangent (its promise
-        that the matrix has not changed)."""
-        cached = self._h_tangent
-        if cached is not None and cached[0] is k_tan:
-            return cached[1]
-        h_k = self.h_s * k_tan
-        if not k_tan.flags.writeable:
-            self._h_tangent = (k_tan, h_k)
-        return h_k
 
     def truth(self) -> PlantTruth:
         present = self._present_evaluation()

@@ -1,0 +1,252 @@
+"""Compiled kernel of the force controller's tick (:class:`engine.control.ForceController`).
+
+One call does what ``ForceController.update`` wrote as ~45 numpy calls: eq. (17), the reference
+model, the filtered wrench error, the compliance matrix of eq. (19)–(20), the model feed-forward
+(exact IK of the deflected pose, eq. 1), the PID with anti-windup and the stroke clip. The
+arithmetic is the numpy version's, operation by operation; the 6×6 products and solves are plain
+loops, so results agree with it to rounding. Conventions as in :mod:`engine.kernels`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from .kernels import biquad, displaced, leg_state, lu_factor, lu_solve
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+# Rows of the controller's state array ``st`` (all 6-vectors).
+REF_X, REF_XD, PEAK, CMD_PREV, INTEGRAL, DMEAS, F_PREV, SMOOTH_PREV, Q0, FF_OFFSET, INERTIA = range(
+    11
+)
+N_STATE_ROWS = 11
+# Entries of the constants ``par``.
+DT, C_LEGS, V_MAX, A_D, KP, KI, KD, BW_RATIO = range(8)
+PHI = 8  # Φ00, Φ01, Φ10, Φ11 of the drive model (reference model), then Γ00 … Γ11
+GAMMA = 12
+N_PAR = 16
+# Entries of the integer ``flags`` (HAS_PREV and PRIMED are state, set by the kernel).
+HAS_PREV, PRIMED, REFERENCE_MODEL, VELOCITY_FF, FEEDFORWARD, BANDWIDTH = range(6)
+N_FLAGS = 6
+# Rows of the output ``out``.
+OUT_Q, OUT_QD, OUT_FD, OUT_E, OUT_KP = range(5)
+N_OUT = 5
+# Bits of the returned status.
+SLEWING, STEP, SINGULAR = 1, 2, 4
+
+
+@njit(cache=True)
+def feedforward(  # noqa: PLR0917 - numba kernels take positional arguments
+    cmd: Array,
+    bias: Array,
+    c_e: Array,
+    A: Array,
+    B: Array,
+    p0: Array,
+    R0: Array,
+    c_legs: float,
+    offset: Array,
+    q_ff: Array,
+) -> bool:
+    """Nut positions that put ``cmd`` on the specimen if the model were exact.
+
+    δ_d = K̂_e⁻¹ F_d (eq. 6 inverted) from the unloaded pose (p0, R0); exact IK there (eq. 1);
+    plus the legs' compression C_legs f_d with f_d = J_l⁻ᵀ (F_d + Ĉθ̇ + Ĝ) at that pose (eq. 17).
+    Returns False if that J_l is singular.
+    """
+    delta = np.empty(6)
+    rhs = np.empty(6)
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += c_e[i, j] * cmd[j]
+        delta[i] = s
+        rhs[i] = cmd[i] + bias[i]
+    p, R = np.empty(3), np.empty((3, 3))
+    displaced(p0, R0, delta, p, R)
+    lengths, units, arms, jac = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
+    leg_state(A, B, p, R, lengths, units, arms, jac)
+    lu, piv, f_d = np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6)
+    if not lu_factor(jac, True, lu, piv):
+        return False
+    lu_solve(lu, piv, rhs, f_d)
+    for i in range(6):
+        q_ff[i] = lengths[i] + c_legs * f_d[i] + offset[i]
+    return True
+
+
+@njit(cache=True)
+def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
+    cmd: Array,
+    jac: Array,
+    bias: Array,
+    wrench: Array,
+    f_a: Array,
+    nut: Array,
+    c_e: Array,
+    q_min: Array,
+    q_max: Array,
+    A: Array,
+    B: Array,
+    p0: Array,
+    R0: Array,
+    filter_coef: Array,
+    filter_z: Array,
+    st: Array,
+    par: Array,
+    flags: IntArray,
+    out: Array,
+) -> int:
+    """One step of the PID force controller, eq. (17) then eq. (18)–(20); see engine.control.
+
+    Reads and updates the controller state ``st`` and the error filter's ``filter_z``; writes
+    the set-point, its rate, f_d, e and diag(K̂_av⁻¹) K_p into the rows of ``out``. Returns the
+    status bits SLEWING, STEP and SINGULAR (J_l singular: nothing else is valid then).
+    """
+    dt, c_legs, v_max = par[DT], par[C_LEGS], par[V_MAX]
+    kp, ki, kd = par[KP], par[KI], par[KD]
+    lu, piv = np.empty((6, 6)), np.empty(6, dtype=np.int64)
+    if not lu_factor(jac, True, lu, piv):  # J_lᵀ, for f_d and e
+        return SINGULAR
+    tmp = np.empty(6)
+    # eq. (17): f_d = J_l⁻ᵀ (F_d + Ĉθ̇ + Ĝ)
+    for i in range(6):
+        tmp[i] = cmd[i] + bias[i]
+    lu_solve(lu, piv, tmp, out[OUT_FD])
+
+    # A discontinuity of the command (a square-wave edge: a jump above 20 % of the channel's
+    # running peak) is a step, not a ramp: it gets no velocity feed-forward (which would kick
+    # the drives past the target), here and in the reference model alike.
+    has_prev = flags[HAS_PREV] != 0
+    cmd_rate = np.empty(6)
+    step = False
+    for i in range(6):
+        prev = st[CMD_PREV, i] if has_prev else cmd[i]
+        cmd_rate[i] = (cmd[i] - prev) / dt
+        peak = max(st[PEAK, i], abs(cmd[i]))
+        st[PEAK, i] = peak
+        if abs(cmd[i] - prev) > 0.2 * peak + 1e-9:
+            step = True
+        st[CMD_PREV, i] = cmd[i]
+    flags[HAS_PREV] = 1
+
+    # Reference model F_ref(k): the drive response x⁺ = Φ x + Γ [F_d, Ḟ_d] in wrench space.
+    ref = np.empty(6)
+    if flags[REFERENCE_MODEL] != 0:
+        use_rate = flags[VELOCITY_FF] != 0 and not step
+        p00, p01, p10, p11 = par[PHI], par[PHI + 1], par[PHI + 2], par[PHI + 3]
+        g00, g01, g10, g11 = par[GAMMA], par[GAMMA + 1], par[GAMMA + 2], par[GAMMA + 3]
+        for i in range(6):
+            x, xd = st[REF_X, i], st[REF_XD, i]
+            r = cmd_rate[i] if use_rate else 0.0
+            ref[i] = x
+            st[REF_X, i] = p00 * x + p01 * xd + g00 * cmd[i] + g01 * r
+            st[REF_XD, i] = p10 * x + p11 * xd + g10 * cmd[i] + g11 * r
+    else:
+        for i in range(6):
+            ref[i] = cmd[i]
+
+    # e = J_l⁻ᵀ (lowpass(F_ref − F̂_e) · bandwidth scale): the leg-force error, inertia removed.
+    for i in range(6):
+        tmp[i] = ref[i] - wrench[i]
+    err = np.empty(6)
+    biquad(tmp, filter_coef, filter_z, flags[PRIMED] != 0, err)
+    flags[PRIMED] = 1
+    if flags[BANDWIDTH] != 0:
+        for i in range(6):
+            k_hat = 1.0 / c_e[i, i]
+            scale = par[BW_RATIO] * math.sqrt(k_hat / st[INERTIA, i]) / ki
+            if scale > 1.0:  # noqa: PLR1730 - a NaN passes, as through np.clip
+                scale = 1.0
+            err[i] = err[i] * scale
+    e = out[OUT_E]
+    lu_solve(lu, piv, err, e)
+
+    # eq. (20): K̂_av⁻¹ = J_l K̂_e⁻¹ J_lᵀ + C_legs
+    jc = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += jac[i, k] * c_e[k, j]
+            jc[i, j] = s
+    comp = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += jc[i, k] * jac[j, k]
+            comp[i, j] = s
+        comp[i, i] += c_legs
+
+    # PID terms: derivative on the filtered measurement, −d f_a/dt.
+    action = np.empty(6)
+    ki_e = np.empty(6)
+    for i in range(6):
+        rate = (f_a[i] - st[F_PREV, i]) / dt
+        st[F_PREV, i] = f_a[i]
+        st[DMEAS, i] += par[A_D] * (rate - st[DMEAS, i])
+        action[i] = kp * e[i] - kd * st[DMEAS, i]
+        ki_e[i] = ki * e[i] * dt
+
+    q_ff = np.empty(6)
+    if flags[FEEDFORWARD] != 0:
+        if not feedforward(cmd, bias, c_e, A, B, p0, R0, c_legs, st[FF_OFFSET], q_ff):
+            return SINGULAR
+    else:
+        for i in range(6):
+            q_ff[i] = st[Q0, i]
+
+    integral_step = np.empty(6)
+    slewing = False
+    for i in range(6):
+        s = 0.0
+        for k in range(6):
+            s += comp[i, k] * ki_e[k]
+        integral_step[i] = s
+        # Slewing: a set-point more than two ticks of full drive speed from the nuts (a square
+        # edge) cannot be followed at the modelled response; the drives run at their limit.
+        if abs(q_ff[i] + st[INTEGRAL, i] - nut[i]) > 2.0 * v_max * dt:
+            slewing = True
+    if slewing:  # feedback would only wind up: it rests, the model restarts from the measurement
+        for i in range(6):
+            integral_step[i] = 0.0
+            action[i] = 0.0
+            st[REF_X, i] = wrench[i]
+            st[REF_XD, i] = 0.0
+
+    smooth = np.empty(6)
+    for i in range(6):
+        smooth[i] = q_ff[i] + st[INTEGRAL, i] + integral_step[i]
+    velocity = flags[VELOCITY_FF] != 0 and not step
+    for i in range(6):
+        s = 0.0
+        for k in range(6):
+            s += comp[i, k] * action[k]
+        q_cmd = smooth[i] + s
+        clipped = q_cmd
+        if clipped < q_min[i]:  # noqa: PLR1730 - a NaN passes, as through np.clip
+            clipped = q_min[i]
+        if clipped > q_max[i]:  # noqa: PLR1730 - a NaN passes, as through np.clip
+            clipped = q_max[i]
+        out[OUT_Q, i] = clipped
+        # Conditional integration: not for a leg whose set-point is held at the stroke.
+        if clipped == q_cmd:
+            st[INTEGRAL, i] += integral_step[i]
+        if velocity:
+            v = (smooth[i] - st[SMOOTH_PREV, i]) / dt
+            if v < -v_max:  # noqa: PLR1730 - a NaN passes, as through np.clip
+                v = -v_max
+            if v > v_max:  # noqa: PLR1730 - a NaN passes, as through np.clip
+                v = v_max
+            out[OUT_QD, i] = v
+        else:
+            out[OUT_QD, i] = 0.0
+        st[SMOOTH_PREV, i] = smooth[i]
+        out[OUT_KP, i] = kp * comp[i, i]
+    return (SLEWING if slewing else 0) | (STEP if step else 0)

@@ -1,0 +1,155 @@
+"""Compiled kernels of the simulated plant: the drives and the implicit step of eq. (4).
+
+Elementwise arithmetic is the numpy (or Python-float) form's, operation by operation; the 6×6
+products and the solve agree with numpy's to rounding. Conventions as in :mod:`engine.kernels`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from .kernels import displaced, displacement, leg_state, solve_into
+
+Array = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+# Entries of the actuator constants.
+OMEGA2, TWO_ZETA_OMEGA, MASS, FRICTION, H, LIMIT, V_MAX = range(7)
+PHI, GAMMA, RAMP = 7, 11, 15  # Φ00 Φ01 Φ10 Φ11, Γ00 …, Γ₁00 … (the ramp input matrix)
+N_ACTUATOR_CONST = 19
+
+
+@njit(cache=True)
+def actuator_step(  # noqa: PLR0917 - numba kernels take positional arguments
+    q: Array,
+    qd: Array,
+    q_a: Array,
+    qd_a: Array,
+    q_cmd: Array,
+    qd_cmd: Array,
+    f_leg: Array,
+    q_min: Array,
+    q_max: Array,
+    const: Array,
+    q_out: Array,
+    qd_out: Array,
+    force_out: Array,
+    saturated: BoolArray,
+    at_end_stop: BoolArray,
+) -> None:
+    """One step h of the six servo drives under the leg loads (see engine.actuators).
+
+    Below the force limit: the exact discretisation x⁺ = Φ x + Γ u_a + Γ₁ (u_b − u_a) of
+    q̈ = ω_s² (q_c − q) + 2 ζ ω_s (q̇_c − q̇) with the set-point ramping from u_a to u_b (held
+    when equal). A leg whose motor force F_m = m_r q̈ + f_leg + b q̇ would exceed the limit is
+    integrated with the clipped force (semi-implicit Euler). Then the speed limit and end stops.
+    """
+    omega2, two_zeta_omega = const[OMEGA2], const[TWO_ZETA_OMEGA]
+    mass, friction, h = const[MASS], const[FRICTION], const[H]
+    limit, vmax = const[LIMIT], const[V_MAX]
+    p00, p01, p10, p11 = const[PHI], const[PHI + 1], const[PHI + 2], const[PHI + 3]
+    g00, g01, g10, g11 = const[GAMMA], const[GAMMA + 1], const[GAMMA + 2], const[GAMMA + 3]
+    r00, r01, r10, r11 = const[RAMP], const[RAMP + 1], const[RAMP + 2], const[RAMP + 3]
+    for i in range(6):
+        qi, qdi, qa, qda, qc, qdc = q[i], qd[i], q_a[i], qd_a[i], q_cmd[i], qd_cmd[i]
+        acc = omega2 * (qc - qi) + two_zeta_omega * (qdc - qdi)
+        f_req = mass * acc + f_leg[i] + friction * qdi
+        sat = abs(f_req) > limit
+        if sat:
+            f_m = limit if f_req > limit else -limit
+            a_sat = (f_m - f_leg[i] - friction * qdi) / mass
+            qd_new = qdi + h * a_sat
+            q_new = qi + h * qd_new
+        else:
+            f_m = f_req  # equal to its clip within the limit (and NaN stays NaN)
+            dq_c, dqd_c = qc - qa, qdc - qda  # zero for a held set-point
+            q_new = p00 * qi + p01 * qdi + g00 * qa + g01 * qda + r00 * dq_c + r01 * dqd_c
+            qd_new = p10 * qi + p11 * qdi + g10 * qa + g11 * qda + r10 * dq_c + r11 * dqd_c
+        if qd_new > vmax:
+            qd_new = vmax
+        elif qd_new < -vmax:
+            qd_new = -vmax
+        # The drive's speed limit bounds the position too: no faster than v_max over the step.
+        if q_new > qi + h * vmax:
+            q_new = qi + h * vmax
+        elif q_new < qi - h * vmax:
+            q_new = qi - h * vmax
+        stop = q_new < q_min[i] or q_new > q_max[i]
+        if stop:
+            q_new = q_min[i] if q_new < q_min[i] else q_max[i]
+            qd_new = 0.0
+        q_out[i], qd_out[i], force_out[i] = q_new, qd_new, f_m
+        saturated[i], at_end_stop[i] = sat, stop
+
+
+@njit(cache=True)
+def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
+    mass: Array,
+    bias: Array,
+    jac: Array,
+    lengths: Array,
+    q: Array,
+    qd: Array,
+    twist: Array,
+    f_spec: Array,
+    k_tan: Array,
+    d_spec: Array,
+    p: Array,
+    R: Array,
+    A: Array,
+    B: Array,
+    p_ref: Array,
+    R_ref: Array,
+    h: float,
+    k_s: float,
+    c_s: float,
+    v_new: Array,
+    p_new: Array,
+    R_new: Array,
+    lengths_new: Array,
+    units_new: Array,
+    arms_new: Array,
+    jac_new: Array,
+    leg_force: Array,
+    delta: Array,
+) -> bool:
+    """The linearly implicit Euler step of eq. (4) (see engine.plant), then the new pose's IK.
+
+    (M/h + J_lᵀ(h k_s + c_s)J_l + h K_t + D) v⁺ = M θ̇/h + J_lᵀ f_known − F_e − C θ̇ − G + D θ̇,
+    f_known = k_s (q − l) + c_s q̇; θ⁺ = θ ⊕ h v⁺; the legs (eq. 1–2), their forces
+    f = k_s (q − l⁺) + c_s (q̇ − J_l⁺ v⁺) and the specimen deformation δ⁺ at the new pose.
+    Returns False if the step matrix is singular.
+    """
+    w = h * k_s + c_s
+    lhs = np.empty((6, 6))
+    rhs = np.empty(6)
+    f_known = np.empty(6)
+    for i in range(6):
+        f_known[i] = k_s * (q[i] - lengths[i]) + c_s * qd[i]
+    for i in range(6):
+        m_v, jf, d_v = 0.0, 0.0, 0.0
+        for j in range(6):
+            jtj = 0.0
+            for k in range(6):
+                jtj += jac[k, i] * jac[k, j]
+            lhs[i, j] = mass[i, j] / h + w * jtj + h * k_tan[i, j] + d_spec[i, j]
+            m_v += mass[i, j] * twist[j]
+            jf += jac[j, i] * f_known[j]
+            d_v += d_spec[i, j] * twist[j]
+        rhs[i] = m_v / h + jf - f_spec[i] + d_v - bias[i]
+    if not solve_into(lhs, rhs, v_new, np.empty((6, 6))):
+        return False
+    step = np.empty(6)
+    for i in range(6):
+        step[i] = h * v_new[i]
+    displaced(p, R, step, p_new, R_new)
+    leg_state(A, B, p_new, R_new, lengths_new, units_new, arms_new, jac_new)
+    for i in range(6):
+        jv = 0.0
+        for j in range(6):
+            jv += jac_new[i, j] * v_new[j]
+        leg_force[i] = k_s * (q[i] - lengths_new[i]) + c_s * (qd[i] - jv)
+    displacement(p_new, R_new, p_ref, R_ref, delta)
+    return True

@@ -1,0 +1,145 @@
+"""Compiled kernels of the sensing side of a tick: sensor models, state estimator, observer.
+
+The arithmetic of each is the numpy form's, operation by operation (elementwise parts are
+bit-identical; the 6×6 solve and products agree to rounding). Conventions as in
+:mod:`engine.kernels`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from .kernels import biquad, displacement, solve_into
+
+Array = NDArray[np.float64]
+
+
+# -- sensor models (engine.machine) --------------------------------------------------------------
+@njit(cache=True)
+def load_cells(  # noqa: PLR0917 - numba kernels take positional arguments
+    force: Array, offset: Array, noise: Array, quantum: float, limit: float, out: Array
+) -> None:
+    """Load-cell reading: (f + offset + noise) quantised to the ADC step, clipped to the range
+    (round half to even as np.rint; NaN passes the clip as in np.clip)."""
+    for i in range(force.shape[0]):
+        v = np.rint((force[i] + offset[i] + noise[i]) / quantum) * quantum
+        if v < -limit:  # noqa: PLR1730 - a NaN passes, as through np.clip
+            v = -limit
+        if v > limit:  # noqa: PLR1730 - a NaN passes, as through np.clip
+            v = limit
+        out[i] = v
+
+
+@njit(cache=True)
+def encoders(  # noqa: PLR0917 - numba kernels take positional arguments
+    nut: Array, quantum: float, last: Array, has_last: bool, dt: float, pos: Array, vel: Array
+) -> None:
+    """Encoder position to a count and the velocity as its difference over one period."""
+    for i in range(nut.shape[0]):
+        pos[i] = np.rint(nut[i] / quantum) * quantum
+        vel[i] = (pos[i] - last[i]) / dt if has_last else 0.0
+
+
+# -- state estimator (engine.estimator) ----------------------------------------------------------
+@njit(cache=True)
+def leg_lengths(  # noqa: PLR0917 - numba kernels take positional arguments
+    raw: Array, nut: Array, offset: Array, k_s: float, force: Array, lengths: Array
+) -> bool:
+    """Tared force f = f_raw − f_offset and leg length l = q − f/k_s (strut compliance).
+
+    Returns False if a sensor value is not finite.
+    """
+    for i in range(raw.shape[0]):
+        if not (math.isfinite(raw[i]) and math.isfinite(nut[i])):
+            return False
+        force[i] = raw[i] - offset[i]
+        lengths[i] = nut[i] - force[i] / k_s
+    return True
+
+
+@njit(cache=True)
+def estimate_motion(  # noqa: PLR0917 - numba kernels take positional arguments
+    lengths: Array,
+    prev_lengths: Array,
+    has_prev: bool,
+    jac: Array,
+    twist_prev: Array,
+    accel_prev: Array,
+    dt: float,
+    a_v: float,
+    a_a: float,
+    difference: bool,
+    twist: Array,
+    accel: Array,
+) -> bool:
+    """θ̇ = lowpass(J_l⁻¹ l̇) (eq. 2 inverted) and, if ``difference``, θ̈ = lowpass(Δθ̇/Δt).
+
+    Returns False if J_l is singular.
+    """
+    rate = np.zeros(6)
+    if has_prev:
+        for i in range(6):
+            rate[i] = (lengths[i] - prev_lengths[i]) / dt
+    raw = np.empty(6)
+    if not solve_into(jac, rate, raw, np.empty((6, 6))):
+        return False
+    for i in range(6):
+        twist[i] = twist_prev[i] + a_v * (raw[i] - twist_prev[i])
+        if difference:
+            accel_raw = (twist[i] - twist_prev[i]) / dt
+            accel[i] = accel_prev[i] + a_a * (accel_raw - accel_prev[i])
+    return True
+
+
+@njit(cache=True)
+def estimate_wrench(  # noqa: PLR0917 - numba kernels take positional arguments
+    mass: Array,
+    accel: Array,
+    bias: Array,
+    jac: Array,
+    force: Array,
+    p: Array,
+    R: Array,
+    p_ref: Array,
+    R_ref: Array,
+    platform: Array,
+    wrench: Array,
+    deformation: Array,
+) -> None:
+    """Eq. (4): F_e = J_lᵀ f − (M θ̈ + C θ̇ + G), and δ, the pose's displacement from the
+    unloaded pose."""
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += mass[i, j] * accel[j]
+        platform[i] = s + bias[i]
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += jac[j, i] * force[j]
+        wrench[i] = s - platform[i]
+    displacement(p, R, p_ref, R_ref, deformation)
+
+
+# -- stiffness observer (engine.observer) ---------------------------------------------------------
+@njit(cache=True)
+def observer_filter(  # noqa: PLR0917 - numba kernels take positional arguments
+    wrench: Array, deformation: Array, coef: Array, z: Array, primed: bool, out: Array
+) -> None:
+    """The same low-pass on [F_e, δ] (12 values): δ = C F_e stays exact for a linear specimen."""
+    x = np.empty(12)
+    for i in range(6):
+        x[i] = wrench[i]
+        x[6 + i] = deformation[i]
+    biquad(x, coef, z, primed, out)
+
+
+@njit(cache=True)
+def smooth(value: Array, target: Array, alpha: float) -> None:
+    """First-order smoothing in place: value += α (target − value)."""
+    for i in range(value.shape[0]):
+        value[i] += alpha * (target[i] - value[i])
