@@ -6,7 +6,7 @@ Everything is assembled from plain config objects; nothing here reads the enviro
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -28,7 +28,11 @@ from .specimens import SpecimenConfig, build_specimen
 from .states import RunState
 from .stiffness import DiagonalStiffnessEstimator
 
+if TYPE_CHECKING:
+    from .can import CanConfig
+
 ControllerKind = Literal["pid", "adaptive"]
+MACHINE_KINDS = ("sim", "can-emulated", "can")
 
 # The paper's specimen (section 5.1), on which the PID gains are tuned once for both controllers.
 PAPER_STIFFNESS = (2.0e8, 2.0e8, 2.0e8, 2.0e4, 2.0e4, 2.0e4)
@@ -58,14 +62,28 @@ def build_hexapod(machine: MachineConfig) -> tuple[Hexapod, PlatformDynamics]:
 
 
 def build_machine(
-    kind: str, machine: MachineConfig, *, specimen: SpecimenConfig, seed: int = 0
+    kind: str,
+    machine: MachineConfig,
+    *,
+    specimen: SpecimenConfig,
+    seed: int = 0,
+    can: CanConfig | None = None,
 ) -> Machine:
-    """The machine factory. ``sim`` now; the CAN kinds register here with the CAN issue."""
+    """The machine factory: ``sim``, ``can-emulated`` (the CAN path against emulated drives on
+    a virtual bus) or ``can`` (the real drives; the CAN file's interface and channel). The CAN
+    kinds run at the CAN control rate (:func:`engine.can.can_machine_config`) and take the CAN
+    file ``can`` (default: ``engine/data/can-default.yaml``)."""
     if kind == "sim":
         hexapod, dynamics = build_hexapod(machine)
         plant = Plant(machine, hexapod, dynamics, build_specimen(specimen))
         return SimMachine(machine, plant, seed=seed)
-    raise ConfigError(f"machine kind '{kind}' is not available (known: sim)")
+    if kind in ("can-emulated", "can"):
+        from .can import build_can, build_can_emulated  # python-can only when a CAN kind is used
+
+        if kind == "can":
+            return build_can(machine, can_config=can)
+        return build_can_emulated(machine, specimen=specimen, seed=seed, can_config=can)
+    raise ConfigError(f"machine kind '{kind}' is not available (known: {', '.join(MACHINE_KINDS)})")
 
 
 def build_controller(

@@ -32,6 +32,13 @@ def add_simulate_parser(sub: Any) -> None:
     p.add_argument("--specimen", help="specimen YAML file or built-in name (default: profile's)")
     p.add_argument("--controller", choices=["pid", "adaptive"], default="adaptive")
     p.add_argument("--machine", help="machine YAML file (default: the built-in machine)")
+    p.add_argument(
+        "--machine-kind",
+        choices=["sim", "can-emulated"],
+        default="sim",
+        help="sim: the in-process simulator; can-emulated: the CAN path against emulated drives",
+    )
+    p.add_argument("--can-file", help="CAN YAML file for the CAN kinds (default: built-in)")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -47,6 +54,9 @@ def simulate(
     machine_file: str | None,
     seed: int,
     progress: Progress | None = None,
+    machine_kind: str = "sim",
+    can_file: str | None = None,
+    control_rate_hz: float | None = None,
 ) -> tuple[np.ndarray, RunSummary, dict[str, Any]]:
     """Run one simulation to the end; returns (samples, summary, context)."""
     profile = load_profile(find_profile(profile_ref, paths.profile_dirs()))
@@ -57,19 +67,35 @@ def simulate(
         spec_ref = "paper-steel"
     specimen = load_specimen(find_specimen(spec_ref, paths.specimen_dirs()))
     machine_cfg = load_machine(machine_file)
-    settings = ControllerSettings(kind=controller)  # type: ignore[arg-type]
-    machine = build_machine("sim", machine_cfg, specimen=specimen, seed=seed)
-    total = round(program.duration_s * machine_cfg.rates.control_rate_hz)
+    can_cfg = None
+    if machine_kind != "sim":
+        from engine.can import can_machine_config, load_can_config
+
+        can_cfg = load_can_config(can_file)
+        machine_cfg = can_machine_config(machine_cfg, can_cfg, rate_hz=control_rate_hz)
+    elif control_rate_hz is not None:
+        rates = machine_cfg.rates.model_copy(update={"control_rate_hz": control_rate_hz})
+        machine_cfg = machine_cfg.model_copy(update={"rates": rates})
+    settings = settings_for_rate(
+        ControllerSettings(kind=controller),  # type: ignore[arg-type]
+        machine_cfg.rates.control_rate_hz,
+    )
+    machine = build_machine(machine_kind, machine_cfg, specimen=specimen, seed=seed, can=can_cfg)
+    rate_hz = machine.config.rates.control_rate_hz
+    total = round(program.duration_s * rate_hz)
     task = progress.add_task("simulating", total=total) if progress is not None else None
-    loop = build_run(machine, program, settings)
-    blocks: list[np.ndarray] = []
-    loop.submit("start")
-    thread = loop.start_thread()
-    while thread.is_alive():
-        thread.join(0.05)
-        blocks.extend(loop.recorder.drain())
-        if progress is not None and task is not None:
-            progress.update(task, completed=min(total, loop.recorder.rows_written))
+    try:
+        loop = build_run(machine, program, settings)
+        blocks: list[np.ndarray] = []
+        loop.submit("start")
+        thread = loop.start_thread()
+        while thread.is_alive():
+            thread.join(0.05)
+            blocks.extend(loop.recorder.drain())
+            if progress is not None and task is not None:
+                progress.update(task, completed=min(total, loop.recorder.rows_written))
+    finally:
+        machine.close()
     summary = loop.last_summary
     blocks.extend(loop.recorder.drain())
     data = np.concatenate(blocks) if blocks else np.empty((0, 0))
@@ -82,12 +108,26 @@ def simulate(
         "specimen": specimen.name,
         "controller": settings.model_dump(mode="json"),
         "machine": machine_cfg.name,
+        "machine_kind": machine_kind,
+        "control_rate_hz": rate_hz,
         "seed": seed,
         "events": events,
         "specimen_schedule": [e.model_dump() for e in specimen.schedule],
         "program": program,
     }
     return data, summary, context
+
+
+def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> ControllerSettings:
+    """The controller settings carried to ``rate_hz``: λ keeps its memory time
+    (:func:`engine.can.rates.forgetting_for_rate`); unchanged at the 1 kHz the defaults are for."""
+    from engine.can.rates import TUNED_AT_HZ, forgetting_for_rate
+
+    if rate_hz == TUNED_AT_HZ:
+        return settings
+    lam = forgetting_for_rate(settings.estimator.forgetting, rate_hz)
+    estimator = settings.estimator.model_copy(update={"forgetting": lam})
+    return settings.model_copy(update={"estimator": estimator})
 
 
 def run_simulate(args: argparse.Namespace) -> int:
@@ -112,6 +152,8 @@ def run_simulate(args: argparse.Namespace) -> int:
             machine_file=args.machine,
             seed=args.seed,
             progress=progress,
+            machine_kind=args.machine_kind,
+            can_file=args.can_file,
         )
     wall = time.perf_counter() - wall0
     program = ctx.pop("program")

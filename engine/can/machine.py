@@ -1,0 +1,531 @@
+"""The CAN machine: six CiA 402 drives and the leg load cells behind the :class:`Machine` protocol.
+
+**Mode: cyclic synchronous position (CSP, mode 8), not torque (CST).** The force controller's
+output is a nut *position* set-point with its rate (:class:`engine.machine.LegCommand`): it turns
+the force error into a leg-length change through the specimen compliance (eq. 19–20). In CSP the
+drive closes its own position, velocity and current loops at tens of kHz around that set-point
+and rejects the leg load itself, which is exactly the drive model the simulator integrates
+(:mod:`engine.actuators`). CST would move the position loop into this 500 Hz Python loop across a
+one-cycle bus delay, and the ~200 kg reflected screw mass against the 3e8 N/m legs would then have
+to be stabilised at a tenth of the bandwidth the drive manages on its own.
+
+One control cycle, master-driven: ``write`` packs one RPDO per drive (controlword, target position
+and, if mapped, a velocity offset) and sends a SYNC; the drives apply the set-points at the SYNC
+and answer with their TPDOs (statusword, position actual, velocity actual if mapped, the load
+cell on the analog input if so wired; load-cell nodes answer with theirs). ``read`` waits for
+those TPDOs and decodes them: the following ``read`` sees the machine one period after the
+``write``, as :class:`engine.machine.SimMachine` does.
+
+Faults (each raises :class:`engine.can.errors.CanFault`, a ``MachineFault``, from the next
+``read`` or ``write``, so the run loop moves to FAULT within two cycles and disables):
+
+- a heartbeat consumer for every node: no heartbeat for ``consumer_timeout_ms``, or a node that
+  left OPERATIONAL;
+- an EMCY from any node (error codes other than 0x00xx "no error");
+- a drive fault (statusword bit 3), or a drive that left OPERATION ENABLED while enabled;
+- a feedback PDO missing for ``missing_pdo_cycles`` consecutive cycles (a single miss reuses the
+  last value);
+- bus-off or a bus error: a send that fails, an error frame, the notifier thread dying.
+
+Safe reaction: in the cycle the fault is seen every reachable drive gets Quick Stop (controlword
+0x0002: it brakes on its quick-stop ramp and holds); the run loop's ``disable`` then sends Disable
+Voltage (0x0000: power stage off, holding brake on). The fault stays latched until the next
+``enable``, which is the operator's recovery: it clears the latch, redoes the NMT bring-up if a
+node has left OPERATIONAL, resets drive faults (controlword bit 7 rising edge) and walks every
+drive to OPERATION ENABLED again; a cause that persists raises again.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import can
+import canopen
+import numpy as np
+from canopen.profiles.p402 import BaseNode402, State402
+from numpy.typing import NDArray
+
+from ..machine import LegCommand, Reading
+from ..machine_config import MachineConfig
+from .budget import BusBudget, bus_budget
+from .config import CanConfig, PdoMapConfig, Role
+from .errors import CanFault
+from .network import CanNetwork, node_id
+from .od import (
+    COMM_CYCLE_PERIOD,
+    CW_HOMING_START,
+    HEARTBEAT_PRODUCER,
+    HOME_OFFSET,
+    HOMING_METHOD,
+    MODE_CSP,
+    MODE_HOMING,
+    MODES_DISPLAY,
+    MODES_OF_OPERATION,
+    SW_FAULT,
+    SW_HOMING_ATTAINED,
+    SW_HOMING_ERROR,
+    SW_TARGET_REACHED,
+    FrameCodec,
+    drive_dictionary,
+    load_cell_dictionary,
+)
+
+Array = NDArray[np.float64]
+NMT_OPERATIONAL = 5
+CW_ENABLE_OPERATION = State402.CW_OPERATION_ENABLED  # 0x000F
+CW_QUICK_STOP = State402.CW_QUICK_STOP  # 0x0002
+CW_DISABLE_VOLTAGE = State402.CW_DISABLE_VOLTAGE  # 0x0000
+CW_FAULT_RESET = 0x0080
+_SDO_ERRORS = (canopen.SdoCommunicationError, canopen.SdoAbortedError)
+
+
+def state_name(statusword: int) -> str:
+    """The CiA 402 state a statusword shows (canopen's table)."""
+    for name, (mask, bits) in State402.SW_MASK.items():
+        if statusword & mask == bits:
+            return str(name)
+    return "UNKNOWN"
+
+
+def _step_towards(state: str, target: str, previous_cw: int) -> int:
+    """The controlword that takes a drive one transition towards ``target`` (canopen's table)."""
+    if state == "FAULT":  # fault reset needs a rising edge of bit 7
+        return CW_DISABLE_VOLTAGE if previous_cw & CW_FAULT_RESET else CW_FAULT_RESET
+    nxt = target if (state, target) in State402.TRANSITIONTABLE else None
+    nxt = nxt or State402.next_state_indirect(state)
+    return int(State402.TRANSITIONTABLE.get((state, nxt), CW_DISABLE_VOLTAGE))
+
+
+class _BusErrors(can.Listener):
+    """Error frames and receive-thread errors become a pending bus fault."""
+
+    def __init__(self, report: Callable[[CanFault], None]) -> None:
+        self._report = report
+
+    def on_message_received(self, msg: can.Message) -> None:
+        if msg.is_error_frame:
+            self._report(CanFault("bus", f"error frame (id 0x{msg.arbitration_id:X})"))
+
+    def on_error(self, exc: Exception) -> None:
+        self._report(CanFault("bus", f"receive error: {exc}"))
+
+
+class CanMachine:
+    """The real machine over CANopen.
+
+    Args:
+        bus: a python-can bus (socketcan in production; ``virtual`` with the emulator in tests).
+        can_config: the CAN file: node IDs, PDO maps, scaling, heartbeats, fault thresholds.
+        machine: the machine file at the CAN control rate (refused if the bus cannot carry it).
+        home_lengths_m: leg lengths at the home pose, written as the drives' home offset.
+        clock: monotonic seconds (heartbeat timeouts); injectable for tests.
+    """
+
+    kind = "can"
+
+    def __init__(
+        self,
+        bus: can.BusABC,
+        can_config: CanConfig,
+        machine: MachineConfig,
+        *,
+        home_lengths_m: Array,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.budget: BusBudget = bus_budget(can_config)
+        self.budget.check(machine.rates.control_rate_hz)
+        self.config = machine
+        self.can = can_config
+        self.dt_s = machine.dt_s
+        self._home_m = np.asarray(home_lengths_m, dtype=float)
+        self._clock = clock
+        self.network = CanNetwork(bus, fd=can_config.fd)
+        listeners: list[can.Listener] = self.network.listeners  # type: ignore[assignment]
+        listeners.append(_BusErrors(self._report))
+        self._cv = threading.Condition()
+        self._pending: list[CanFault] = []
+        self._fault: CanFault | None = None
+        self._cycle = 0
+        self._read_cycle = -1
+        self._arrived = 0
+        self._up = False
+        self._homed = False
+        self._enabled = False
+        self.cycles = 0  # cycles whose feedback was collected
+        self.late_cycles = 0  # ... of which some feedback PDO was missing at the timeout
+        self._heartbeat_at: dict[int, float] = {}
+        self._nmt: dict[int, int] = {}
+        self._rx = [FrameCodec(p) for p in can_config.drives.rpdo]
+        self.drives: list[BaseNode402] = []
+        self.cells: list[canopen.RemoteNode] = []
+        # Feedback slots: one per (node, TPDO); each knows its leg and its codec.
+        self._slot_of: dict[int, int] = {}
+        self._slots: list[tuple[bool, int, FrameCodec]] = []
+        for leg, nid in enumerate(can_config.drives.node_ids):
+            node = BaseNode402(nid, drive_dictionary(can_config))
+            self._add_node(node, can_config.drives.rpdo, can_config.drives.tpdo, True, leg)
+            self.drives.append(node)
+        lc = can_config.load_cells
+        if lc.source == "nodes" and lc.node_ids is not None:
+            for leg, nid in enumerate(lc.node_ids):
+                cell = canopen.RemoteNode(nid, load_cell_dictionary(can_config))
+                self._add_node(cell, [], lc.tpdo, False, leg)
+                self.cells.append(cell)
+        n = len(self._slots)
+        self._slot_data: list[bytes] = [b""] * n
+        self._slot_cycle = [-1] * n
+        self._misses = [0] * n
+        self._unit_pos = self._unit("position_actual")
+        self._unit_target = self._unit("target_position")
+        self._statusword = [0] * 6
+        self._controlword = [0] * 6
+        self._target = [0] * 6
+        self._pos = np.zeros(6)
+        self._last_pos: Array | None = None
+        self._vel = np.zeros(6)
+        self._force_raw = np.zeros(6)
+        self._zero_n = np.zeros(6)
+        self.network.connect()
+
+    # -- wiring --------------------------------------------------------------------------------
+    def _add_node(
+        self,
+        node: canopen.RemoteNode,
+        rx: list[PdoMapConfig],
+        tx: list[PdoMapConfig],
+        drive: bool,
+        leg: int,
+    ) -> None:
+        self.network.add_node(node)
+        node.sdo.RESPONSE_TIMEOUT = self.can.sdo_timeout_s
+        for maps, pdos in ((node.rpdo, rx), (node.tpdo, tx)):
+            for p in pdos:
+                m = maps[p.number]
+                m.clear()
+                for e in p.entries:
+                    m.add_variable(e.index, e.subindex)
+                m.cob_id = p.cob_id(node_id(node))
+                m.trans_type = 1  # synchronous, every SYNC
+                m.enabled = True
+        for p in tx:
+            self._slot_of[p.cob_id(node_id(node))] = len(self._slots)
+            self._slots.append((drive, leg, FrameCodec(p)))
+            node.tpdo[p.number].add_callback(self._on_tpdo)
+        nid = node_id(node)
+        node.nmt.add_heartbeat_callback(lambda state: self._on_heartbeat(nid, state))
+        node.emcy.add_callback(lambda e: self._on_emcy(nid, e))
+
+    def _unit(self, role: Role) -> float:
+        for p in self.can.drives.rpdo + self.can.drives.tpdo:
+            for e in p.entries:
+                if e.role == role:
+                    return e.unit
+        raise KeyError(role)
+
+    def _all_nodes(self) -> list[canopen.RemoteNode]:
+        return [*self.drives, *self.cells]
+
+    # -- callbacks (the notifier thread) -------------------------------------------------------
+    def _report(self, fault: CanFault) -> None:
+        self._pending.append(fault)
+
+    def _on_heartbeat(self, node_id: int, state: int) -> None:
+        self._heartbeat_at[node_id] = self._clock()
+        self._nmt[node_id] = state
+
+    def _on_emcy(self, node_id: int, err: Any) -> None:
+        if err.code & 0xFF00:  # 0x00xx is "error reset / no error"
+            desc = err.get_desc() or "unknown"
+            msg = f"EMCY 0x{err.code:04X} ({desc}), error register 0x{err.register:02X}"
+            self._report(CanFault("emcy", msg, node_id))
+
+    def _on_tpdo(self, pdo_map: Any) -> None:
+        slot = self._slot_of[pdo_map.cob_id]
+        with self._cv:
+            self._slot_data[slot] = bytes(pdo_map.data)
+            if self._slot_cycle[slot] != self._cycle:
+                self._slot_cycle[slot] = self._cycle
+                self._arrived += 1
+                if self._arrived >= len(self._slots):
+                    self._cv.notify_all()
+
+    # -- the cycle -----------------------------------------------------------------------------
+    def _send_cycle(
+        self, controlwords: Sequence[int], targets: Sequence[int], velocity_m_s: Array | None
+    ) -> None:
+        """One RPDO per drive, then the SYNC that applies them and triggers the TPDOs."""
+        send = self.network.send_message
+        try:
+            for i, node in enumerate(self.drives):
+                for codec in self._rx:
+                    counts: list[int] = []
+                    for role, unit in zip(codec.roles, codec.units, strict=True):
+                        if role == "controlword":
+                            counts.append(controlwords[i])
+                        elif role == "target_position":
+                            counts.append(targets[i])
+                        else:  # velocity_offset
+                            v = 0.0 if velocity_m_s is None else float(velocity_m_s[i])
+                            counts.append(round(v / unit))
+                    send(codec.pdo.cob_id(node_id(node)), codec.pack(counts))
+            with self._cv:
+                self._cycle += 1
+                self._arrived = 0
+            self.network.sync.cob_id = self.can.sync_cob_id
+            self.network.sync.transmit()
+        except (can.CanError, OSError) as err:
+            fault = CanFault("bus", f"send failed (bus-off?): {err}")
+            raise self._trip(fault, quick_stop=False) from err
+        self._controlword = list(controlwords)
+
+    def _collect(self) -> None:
+        """Wait for this cycle's TPDOs; count misses; decode what arrived."""
+        if self._read_cycle == self._cycle:
+            return
+        timeout = self.can.feedback_timeout_ms / 1000.0
+        n = len(self._slots)
+        with self._cv:
+            self._cv.wait_for(lambda: self._arrived >= n, timeout)
+            data = list(self._slot_data)
+            fresh = [c == self._cycle for c in self._slot_cycle]
+        self._read_cycle = self._cycle
+        self.cycles += 1
+        if not all(fresh):
+            self.late_cycles += 1
+        for slot, (drive, leg, codec) in enumerate(self._slots):
+            if not fresh[slot]:
+                self._misses[slot] += 1
+                if self._misses[slot] >= self.can.missing_pdo_cycles:
+                    node = node_id((self.drives if drive else self.cells)[leg])
+                    msg = (
+                        f"no TPDO 0x{codec.pdo.cob_id(node):03X} for {self._misses[slot]} cycles "
+                        f"(limit {self.can.missing_pdo_cycles})"
+                    )
+                    raise self._trip(CanFault("missing-pdo", msg, node))
+                continue
+            self._misses[slot] = 0
+            for role, unit, count in zip(
+                codec.roles, codec.units, codec.unpack(data[slot]), strict=True
+            ):
+                if role == "statusword":
+                    self._statusword[leg] = count
+                elif role == "position_actual":
+                    self._pos[leg] = count * unit
+                elif role == "velocity_actual":
+                    self._vel[leg] = count * unit
+                elif role == "force":
+                    self._force_raw[leg] = count * unit
+
+    def _service_cycle(self, controlwords: Sequence[int]) -> None:
+        """A cycle outside the control loop: hold the present position, read the answer."""
+        self._target = [round(p / self._unit_target) for p in self._pos]
+        self._send_cycle(controlwords, self._target, None)
+        self._collect()
+
+    # -- fault handling ------------------------------------------------------------------------
+    def _trip(self, fault: CanFault, *, quick_stop: bool = True) -> CanFault:
+        """Latch ``fault``, quick-stop every drive (best effort) and hand the fault back."""
+        if self._fault is None:
+            self._fault = fault
+        self._enabled = False
+        if quick_stop:
+            try:
+                self._send_cycle([CW_QUICK_STOP] * 6, self._target, None)
+                self._await_answer()
+            except CanFault:
+                pass
+        return self._fault
+
+    def _await_answer(self) -> None:
+        """Wait (bounded) for the drives to answer the last SYNC, without judging the answer."""
+        n = len(self._slots)
+        with self._cv:
+            self._cv.wait_for(lambda: self._arrived >= n, self.can.feedback_timeout_ms / 1000.0)
+
+    def _check(self) -> None:
+        """Raise the first pending fault: latched, reported by a callback, or timed out."""
+        if self._fault is not None:
+            raise self._fault
+        if self._pending:
+            raise self._trip(self._pending.pop(0))
+        notifier = self.network.notifier
+        if notifier is not None and notifier.exception is not None:
+            raise self._trip(CanFault("bus", f"receive thread died: {notifier.exception}"))
+        if self.network.bus is not None and self.network.bus.state is can.BusState.ERROR:
+            raise self._trip(CanFault("bus", "controller is bus-off"), quick_stop=False)
+        if not self._up:
+            return
+        now = self._clock()
+        limit = self.can.heartbeat.consumer_timeout_ms / 1000.0
+        for node in self._all_nodes():
+            age = now - self._heartbeat_at.get(node_id(node), -np.inf)
+            if age > limit:
+                msg = f"no heartbeat for {age * 1e3:.0f} ms (timeout {limit * 1e3:.0f} ms)"
+                raise self._trip(CanFault("heartbeat", msg, node_id(node)))
+            if self._nmt.get(node_id(node)) != NMT_OPERATIONAL:
+                msg = f"left OPERATIONAL (NMT state {self._nmt.get(node_id(node))})"
+                raise self._trip(CanFault("heartbeat", msg, node_id(node)))
+
+    def _check_drives(self) -> None:
+        for node, sw in zip(self.drives, self._statusword, strict=True):
+            if sw & SW_FAULT:
+                emcy = node.emcy.active[-1] if node.emcy.active else None
+                code = f", EMCY 0x{emcy.code:04X}" if emcy is not None else ""
+                raise self._trip(
+                    CanFault("drive-fault", f"statusword 0x{sw:04X}{code}", node_id(node))
+                )
+            if self._enabled and state_name(sw) != "OPERATION ENABLED":
+                msg = f"left OPERATION ENABLED: {state_name(sw)} (statusword 0x{sw:04X})"
+                raise self._trip(CanFault("drive-fault", msg, node_id(node)))
+
+    # -- bring-up, homing, enable --------------------------------------------------------------
+    def _sdo(self, node: canopen.RemoteNode, index: int, value: int) -> None:
+        try:
+            node.sdo[index].raw = value
+        except _SDO_ERRORS as err:
+            raise CanFault(
+                "bring-up", f"SDO write 0x{index:04X} failed: {err}", node_id(node)
+            ) from err
+
+    def _bring_up(self) -> None:
+        """NMT bring-up: heartbeats and PDO maps by SDO in PRE-OPERATIONAL, then start all."""
+        self._up = False
+        self.network.nmt.state = "PRE-OPERATIONAL"
+        period_us = round(self.dt_s * 1e6)
+        for node in self._all_nodes():
+            self._sdo(node, HEARTBEAT_PRODUCER, self.can.heartbeat.producer_ms)
+            if node in self.drives:
+                self._sdo(node, COMM_CYCLE_PERIOD, period_us)
+                self._sdo(node, MODES_OF_OPERATION, MODE_CSP)
+            try:
+                node.rpdo.save()
+                node.tpdo.save()
+            except _SDO_ERRORS as err:
+                raise CanFault("bring-up", f"PDO mapping refused: {err}", node_id(node)) from err
+        self._heartbeat_at.clear()
+        self._nmt.clear()
+        self.network.nmt.state = "OPERATIONAL"
+        deadline = self._clock() + 2 * self.can.heartbeat.consumer_timeout_ms / 1000.0
+        ids = [node_id(n) for n in self._all_nodes()]
+        while any(self._nmt.get(i) != NMT_OPERATIONAL for i in ids):
+            if self._clock() > deadline:
+                missing = [i for i in ids if self._nmt.get(i) != NMT_OPERATIONAL]
+                raise CanFault("heartbeat", f"nodes {missing} not OPERATIONAL after start")
+            time.sleep(0.002)
+        self._up = True
+        self._homed = False
+
+    def _walk_to(self, target: str, timeout_s: float = 1.0, extra_cw: int = 0) -> None:
+        """Service cycles until every drive shows ``target`` (canopen's CiA 402 tables)."""
+        deadline = self._clock() + timeout_s
+        while True:
+            states = [state_name(sw) for sw in self._statusword]
+            if all(s == target for s in states) and self._read_cycle >= 0:
+                return
+            if self._clock() > deadline:
+                bad = [
+                    (node_id(n), s) for n, s in zip(self.drives, states, strict=True) if s != target
+                ]
+                raise CanFault("drive-fault", f"drives {bad} did not reach {target}")
+            cws = [
+                (CW_ENABLE_OPERATION | extra_cw)
+                if s == target
+                else _step_towards(s, target, self._controlword[i])
+                for i, s in enumerate(states)
+            ]
+            self._service_cycle(cws)
+
+    def _home(self) -> None:
+        """CiA 402 homing (mode 6) with the configured method; the home offset is the leg
+        length at the home pose, so position actual reads leg length at the nut."""
+        homing = self.can.drives.homing
+        for leg, node in enumerate(self.drives):
+            self._sdo(node, HOMING_METHOD, homing.method)
+            self._sdo(node, HOME_OFFSET, round(float(self._home_m[leg]) / self._unit_pos))
+            self._sdo(node, MODES_OF_OPERATION, MODE_HOMING)
+        self._walk_to("OPERATION ENABLED")
+        deadline = self._clock() + homing.timeout_s
+        done = SW_HOMING_ATTAINED | SW_TARGET_REACHED
+        while not all(sw & done == done for sw in self._statusword):
+            bad = [
+                node_id(n)
+                for n, sw in zip(self.drives, self._statusword, strict=True)
+                if sw & SW_HOMING_ERROR
+            ]
+            if bad or self._clock() > deadline:
+                why = f"homing error on {bad}" if bad else f"not homed in {homing.timeout_s} s"
+                raise CanFault("homing", why)
+            self._service_cycle([CW_ENABLE_OPERATION | CW_HOMING_START] * 6)
+        self._service_cycle([CW_ENABLE_OPERATION] * 6)  # the new position actual, held
+        for node in self.drives:
+            self._sdo(node, MODES_OF_OPERATION, MODE_CSP)
+            if int(node.sdo[MODES_DISPLAY].raw) != MODE_CSP:
+                raise CanFault("homing", "drive did not switch to CSP after homing", node_id(node))
+        self._service_cycle([CW_ENABLE_OPERATION] * 6)
+        self._homed = True
+
+    # -- the Machine protocol ------------------------------------------------------------------
+    def enable(self) -> None:
+        """Recover from any latched fault, bring the bus up if needed, home once, enable."""
+        self._fault = None
+        self._pending.clear()
+        self._misses = [0] * len(self._slots)
+        for node in self._all_nodes():
+            node.emcy.reset()
+        if not self._up or any(
+            self._nmt.get(node_id(n)) != NMT_OPERATIONAL for n in self._all_nodes()
+        ):
+            self._bring_up()
+        if self.can.drives.homing.required and not self._homed:
+            self._home()
+        self._walk_to("OPERATION ENABLED")
+        self._check()
+        self._enabled = True
+
+    def disable(self) -> None:
+        """Disable Voltage to every drive (power stage off, brake on). Never raises."""
+        self._enabled = False
+        try:
+            self._send_cycle([CW_DISABLE_VOLTAGE] * 6, self._target, None)
+            self._await_answer()
+        except CanFault:
+            pass
+
+    def write(self, command: LegCommand) -> None:
+        self._check()
+        unit = self._unit_target
+        self._target = [round(float(q) / unit) for q in command.position_m]
+        cw = CW_ENABLE_OPERATION if self._enabled else CW_DISABLE_VOLTAGE
+        self._send_cycle([cw] * 6, self._target, command.velocity_m_s)
+
+    def read(self) -> Reading:
+        self._check()
+        self._collect()
+        self._check_drives()
+        pos = self._pos.copy()
+        if not any(e.role == "velocity_actual" for p in self.can.drives.tpdo for e in p.entries):
+            last = self._last_pos
+            self._vel = np.zeros(6) if last is None else (pos - last) / self.dt_s
+        self._last_pos = pos
+        return Reading(
+            t=self._cycle * self.dt_s,
+            leg_force_n=self._force_raw - self._zero_n,
+            nut_position_m=pos,
+            nut_velocity_m_s=self._vel.copy(),
+            enabled=self._enabled,
+        )
+
+    def zero_load_cells(self) -> None:
+        """Tare the load cells: the nodes' tare command, or an offset for analog inputs."""
+        if self.cells:
+            for cell in self.cells:
+                self._sdo(cell, self.can.load_cells.tare_index, 1)
+        else:
+            self._zero_n = self._force_raw.copy()
+
+    def close(self) -> None:
+        self.disable()
+        self.network.close()

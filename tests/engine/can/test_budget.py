@@ -1,0 +1,71 @@
+"""Bus budget: worst-case frame lengths, the default rate, refusing a rate the bus cannot carry."""
+
+from __future__ import annotations
+
+import pytest
+
+from engine.can import CanConfig, bus_budget, can_machine_config, classic_frame_bits, fd_frame_bits
+from engine.can.config import load_can_config
+from engine.errors import ConfigError
+from engine.machine_config import MachineConfig
+
+
+def test_classic_frame_lengths_worst_case_stuffing() -> None:
+    # Davis et al. (2007): 135 bits for 8 data bytes, 55 for a SYNC, with the interframe space.
+    assert classic_frame_bits(8) == 135
+    assert classic_frame_bits(0) == 55
+    assert classic_frame_bits(6) == 115
+
+
+def test_fd_frame_is_shorter_at_5_mbit() -> None:
+    nominal, data = fd_frame_bits(8)
+    assert nominal == 34
+    t = nominal / 1e6 + data / 5e6
+    assert 50e-6 < t < 60e-6  # vs 135 µs classic
+
+
+def test_default_budget_fits_about_510_hz(can_default: CanConfig) -> None:
+    b = bus_budget(can_default)
+    assert b.frames == 13  # SYNC + 6 commands + 6 feedback
+    assert b.cycle_s == pytest.approx(1.555e-3, abs=1e-6)
+    assert 505 < b.max_rate_hz < 515
+    assert b.load(b.default_rate_hz) <= 0.8
+    assert b.default_rate_hz == pytest.approx(1e6 / 1960)  # a whole number of 10 µs
+
+
+def test_load_cell_nodes_cost_six_more_frames() -> None:
+    b = bus_budget(load_can_config("engine/data/can-loadcell-nodes.yaml"))
+    assert b.frames == 19
+    assert 360 < b.max_rate_hz < 380
+
+
+def test_fd_lifts_the_limit(can_default: CanConfig) -> None:
+    b = bus_budget(can_default.model_copy(update={"fd": True}))
+    assert 1100 < b.max_rate_hz < 1200
+
+
+def test_rate_above_budget_is_refused_naming_rate_load_and_limit(
+    can_default: CanConfig, machine_config: MachineConfig
+) -> None:
+    with pytest.raises(ConfigError) as err:
+        can_machine_config(machine_config, can_default, rate_hz=1000.0)
+    msg = str(err.value)
+    assert "1000 Hz" in msg
+    assert "155.9 %" in msg  # 1.555 ms × 1 kHz + heartbeats
+    assert "80 % limit" in msg
+    assert "1 Mbit/s classic CAN" in msg
+
+
+def test_default_can_machine_config_carries_the_rate(
+    can_default: CanConfig, machine_config: MachineConfig
+) -> None:
+    cfg = can_machine_config(machine_config, can_default)
+    assert cfg.rates.control_rate_hz == pytest.approx(510.204, abs=1e-3)
+    assert cfg.geometry == machine_config.geometry
+
+
+def test_configured_rate_within_budget_is_kept(
+    can_default: CanConfig, machine_config: MachineConfig
+) -> None:
+    can = can_default.model_copy(update={"control_rate_hz": 400.0})
+    assert can_machine_config(machine_config, can).rates.control_rate_hz == 400.0

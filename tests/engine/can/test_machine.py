@@ -1,0 +1,118 @@
+"""The CAN machine against the drive emulator on a virtual bus: bring-up, equivalence, tare."""
+
+from __future__ import annotations
+
+import uuid
+
+import numpy as np
+import pytest
+
+from engine.build import build_machine
+from engine.can import CanConfig, can_machine_config
+from engine.can.factory import EmulatedCanMachine
+from engine.machine import LegCommand, Machine, SimMachine, TruthSource
+from engine.machine_config import MachineConfig
+from engine.specimens import SpecimenConfig
+
+
+def _quiet(machine: MachineConfig) -> MachineConfig:
+    """No load-cell noise or offset: both machines become deterministic."""
+    sensors = machine.sensors.model_copy(
+        update={"load_cell_noise_n": 0.0, "load_cell_offset_max_n": 0.0}
+    )
+    return machine.model_copy(update={"sensors": sensors})
+
+
+def test_factory_builds_an_enabled_machine_at_the_can_rate(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    m = build_machine("can-emulated", machine_config, specimen=paper_steel)
+    try:
+        assert isinstance(m, Machine)
+        assert isinstance(m, TruthSource)
+        assert m.config.rates.control_rate_hz == pytest.approx(510.204, abs=1e-3)
+        m.enable()
+        r = m.read()
+        assert r.enabled
+        # homed: position actual is the leg length at the nut (gravity sag ~0.5 µm below truth)
+        truth = m.truth().nut_position_m
+        np.testing.assert_allclose(r.nut_position_m, truth, atol=1e-6)
+        assert np.all(np.abs(r.leg_force_n) < 200.0)  # platform weight + offset, 1.5 N counts
+    finally:
+        m.close()
+
+
+def test_readings_match_the_simulator_under_the_same_commands(
+    can_exact: CanConfig, machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    """Open loop, same set-points: the CAN path changes nothing but quantisation."""
+    cfg = can_machine_config(_quiet(machine_config), can_exact)
+    sim = build_machine("sim", cfg, specimen=paper_steel)
+    assert isinstance(sim, SimMachine)
+    can_m = EmulatedCanMachine(can_exact, cfg, paper_steel, channel=uuid.uuid4().hex)
+    try:
+        sim.enable()
+        can_m.enable()
+        # the emulated machine spent its bring-up cycles braked: same state, later in time
+        s0, c0 = sim.read(), can_m.read()
+        worst_q = worst_f = 0.0
+        amp = 20e-6
+        for k in range(200):
+            t = k * cfg.dt_s
+            phase = 2 * np.pi * 5 * t + np.arange(6)
+            dq, v = amp * np.sin(phase), amp * 2 * np.pi * 5 * np.cos(phase)
+            sim.write(LegCommand(s0.nut_position_m + dq, v))
+            can_m.write(LegCommand(c0.nut_position_m + dq, v))
+            s, c = sim.read(), can_m.read()
+            moved_s, moved_c = (
+                s.nut_position_m - s0.nut_position_m,
+                c.nut_position_m - c0.nut_position_m,
+            )
+            worst_q = max(worst_q, float(np.max(np.abs(moved_c - moved_s))))
+            worst_f = max(worst_f, float(np.max(np.abs(c.leg_force_n - s.leg_force_n))))
+        assert can_m.late_cycles == 0
+        assert worst_q < 3 * cfg.actuator.screw_lead_m / 2**20  # ≤ 3 encoder counts (29 nm)
+        assert worst_f < 1.0  # N, against leg forces of ~1 kN
+    finally:
+        sim.close()
+        can_m.close()
+
+
+def test_zero_load_cells_on_the_analog_inputs(emulated: EmulatedCanMachine) -> None:
+    emulated.enable()
+    before = emulated.read().leg_force_n
+    assert np.max(np.abs(before)) > 50.0  # the platform's weight is on the cells
+    emulated.zero_load_cells()
+    emulated.write(LegCommand(emulated.read().nut_position_m, np.zeros(6)))
+    after = emulated.read().leg_force_n
+    assert np.max(np.abs(after)) < 15.0  # noise (3 N σ) and 1.5 N counts
+
+
+def test_load_cell_nodes_and_their_tare(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    from engine.can import load_can_config
+
+    can = load_can_config("engine/data/can-loadcell-nodes.yaml")
+    cfg = can_machine_config(machine_config, can)
+    m = EmulatedCanMachine(can, cfg, paper_steel, channel=uuid.uuid4().hex)
+    try:
+        m.enable()
+        r = m.read()
+        assert np.max(np.abs(r.leg_force_n)) > 50.0
+        m.zero_load_cells()  # SDO tare command to each load-cell node
+        hold = LegCommand(r.nut_position_m, np.zeros(6))
+        m.write(hold)
+        m.read()
+        m.write(hold)
+        assert np.max(np.abs(m.read().leg_force_n)) < 15.0
+    finally:
+        m.close()
+
+
+def test_disable_brakes_the_drives(emulated: EmulatedCanMachine) -> None:
+    emulated.enable()
+    assert emulated.emulator.plant.actuators.enabled
+    emulated.disable()
+    assert not emulated.emulator.plant.actuators.enabled
+    assert all(d.state == 0x40 for d in emulated.emulator.drives)  # SWITCH ON DISABLED
