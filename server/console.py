@@ -25,6 +25,7 @@ from .runs.manager import RunManager
 from .services import profiles as profile_service
 from .settings import Settings
 from .store import runs as run_store
+from .viz import LiveScene
 
 log = logging.getLogger(__name__)
 
@@ -39,6 +40,7 @@ class Console:
     hub: Hub
     runs: RunManager
     interrupted: list[int]
+    scene: LiveScene | None = None
 
     @classmethod
     def open(cls, settings: Settings) -> Console:
@@ -59,6 +61,15 @@ class Console:
                 "runs %s were live when the console stopped: marked interrupted", interrupted
             )
         hub = Hub()
+        scene = None
+        if settings.viser_enabled:
+            scene = LiveScene(
+                hexapod,
+                force_limit_n=machine.actuator.force_limit_n,
+                control_rate_hz=machine.rates.control_rate_hz,
+                host=settings.viser_host,
+                port=settings.viser_port,
+            ).start()
         console = cls(
             settings=settings,
             db=db,
@@ -73,8 +84,11 @@ class Console:
                 hub=hub,
                 commit_interval_s=settings.commit_interval_s,
                 frame_hz=settings.live_rate_hz,
+                rt_priority=settings.engine_rt_priority,
+                observer=scene,
             ),
             interrupted=interrupted,
+            scene=scene,
         )
         with sessions() as s:
             profile_service.sync_builtins(s, console.profile_dirs())
@@ -89,4 +103,6 @@ class Console:
 
     def close(self) -> None:
         self.runs.stop_all()
+        if self.scene is not None:
+            self.scene.stop()
         self.db.dispose()

@@ -10,7 +10,7 @@ from fastapi import FastAPI
 from ..console import Console
 from ..settings import Settings
 from . import errors
-from .routes import live, machine, profiles, results, runs, specimens
+from .routes import live, machine, profiles, results, runs, specimens, ui
 
 
 def create_app(settings: Settings) -> FastAPI:
@@ -37,6 +37,8 @@ def create_app(settings: Settings) -> FastAPI:
         runs.router,
         results.router,
         live.router,
+        ui.router,
     ):
         app.include_router(r)
+    ui.mount_static(app)
     return app

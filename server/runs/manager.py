@@ -13,8 +13,9 @@ import threading
 import time
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from typing import Any
+from typing import Any, Protocol
 
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
 from engine.cycles import CycleCounter
@@ -34,6 +35,19 @@ log = logging.getLogger(__name__)
 
 COMMANDS = ("pause", "resume", "stop", "abort")
 STOP_WAIT_S = 10.0
+
+
+class RunObserver(Protocol):
+    """Something that watches the live run from the reader thread (e.g. the 3-D view).
+
+    Every method is called on the host's reader thread and must return at once (post to a queue
+    or buffer); the observer must never block, raise into or slow down the run.
+    """
+
+    def samples(self, run_id: int, block: Any) -> None: ...
+    def status(self, run_id: int, status: dict[str, Any]) -> None: ...
+    def event(self, run_id: int, event: dict[str, Any]) -> None: ...
+    def done(self, run_id: int, done: dict[str, Any]) -> None: ...
 
 
 @dataclass
@@ -60,6 +74,8 @@ class RunManager:
         hub: Hub,
         commit_interval_s: float = 0.1,
         frame_hz: float = 30.0,
+        rt_priority: int = 50,
+        observer: RunObserver | None = None,
     ) -> None:
         self.station = station
         self.machine = machine
@@ -67,6 +83,8 @@ class RunManager:
         self._hub = hub
         self._commit_interval = commit_interval_s
         self._frame_hz = frame_hz
+        self._rt_priority = rt_priority
+        self._observer = observer
         self._lock = threading.Lock()
         self.active: ActiveRun | None = None
 
@@ -86,33 +104,42 @@ class RunManager:
             Conflict: the run is not startable, or another run holds the machine.
         """
         with self._lock:
-            a = self.active
-            if a is not None and not a.finished.is_set():
-                raise Conflict(f"the machine is held by run {a.run_id}; stop it first")
             with self._sessions() as s:
                 run = run_store.get(s, run_id)
                 if run is None:
                     raise NotFound(f"run {run_id} not found")
+                if run.state != "created":
+                    raise Conflict(f"run {run_id} is {run.state}; only a created run can start")
+                held = run_store.holder(s, run.station, exclude=run_id)
+                if held is not None:  # whichever console holds it: the database knows
+                    raise Conflict(
+                        f"the machine of station {run.station!r} is held by run {held.id} "
+                        f"({held.state})"
+                    )
                 if run.station != self.station:
                     raise Conflict(
                         f"run {run_id} belongs to station {run.station!r}; "
-                        f"this console drives {self.station!r}"
+                        f"this console drives {self.station!r}: start it there"
                     )
-                if run.state != "created":
-                    raise Conflict(f"run {run_id} is {run.state}; only a created run can start")
-                held = run_store.holder(s, self.station, exclude=run_id)
-                if held is not None:
-                    raise Conflict(
-                        f"the machine of station {self.station!r} is held by run {held.id} "
-                        f"({held.state})"
-                    )
+                a = self.active
+                if a is not None and not a.finished.is_set():
+                    raise Conflict(f"the machine is held by run {a.run_id}; stop it first")
                 found = profile_store.by_id(s, run.profile_version_id)
                 assert found is not None
                 document = found[1].document
-                # claim the machine in the database before spawning anything
-                run_store.set_fields(s, run_id, state="starting", started_at=datetime.now(UTC))
-                audit.record(s, actor, "run.start", f"run:{run_id}")
-                s.commit()
+                # claim the machine in the database before spawning anything; the partial unique
+                # index refuses a second holder even from another console racing this one
+                try:
+                    run_store.set_fields(s, run_id, state="starting", started_at=datetime.now(UTC))
+                    audit.record(s, actor, "run.start", f"run:{run_id}")
+                    s.commit()
+                except IntegrityError:
+                    s.rollback()
+                    held = run_store.holder(s, self.station, exclude=run_id)
+                    name = f"run {held.id} ({held.state})" if held is not None else "another run"
+                    raise Conflict(
+                        f"the machine of station {self.station!r} is held by {name}"
+                    ) from None
             self.active = self._launch(run, document)
 
     def _launch(self, run: Any, document: dict[str, Any]) -> ActiveRun:
@@ -120,6 +147,7 @@ class RunManager:
         counter = CycleCounter(program)
         run_id = run.id
         holder: dict[str, ActiveRun] = {}
+        obs = self._observer
 
         def emit(frame: dict[str, Any]) -> None:
             self._hub.publish(run_id, frame)
@@ -138,19 +166,26 @@ class RunManager:
         def on_samples(block: Any) -> None:
             writer.put("samples", block)
             frames.add(block)
+            if obs is not None:
+                obs.samples(run_id, block)
 
         def on_event(ev: dict[str, Any]) -> None:
             writer.put("event", ev)
             self._hub.publish(run_id, {"type": "event", **ev})
+            if obs is not None:
+                obs.event(run_id, ev)
 
         def on_status(st: dict[str, Any]) -> None:
             a = holder["a"]
             a.status = st
             writer.put("status", st)
             frames.status = progress(a)
+            if obs is not None:
+                obs.status(run_id, frames.status)
 
         callbacks = HostCallbacks(on_samples, on_event, on_status, lambda d: writer.put("done", d))
-        host = EngineHost(run_spec(run, document, self.machine), callbacks)
+        spec = run_spec(run, document, self.machine, rt_priority=self._rt_priority)
+        host = EngineHost(spec, callbacks)
         a = ActiveRun(run_id, host, writer, frames, counter, program.duration_s, run.pacing)
         holder["a"] = a
         writer.start()
@@ -170,14 +205,10 @@ class RunManager:
             log.exception("run %s: finishing failed", a.run_id)
         finally:
             a.finished.set()
-            self._hub.publish(
-                a.run_id,
-                {
-                    "type": "done",
-                    "state": done.get("end_state"),
-                    "end_reason": done.get("end_reason", ""),
-                },
-            )
+            message = {"state": done.get("end_state"), "end_reason": done.get("end_reason", "")}
+            self._hub.publish(a.run_id, {"type": "done", **message})
+            if self._observer is not None:
+                self._observer.done(a.run_id, message)
 
     # -- operator commands -----------------------------------------------------------------
     def command(self, run_id: int, command: str, actor: str) -> None:

@@ -1,0 +1,166 @@
+"""The operator's day in a real browser: profile, validation, run, live view, stop, report, 3-D."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import httpx
+import pytest
+from playwright.sync_api import Page, expect
+
+from .conftest import LiveServer, shot
+
+FREQ = "variants.sine.channels.Fz.0.frequency_hz"
+
+
+def soak_profile(name: str, duration_s: float) -> dict:
+    return {
+        "name": name,
+        "title": "Axial sine for the browser tests",
+        "duration_s": duration_s,
+        "specimen": "paper-steel",
+        "default_variant": "sine",
+        "variants": {
+            "sine": {
+                "channels": {
+                    "Fz": [{"waveform": "sine", "amplitude": 15000.0, "frequency_hz": 1.0}],
+                    "Mz": [{"waveform": "sine", "amplitude": 80.0, "frequency_hz": 1.0}],
+                }
+            }
+        },
+    }
+
+
+@pytest.fixture(scope="module")
+def long_profile(live_server: LiveServer) -> str:
+    r = httpx.post(
+        live_server.url + "/api/profiles",
+        json={"document": soak_profile("browser-soak", 120.0)},
+        timeout=30,
+    )
+    assert r.status_code == 201, r.text
+    return "browser-soak"
+
+
+def test_create_profile_with_inline_validation_error(page: Page, live_server: LiveServer) -> None:
+    page.goto(live_server.url + "/#/profiles/new")
+    page.fill('[data-path="name"]', "ui-created")
+    page.fill('[data-path="title"]', "Made in the browser")
+    page.fill('[data-path="duration_s"]', "30")
+    page.fill(f'[data-path="{FREQ}"]', "500")  # above the 100 Hz typo guard
+    page.click('[data-testid="save-profile"]')
+
+    error = page.locator(f'.field-error[data-error-for="{FREQ}"]')
+    expect(error).to_contain_text("less than or equal to 100")
+    expect(page.locator(f'[data-path="{FREQ}"]')).to_have_class(re.compile("invalid"))
+    expect(page.get_by_test_id("form-message")).to_contain_text("Not saved")
+    shot(page, "profile-validation-error")
+
+    page.fill(f'[data-path="{FREQ}"]', "1.5")
+    page.fill('[data-testid="reason"]', "first version")
+    page.click('[data-testid="save-profile"]')
+    expect(page).to_have_url(re.compile(r"#/profiles/ui-created$"))
+    expect(page.get_by_test_id("versions")).to_contain_text("first version")
+    doc = live_server.api("/api/profiles/ui-created")["document"]
+    assert doc["duration_s"] == 30.0
+    assert doc["variants"]["sine"]["channels"]["Fz"][0]["frequency_hz"] == 1.5
+
+
+def test_stop_without_live_run_says_so(page: Page, live_server: LiveServer) -> None:
+    page.goto(live_server.url + "/#/runs")
+    expect(page.get_by_test_id("statusbar")).to_contain_text("web-station")
+    page.get_by_test_id("stop").click()
+    expect(page.locator("#toast")).to_contain_text("no run is live")
+
+
+def _lag(page: Page, live_server: LiveServer, run_id: int) -> float:
+    """Seconds of program time between the run (server) and what the live page shows."""
+    shown = page.get_by_test_id("live-program-time").get_attribute("data-program-time")
+    server_t = live_server.api(f"/api/runs/{run_id}")["progress"]["program_time_s"]
+    return server_t - float(shown or 0.0)
+
+
+def _text(page: Page, testid: str) -> str:
+    return page.get_by_test_id(testid).inner_text()
+
+
+def test_run_live_view_stop_and_report(
+    page: Page, live_server: LiveServer, long_profile: str
+) -> None:
+    page.goto(live_server.url + f"/#/setup?profile={long_profile}")
+    page.select_option('[data-testid="setup-pacing"]', "realtime")
+    page.fill('[data-testid="setup-operator"]', "playwright")
+    page.click('[data-testid="start-run"]')
+    expect(page).to_have_url(re.compile(r"#/live/\d+$"), timeout=30_000)
+    run_id = int(page.url.rsplit("/", 1)[1])
+    expect(page.get_by_test_id("live-state")).to_have_text("running", timeout=30_000)
+    expect(page.locator("#sb-state")).to_have_text("running", timeout=10_000)
+
+    # live values change: Fz measured (kN) and the elapsed clock, at realtime pacing
+    expect(page.get_by_test_id("val-meas-2")).not_to_have_text("—", timeout=10_000)
+    first = _text(page, "val-meas-2")
+    time.sleep(0.7)
+    assert _text(page, "val-meas-2") != first
+    assert float(_text(page, "live-percent").split()[0]) > 0
+
+    # the viser scene: pose updates at >= ~30 Hz server-side, and the client has live plot data
+    viz = live_server.api("/api/viz")
+    deadline = time.monotonic() + 60  # the scene draws only for connected clients
+    while viz["clients"] < 1 and time.monotonic() < deadline:
+        time.sleep(0.5)
+        viz = live_server.api("/api/viz")
+    assert viz["enabled"] and viz["run_id"] == run_id and viz["clients"] >= 1, viz
+    time.sleep(3.0)  # let the client's start-up (full scene replay) pass
+    viz = live_server.api("/api/viz")
+    t0, n0 = time.monotonic(), viz["pose_updates"]
+    time.sleep(3.0)
+    viz = live_server.api("/api/viz")
+    rate = (viz["pose_updates"] - n0) / (time.monotonic() - t0)
+    assert rate >= 25.0, f"scene updated at {rate:.1f} Hz"
+    assert viz["clients"] >= 1  # the iframe in the live view is connected
+    frame = page.frame(url=re.compile(rf":{viz['port']}/"))
+    assert frame is not None, "no viser iframe on the live page"
+    lengths = frame.evaluate(
+        "() => Object.values((window.__viserTestpoints || {}).uplots || {})"
+        ".map(u => u.chart.data[0].length)"
+    )
+    assert lengths and max(lengths) > 50, f"viser uPlot point counts: {lengths}"
+    shot(page, "live-view")
+
+    # the page keeps up with the machine: it draws the newest frame, never a backlog, so after
+    # the 3-D client's start-up (software WebGL shares the page's renderer) it stays < 2 s behind
+    lags = [_lag(page, live_server, run_id)]
+    deadline = time.monotonic() + 30
+    while lags[-1] >= 2.0 and time.monotonic() < deadline:
+        time.sleep(0.5)
+        lags.append(_lag(page, live_server, run_id))
+    time.sleep(2.0)
+    lags.append(_lag(page, live_server, run_id))
+    assert lags[-1] < 2.0 and lags[-2] < 2.0, f"page behind the run by {lags} s"
+
+    # Stop by the keyboard shortcut; the run unloads and ends with the operator's reason
+    page.keyboard.press("Escape")
+    banner = page.get_by_test_id("live-banner")
+    expect(banner).to_contain_text("stopped by operator", timeout=30_000)
+    expect(page.get_by_test_id("live-state")).to_have_text("finished")
+    shot(page, "live-stopped")
+
+    # results: detail page, plots, report download
+    page.click(f'a[href="#/runs/{run_id}"]')
+    expect(page.get_by_test_id("detail-state")).to_have_text("finished")
+    expect(page.locator('[data-testid="detail-plots"] .uplot').first).to_be_visible(timeout=30_000)
+    href = page.get_by_test_id("report-pdf").get_attribute("href")
+    report = page.request.get(live_server.url + href, timeout=120_000)
+    assert report.status == 200
+    assert report.headers["content-type"].startswith("application/pdf")
+    assert report.body()[:4] == b"%PDF"
+    shot(page, "run-detail")
+    page.goto(live_server.url + f"/api/runs/{run_id}/report?format=html")
+    expect(page.locator("body")).to_contain_text(long_profile)
+    shot(page, "report-html")
+
+    # history: the run is found by its operator
+    page.goto(live_server.url + "/#/runs")
+    page.fill('[data-testid="history-search"]', "playwright")
+    expect(page.get_by_test_id("history")).to_contain_text(f"#{run_id}")

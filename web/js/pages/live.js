@@ -1,0 +1,187 @@
+// The live run: progress, state, live values in display units, faults at once, end reason,
+// a rolling command-vs-response chart, the event log, and the viser 3-D view (own port).
+
+import { get, post } from "../api.js";
+import { h } from "../dom.js";
+import { Rolling, chart } from "../plot.js";
+import { alarm, toast } from "../status.js";
+import * as u from "../units.js";
+
+const FAULTS = ["fault", "trip", "limit"];
+const TERMINAL = ["finished", "aborted", "fault", "interrupted", "failed"];
+
+function valuesTable() {
+  const cell = (id) => h("td", { class: "num", "data-testid": `val-${id}` }, "—");
+  const rows = [
+    ["Command", "cmd", (i) => u.wrenchUnit(i)],
+    ["Measured", "meas", (i) => u.wrenchUnit(i)],
+    ["Deformation", "disp", (i) => u.dispUnit(i)],
+    ["Stiffness (est.)", "kest", (i) => u.stiffUnit(i)],
+  ];
+  return h("table", { class: "table values", "data-testid": "live-values" },
+    h("thead", {}, h("tr", {}, h("th", {}), u.WRENCH.map((w, i) => h("th", { text: `${w} / ${u.DOF[i]}` })))),
+    h("tbody", {}, rows.map(([label, key, unit]) => h("tr", {}, h("th", {}, label),
+      u.WRENCH.map((w, i) => h("td", { class: "num" }, h("span", { "data-testid": `val-${key}-${i}` }, "—"), h("span", { class: "unit", text: ` ${unit(i)}` }))))),
+      h("tr", { "data-testid": "leg-row", hidden: true }, h("th", {}, "Leg force"), [1, 2, 3, 4, 5, 6].map((k) => h("td", { class: "num" },
+        h("span", { "data-testid": `val-leg-${k}` }, "—"), h("span", { class: "unit", text: " kN" }))))),
+  );
+}
+
+function showValues(root, samples) {
+  const last = (name) => {
+    const a = samples[name];
+    return a && a.length ? a[a.length - 1] : null;
+  };
+  const set = (id, v) => {
+    const el = root.querySelector(`[data-testid="val-${id}"]`);
+    if (el) el.textContent = u.fmt(v);
+  };
+  u.WRENCH.forEach((w, i) => {
+    const c = last(`cmd_${w}`), m = last(`meas_${w}`), d = last(`disp_${u.DOF[i]}`), k = last(`kest_${u.DOF[i]}`);
+    set(`cmd-${i}`, c === null ? null : u.wrench(c, i));
+    set(`meas-${i}`, m === null ? null : u.wrench(m, i));
+    set(`disp-${i}`, d === null ? null : u.disp(d));
+    set(`kest-${i}`, k === null ? null : u.stiff(k, i));
+  });
+  const legs = root.querySelector('[data-testid="leg-row"]');
+  legs.hidden = !("leg_force_1" in samples); // not in every server's live stream
+  for (let k = 1; k <= 6; k++) {
+    const f = last(`leg_force_${k}`);
+    set(`leg-${k}`, f === null ? null : u.legForce(f));
+  }
+}
+
+async function viserFrame() {
+  const v = await get("/api/viz").catch(() => ({ enabled: false }));
+  if (!v.enabled) return h("div", { class: "muted" }, "3-D view disabled (HEXATEST_VISER_ENABLED=false)");
+  const src = `${location.protocol}//${location.hostname}:${v.port}/`;
+  return h("div", { class: "viser-wrap" },
+    h("iframe", { src, class: "viser", title: "3-D view of the platform", "data-testid": "viser" }),
+    h("a", { href: src, target: "_blank", class: "muted" }, `open the 3-D view alone (port ${v.port})`));
+}
+
+export async function page(el, runId) {
+  if (runId === null) {
+    const m = await get("/api/machine");
+    if (m.live_run) {
+      location.hash = `#/live/${m.live_run}`;
+      return null;
+    }
+    el.append(h("h1", { text: "Live" }), h("p", {}, "No run is live. ", h("a", { href: "#/setup" }, "Set one up")), await viserFrame());
+    const t = setInterval(async () => {
+      const mm = await get("/api/machine").catch(() => null);
+      if (mm && mm.live_run) location.hash = `#/live/${mm.live_run}`;
+    }, 1000);
+    return () => clearInterval(t);
+  }
+  const run = await get(`/api/runs/${runId}`);
+  const stateEl = h("span", { class: `pill state-${run.state}`, "data-testid": "live-state" }, run.state);
+  const bar = h("div", { class: "bar-fill", style: "width:0%" });
+  const pct = h("span", { "data-testid": "live-percent" }, "0 %");
+  const cycles = h("span", { "data-testid": "live-cycles" }, `${run.cycles_done} / ${run.cycles_target}`);
+  const elapsed = h("span", { "data-testid": "live-elapsed" }, "—");
+  const eta = h("span", { "data-testid": "live-eta" }, "—");
+  const ptime = h("span", { "data-testid": "live-program-time" }, "—");
+  const banner = h("div", { class: "banner", hidden: true, "data-testid": "live-banner" });
+  const events = h("ol", { class: "events", "data-testid": "live-events" });
+  const dof = h("select", {}, u.WRENCH.map((w) => h("option", { value: w, selected: w === "Fz" }, w)));
+  const plotEl = h("div", { class: "plot" });
+  const values = valuesTable();
+  const cmd = (c) => () => post(`/api/runs/${runId}/${c}`).then(() => toast(`${c} sent`, "info"), (e) => toast(e.message, "error"));
+
+  el.append(
+    h("div", { class: "page-head" }, h("h1", { text: `Run #${runId} · ${run.profile} v${run.profile_version} · ${run.variant}` }), stateEl,
+      h("button", { onclick: cmd("pause") }, "Pause"), h("button", { onclick: cmd("resume") }, "Resume"),
+      h("button", { class: "danger", onclick: cmd("stop") }, "Stop"), h("button", { class: "danger", onclick: cmd("abort"), title: "drives off at once" }, "Abort")),
+    banner,
+    h("div", { class: "progress" }, h("div", { class: "bar", "data-testid": "live-progress" }, bar),
+      h("div", { class: "progress-figures" }, pct, h("span", {}, "cycles ", cycles), h("span", {}, "elapsed ", elapsed),
+        h("span", {}, "ETA ", eta), h("span", {}, "program ", ptime))),
+    h("div", { class: "columns live" },
+      h("section", {}, values, h("div", { class: "plot-head" }, "Command vs response: ", dof), plotEl,
+        h("h2", { text: "Events" }), events),
+      h("section", {}, await viserFrame())),
+  );
+  const plot = chart(plotEl, { title: "", series: [{ label: "command", stroke: "#888", dash: [6, 4] }, { label: "measured", stroke: "#d62728" }], width: 620, height: 230 });
+  const rolling = new Rolling(plot, 2000);
+  dof.addEventListener("change", () => rolling.clear());
+
+  function finish(state, reason) {
+    stateEl.textContent = state;
+    stateEl.className = `pill state-${state}`;
+    const bad = state !== "finished";
+    banner.hidden = false;
+    banner.className = `banner ${bad ? "banner-bad" : "banner-ok"}`;
+    banner.replaceChildren(h("strong", {}, `Run ${state}`), `: ${reason || "—"} `,
+      h("a", { href: `#/runs/${runId}` }, "results"), " · ",
+      h("a", { href: `/api/runs/${runId}/report?format=pdf`, target: "_blank", "data-testid": "live-report" }, "report (PDF)"));
+    if (state === "fault" || state === "aborted") alarm(`Run #${runId} ${state.toUpperCase()}: ${reason}`);
+  }
+  function addEvent(ev) {
+    const kind = String(ev.kind || "");
+    const bad = FAULTS.some((f) => kind.includes(f));
+    events.prepend(h("li", { class: bad ? "event-bad" : "" }, h("code", {}, `${(ev.t ?? 0).toFixed(3)} s`), ` ${kind}: ${ev.message}`));
+    while (events.children.length > 200) events.lastChild.remove();
+    if (bad) {
+      alarm(`Run #${runId} ${kind.toUpperCase()} at t=${(ev.t ?? 0).toFixed(3)} s: ${ev.message}`);
+      banner.hidden = false;
+      banner.className = "banner banner-bad";
+      banner.textContent = `${kind.toUpperCase()}: ${ev.message}`;
+    }
+  }
+  for (const ev of (await get(`/api/runs/${runId}/events?limit=200`)).slice(-50)) addEvent(ev);
+  if (TERMINAL.includes(run.state)) {
+    finish(run.state, run.end_reason);
+    return null;
+  }
+  alarm(null);
+
+  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/live?run_id=${runId}`);
+  // Messages only queue up here; drawing happens once per animation frame with whatever came
+  // in since, so a busy page (e.g. software WebGL in the 3-D view) skips frames instead of
+  // falling behind the machine.
+  let pending = { status: null, samples: [] };
+  let drawing = false;
+  function draw() {
+    drawing = false;
+    const { status: st, samples } = pending;
+    pending = { status: null, samples: [] };
+    if (st && st.state) {
+      stateEl.textContent = st.state;
+      stateEl.className = `pill state-${st.state}`;
+    }
+    if (st && st.percent !== undefined) {
+      bar.style.width = `${st.percent.toFixed(1)}%`;
+      pct.textContent = `${st.percent.toFixed(1)} %`;
+      cycles.textContent = `${st.cycles_done} / ${st.cycles_target}`;
+      elapsed.textContent = u.duration(st.elapsed_s);
+      eta.textContent = u.duration(st.eta_s);
+      ptime.textContent = `${u.fmt(st.program_time_s, 2)} / ${u.fmt(st.program_duration_s, 2)} s`;
+      ptime.dataset.programTime = String(st.program_time_s);
+    }
+    if (samples.length) {
+      showValues(values, samples[samples.length - 1]);
+      const i = u.WRENCH.indexOf(dof.value);
+      const cat = (name, f) => samples.flatMap((s) => (s[name] || []).map(f));
+      rolling.push([cat("t", (v) => v), cat(`cmd_${dof.value}`, (v) => u.wrench(v, i)), cat(`meas_${dof.value}`, (v) => u.wrench(v, i))]);
+    }
+  }
+  ws.onmessage = (e) => {
+    const msg = JSON.parse(e.data);
+    if (msg.type === "frame") {
+      if (msg.status) pending.status = msg.status;
+      if (msg.n > 0) pending.samples.push(msg.samples);
+      if (pending.samples.length > 120) pending.samples.shift(); // a hidden tab: keep ~4 s
+      if (!drawing) {
+        drawing = true;
+        requestAnimationFrame(draw);
+      }
+    } else if (msg.type === "event") addEvent(msg);
+    else if (msg.type === "done") {
+      draw();
+      finish(msg.state, msg.end_reason);
+    }
+  };
+  ws.onclose = () => get(`/api/runs/${runId}`).then((r) => TERMINAL.includes(r.state) && finish(r.state, r.end_reason)).catch(() => {});
+  return () => ws.close();
+}
