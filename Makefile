@@ -7,7 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out/simulate
 
-.PHONY: setup run simulate test lint typecheck layers bench clean
+.PHONY: setup system-deps run simulate test bench-can lint typecheck layers bench clean
 
 $(BIN)/hexatest: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -24,7 +24,7 @@ simulate: setup
 	$(BIN)/hexatest simulate six-component --variant sine --controller adaptive --out $(OUT)
 
 lint: setup
-	$(BIN)/ruff check engine server tests benchmarks docs/examples
+	$(BIN)/ruff check engine server tests benchmarks web docs/examples
 	$(BIN)/ruff format --check engine server tests benchmarks docs/examples
 
 typecheck: setup
@@ -33,12 +33,23 @@ typecheck: setup
 layers: setup
 	$(BIN)/lint-imports
 
-test: lint typecheck layers
+# System packages the tests need: Debian's Chromium (the browser tests; Playwright cannot
+# download browsers here) and the PostgreSQL server (the storage and API suites run on it too).
+SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
+system-deps:
+	@if ! command -v chromium >/dev/null || ! ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1; then \
+	  $(SUDO) apt-get update && \
+	  $(SUDO) apt-get install -y --no-install-recommends chromium postgresql; fi
+
+test: lint typecheck layers system-deps
 	$(BIN)/pytest
 
 bench: setup
 	$(BIN)/python benchmarks/bench_engine.py
 	$(BIN)/python benchmarks/bench_hosting.py
+
+bench-can: setup
+	$(BIN)/python benchmarks/bench_can.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

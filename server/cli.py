@@ -8,7 +8,9 @@ from collections.abc import Sequence
 
 from engine.errors import EngineError
 
+from .admin_cli import add_migrate_parser
 from .client import add_run_parser
+from .errors import ServiceError
 from .report_cli import add_report_parser
 from .serve import add_serve_parser
 from .simulate import add_simulate_parser
@@ -24,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_serve_parser(sub)
     add_run_parser(sub)
     add_report_parser(sub)
+    add_migrate_parser(sub)
     return parser
 
 
@@ -32,7 +35,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except EngineError as err:
+    except (EngineError, ServiceError) as err:
         print(f"hexatest: error: {err}", file=sys.stderr)
         return 2
 

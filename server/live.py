@@ -24,7 +24,7 @@ import numpy as np
 from engine import channels as ch
 
 LIVE_GROUPS = ("cmd", "meas", "disp", "kest", "kp", "leg_force")
-LIVE_CHANNELS = ("t", *(n for n in ch.NAMES if n.split("_")[0] in LIVE_GROUPS), "state")
+LIVE_CHANNELS = ("t", *(n for n in ch.NAMES if n.rsplit("_", 1)[0] in LIVE_GROUPS), "state")
 _LIVE_IDX = [ch.INDEX[n] for n in LIVE_CHANNELS]
 
 

@@ -13,7 +13,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-MachineKind = Literal["sim"]
+MachineKind = Literal["sim", "can-emulated", "can"]
 Pacing = Literal["realtime", "fast"]
 
 
@@ -31,14 +31,22 @@ class Settings(BaseSettings):
         "", description="SQLAlchemy URL; empty: sqlite:///<data_dir>/hexatest.db"
     )
     station: str = Field("station-1", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9._-]+$")
-    machine: MachineKind = Field("sim", description="machine kind (sim; CAN kinds later)")
+    machine: MachineKind = Field(
+        "sim", description="machine kind: sim, can-emulated (emulated drives) or can (real)"
+    )
+    can_file: Path | None = Field(None, description="CAN YAML for CAN kinds (default: built-in)")
     machine_file: Path | None = Field(None, description="machine YAML (default: the built-in)")
     control_rate_hz: float | None = Field(
         None, gt=0, le=5000, description="override the machine file's control rate"
     )
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=0, le=65535)
-    viser_port: int = Field(8080, ge=0, le=65535)
+    viser_port: int = Field(8080, ge=0, le=65535, description="3-D view port (0: any free)")
+    viser_enabled: bool = Field(True, description="serve the live 3-D view (viser)")
+    viser_host: str = Field("127.0.0.1", description="interface the 3-D view listens on")
+    engine_rt_priority: int = Field(
+        50, ge=0, le=99, description="SCHED_FIFO priority of the paced engine process; 0: off"
+    )
     default_pacing: Pacing = Field("realtime", description="runs follow the wall clock or go fast")
     sqlite_synchronous: Literal["NORMAL", "FULL", "EXTRA"] = Field(
         "FULL", description="SQLite synchronous pragma (WAL mode); FULL survives power loss"

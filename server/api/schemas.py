@@ -85,6 +85,9 @@ class RunCreate(_In):
         None, description="follow the wall clock (default) or run as fast as possible (sim)"
     )
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    station: (
+        Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9._-]+$")] | None
+    ) = Field(None, description="the station to run on (default: this console's)")
     start: bool = Field(False, description="start at once")
 
 

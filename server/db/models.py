@@ -22,12 +22,14 @@ from sqlalchemy import (
     DateTime,
     Float,
     ForeignKey,
+    Index,
     Integer,
     LargeBinary,
     MetaData,
     String,
     Text,
     UniqueConstraint,
+    text,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
@@ -88,8 +90,24 @@ class Specimen(Base):
     created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
 
 
+# States in which a run holds its station's machine (server/store/runs.py HOLDING).
+HOLDING_STATES = ("starting", "armed", "running", "paused", "stopping")
+_HOLDING_SQL = "state IN ('starting', 'armed', 'running', 'paused', 'stopping')"
+
+
 class Run(Base):
     __tablename__ = "runs"
+    # One run holds a station's machine at a time, whichever console asks: the database is the
+    # arbiter (a partial unique index; SQLite and PostgreSQL both have them).
+    __table_args__ = (
+        Index(
+            "uq_runs_station_holding",
+            "station",
+            unique=True,
+            sqlite_where=text(_HOLDING_SQL),
+            postgresql_where=text(_HOLDING_SQL),
+        ),
+    )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     station: Mapped[str] = mapped_column(String(64), index=True)

@@ -134,14 +134,19 @@ class SampleWriter:
                         data=e.get("data") or {},
                     )
                 )
+            live: dict[str, Any] = {}
+            if self.state in run_store.HOLDING:
+                # the end state is written once, with the summary, by finish_run: a reader never
+                # sees a run "finished" without its figures
+                live["state"] = self.state
             run_store.set_fields(
                 s,
                 self.run_id,
                 rows=self.rows,
                 cycles_done=self._counter.done,
-                state=self.state,
                 duration_s=float(self.status.get("program_time_s", 0.0)),
                 missed_deadlines=int(self.status.get("missed", 0)),
+                **live,
             )
             s.commit()
         self.commits += 1

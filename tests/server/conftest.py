@@ -12,13 +12,39 @@ from fastapi.testclient import TestClient
 
 from server.api import create_app
 from server.settings import Settings
+from tests.support.postgres import PostgresServer
 
 TERMINAL = {"finished", "aborted", "fault", "interrupted", "failed"}
 
 
+@pytest.fixture(scope="session")
+def postgres() -> Iterator[PostgresServer]:
+    """One real PostgreSQL server for the session (a fresh database per test)."""
+    server = PostgresServer().start()
+    try:
+        yield server
+    finally:
+        server.stop()
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
+    """Every storage and API test runs on the embedded SQLite file and on PostgreSQL."""
+    if request.param == "sqlite":
+        return f"sqlite:///{tmp_path / 'data' / 'hexatest.db'}"
+    server: PostgresServer = request.getfixturevalue("postgres")
+    return server.database()
+
+
 @pytest.fixture
-def settings(tmp_path: Path) -> Settings:
-    return Settings(data_dir=tmp_path / "data", default_pacing="fast", station="test-station")
+def settings(tmp_path: Path, database_url: str) -> Settings:
+    return Settings(
+        data_dir=tmp_path / "data",
+        database_url=database_url,
+        default_pacing="fast",
+        station="test-station",
+        viser_enabled=False,  # the 3-D view has its own tests (tests/web)
+    )
 
 
 @pytest.fixture

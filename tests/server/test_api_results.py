@@ -110,8 +110,8 @@ def test_bad_export_requests_are_4xx(client: TestClient, settings: Settings) -> 
     assert client.get("/api/runs/999/report").status_code == 404
 
 
-def test_export_cap_is_413_before_any_byte(tmp_path) -> None:
-    small = Settings(data_dir=tmp_path / "d", default_pacing="fast", export_max_rows=1000)
+def test_export_cap_is_413_before_any_byte(settings: Settings) -> None:
+    small = settings.model_copy(update={"export_max_rows": 1000})
     with TestClient(create_app(small)) as c:
         rid = _run(c, "tension-bending-torsion", "triangle")["id"]
         r = c.get(f"/api/runs/{rid}/data")

@@ -40,7 +40,9 @@ def public(s: SessionDep, console: ConsoleDep, run: Run, *, detail: bool = False
         "profile_version": found[1].version,
         "progress": Progress(**live) if live is not None else None,
     }
-    if live is not None:
+    if live is not None and live["state"] in store.HOLDING:
+        # a live run's state comes from the engine; its end state only from the database, which
+        # writes it together with the results (never "finished" without figures)
         data["state"] = live["state"]
         data["cycles_target"] = live["cycles_target"]
         data["cycles_done"] = live["cycles_done"]
@@ -72,7 +74,7 @@ def create(body: RunCreate, s: SessionDep, console: ConsoleDep, actor: ActorDep)
         operator=body.operator or actor,
         pacing=body.pacing or console.settings.default_pacing,
         seed=body.seed,
-        station=console.settings.station,
+        station=body.station or console.settings.station,
         machine_kind=console.settings.machine,
         machine=console.machine,
         hexapod=console.hexapod,
