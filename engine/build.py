@@ -142,3 +142,18 @@ def build_run(
         recorder=recorder,
         on_tick=on_tick,
     )
+
+
+def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> ControllerSettings:
+    """The controller settings carried to ``rate_hz``: λ keeps its memory *time*.
+
+    λ is per sample (see :mod:`engine.can.rates`); every other setting is in time units already.
+    Unchanged at the 1 kHz the defaults were tuned at.
+    """
+    from .can.rates import TUNED_AT_HZ, forgetting_for_rate
+
+    if rate_hz == TUNED_AT_HZ:
+        return settings
+    lam = forgetting_for_rate(settings.estimator.forgetting, rate_hz)
+    estimator = settings.estimator.model_copy(update={"forgetting": lam})
+    return settings.model_copy(update={"estimator": estimator})

@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
@@ -27,7 +28,25 @@ from .settings import Settings
 from .store import runs as run_store
 from .viz import LiveScene
 
+if TYPE_CHECKING:
+    from engine.can import CanConfig  # python-can is imported only when a CAN kind runs
+
 log = logging.getLogger(__name__)
+
+
+def machine_for(settings: Settings) -> tuple[MachineConfig, CanConfig | None]:
+    """The machine file at the rate this console runs it: the machine file's (or the override)
+    for the simulator; the CAN control rate, checked against the bus budget, for the CAN kinds."""
+    machine = load_machine(str(settings.machine_file) if settings.machine_file else None)
+    if settings.machine in ("can-emulated", "can"):
+        from engine.can import can_machine_config, load_can_config  # python-can only for CAN
+
+        can = load_can_config(str(settings.can_file) if settings.can_file else None)
+        return can_machine_config(machine, can, rate_hz=settings.control_rate_hz), can
+    if settings.control_rate_hz is not None:
+        rates = machine.rates.model_copy(update={"control_rate_hz": settings.control_rate_hz})
+        machine = machine.model_copy(update={"rates": rates})
+    return machine, None
 
 
 @dataclass
@@ -48,10 +67,7 @@ class Console:
         db = make_engine(settings.database_url, sqlite_synchronous=settings.sqlite_synchronous)
         upgrade_to_head(db)
         sessions = make_sessionmaker(db)
-        machine = load_machine(str(settings.machine_file) if settings.machine_file else None)
-        if settings.control_rate_hz is not None:
-            rates = machine.rates.model_copy(update={"control_rate_hz": settings.control_rate_hz})
-            machine = machine.model_copy(update={"rates": rates})
+        machine, can = machine_for(settings)
         hexapod, _ = build_hexapod(machine)
         with sessions() as s:
             interrupted = run_store.mark_interrupted(s, settings.station)
@@ -85,6 +101,7 @@ class Console:
                 commit_interval_s=settings.commit_interval_s,
                 frame_hz=settings.live_rate_hz,
                 rt_priority=settings.engine_rt_priority,
+                can=can,
                 observer=scene,
             ),
             interrupted=interrupted,

@@ -19,7 +19,11 @@ def add_serve_parser(sub: Any) -> None:
     p.add_argument("--host", help="listen address (default 127.0.0.1)")
     p.add_argument("--port", type=int, help="HTTP port (default 8000)")
     p.add_argument("--data-dir", type=Path, help="data folder (default ./data)")
-    p.add_argument("--machine", choices=["sim"], help="machine kind (default sim)")
+    p.add_argument(
+        "--machine",
+        choices=["sim", "can-emulated", "can"],
+        help="machine kind: sim (default), can-emulated (the CAN path on emulated drives), can",
+    )
     p.add_argument("--station", help="station name")
     p.set_defaults(func=run_serve)
 

@@ -14,7 +14,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from engine.build import ControllerSettings, build_machine, build_run
+from engine.build import ControllerSettings, build_machine, build_run, settings_for_rate
 from engine.machine_config import load_machine
 from engine.profile import find_profile, load_profile
 from engine.runloop import RunSummary
@@ -116,18 +116,6 @@ def simulate(
         "program": program,
     }
     return data, summary, context
-
-
-def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> ControllerSettings:
-    """The controller settings carried to ``rate_hz``: λ keeps its memory time
-    (:func:`engine.can.rates.forgetting_for_rate`); unchanged at the 1 kHz the defaults are for."""
-    from engine.can.rates import TUNED_AT_HZ, forgetting_for_rate
-
-    if rate_hz == TUNED_AT_HZ:
-        return settings
-    lam = forgetting_for_rate(settings.estimator.forgetting, rate_hz)
-    estimator = settings.estimator.model_copy(update={"forgetting": lam})
-    return settings.model_copy(update={"estimator": estimator})
 
 
 def run_simulate(args: argparse.Namespace) -> int:

@@ -89,6 +89,7 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
             out.put(("status", _status(loop, pacer)))
             last_status = now
     thread.join()
+    loop.machine.close()
     _forward(loop, out)
     summary = loop.last_summary
     done = asdict(summary) if summary is not None else {}
@@ -108,7 +109,9 @@ def _warm_up(loop: RunLoop) -> None:
 
 
 def _build(spec: RunSpec) -> tuple[RunLoop, Pacer]:
-    machine = build_machine(spec.machine_kind, spec.machine, specimen=spec.specimen, seed=spec.seed)
+    machine = build_machine(
+        spec.machine_kind, spec.machine, specimen=spec.specimen, seed=spec.seed, can=spec.can
+    )
     program = profile_from_dict(spec.profile, "run profile").program(spec.variant)
     pacer: Pacer = (
         MeasuredWallClock(spec.machine.dt_s) if spec.pacing == "realtime" else SimulatedTime()

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from engine.build import ControllerSettings
 from engine.machine_config import MachineConfig
 from engine.specimens import SpecimenConfig
+
+if TYPE_CHECKING:
+    from engine.can import CanConfig  # python-can is imported only when a CAN kind runs
 
 Pacing = Literal["realtime", "fast"]
 
@@ -36,4 +39,5 @@ class RunSpec:
     status_interval_s: float = 0.1
     unload_s: float = 0.1
     rt_priority: int = 50  # SCHED_FIFO priority of the paced engine process; 0: normal
+    can: CanConfig | None = None  # the CAN file, for the CAN machine kinds
     extra: dict[str, Any] = field(default_factory=dict)

@@ -13,7 +13,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
@@ -30,6 +30,9 @@ from ..store import runs as run_store
 from .finish import finish_run
 from .spec import program_of, run_spec
 from .writer import SampleWriter
+
+if TYPE_CHECKING:
+    from engine.can import CanConfig  # python-can is imported only when a CAN kind runs
 
 log = logging.getLogger(__name__)
 
@@ -76,6 +79,7 @@ class RunManager:
         frame_hz: float = 30.0,
         rt_priority: int = 50,
         observer: RunObserver | None = None,
+        can: CanConfig | None = None,
     ) -> None:
         self.station = station
         self.machine = machine
@@ -84,6 +88,7 @@ class RunManager:
         self._commit_interval = commit_interval_s
         self._frame_hz = frame_hz
         self._rt_priority = rt_priority
+        self._can = can
         self._observer = observer
         self._lock = threading.Lock()
         self.active: ActiveRun | None = None
@@ -184,7 +189,7 @@ class RunManager:
                 obs.status(run_id, frames.status)
 
         callbacks = HostCallbacks(on_samples, on_event, on_status, lambda d: writer.put("done", d))
-        spec = run_spec(run, document, self.machine, rt_priority=self._rt_priority)
+        spec = run_spec(run, document, self.machine, rt_priority=self._rt_priority, can=self._can)
         host = EngineHost(spec, callbacks)
         a = ActiveRun(run_id, host, writer, frames, counter, program.duration_s, run.pacing)
         holder["a"] = a
@@ -256,6 +261,7 @@ def progress(a: ActiveRun) -> dict[str, Any]:
     t = float(st.get("program_time_s", 0.0))
     dur = a.program_duration_s
     frac = min(1.0, t / dur) if dur > 0 else 0.0
+    eta: float | None
     if a.pacing == "realtime":
         eta = max(0.0, dur - t)
     else:

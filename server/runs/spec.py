@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from engine.build import ControllerSettings
 from engine.commands import Program
@@ -13,6 +13,9 @@ from engine.specimens import SpecimenConfig
 from ..db.models import Run
 from ..host.protocol import RunSpec
 
+if TYPE_CHECKING:
+    from engine.can import CanConfig  # python-can is imported only when a CAN kind runs
+
 
 def program_of(document: dict[str, Any], variant: str) -> tuple[Profile, Program]:
     profile = profile_from_dict(document, "profile version")
@@ -20,7 +23,12 @@ def program_of(document: dict[str, Any], variant: str) -> tuple[Profile, Program
 
 
 def run_spec(
-    run: Run, document: dict[str, Any], machine: MachineConfig, *, rt_priority: int = 50
+    run: Run,
+    document: dict[str, Any],
+    machine: MachineConfig,
+    *,
+    rt_priority: int = 50,
+    can: CanConfig | None = None,
 ) -> RunSpec:
     return RunSpec(
         machine_kind=run.machine_kind,
@@ -32,4 +40,5 @@ def run_spec(
         pacing="fast" if run.pacing == "fast" else "realtime",
         seed=run.seed,
         rt_priority=rt_priority,
+        can=can,
     )

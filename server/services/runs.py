@@ -8,7 +8,7 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from engine import channels as ch
-from engine.build import ControllerSettings
+from engine.build import ControllerSettings, settings_for_rate
 from engine.errors import ConfigError
 from engine.kinematics import Hexapod
 from engine.machine_config import MachineConfig
@@ -80,7 +80,10 @@ def create_run(
         variant=vname,
         specimen_id=record.id if record is not None else None,
         specimen_model=model.model_dump(mode="json"),
-        controller=controller.model_dump(mode="json"),
+        # λ carried to this machine's rate (the CAN rate is ~510 Hz): stored as it ran
+        controller=settings_for_rate(controller, machine.rates.control_rate_hz).model_dump(
+            mode="json"
+        ),
         pacing=pacing,
         seed=seed,
         operator=operator,
