@@ -8,6 +8,7 @@ GIL for microseconds per forward). Nothing here imports the server's web or data
 from __future__ import annotations
 
 import copy
+import multiprocessing
 import multiprocessing.queues
 import os
 import queue
@@ -81,7 +82,14 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
     loop.submit("start")
     thread = loop.start_thread()
     last_status = 0.0
+    parent = multiprocessing.parent_process()
+    orphaned = False
     while thread.is_alive():
+        if not orphaned and parent is not None and not parent.is_alive():
+            # The console died (kill -9, power of its PC...): nobody can stop this run any more,
+            # so it stops itself — abort disables the drives at once. Checked every ~10 ms.
+            loop.submit("abort")
+            orphaned = True
         _take_commands(loop, commands, FORWARD_S)
         _forward(loop, out)
         now = time.monotonic()

@@ -30,7 +30,7 @@ def can_exact() -> CanConfig:
 def fault_can(can_default: CanConfig) -> CanConfig:
     """Short heartbeat timeout and a generous feedback wait (the test machine is shared)."""
     beat = can_default.heartbeat.model_copy(update={"producer_ms": 50, "consumer_timeout_ms": 400})
-    return can_default.model_copy(update={"heartbeat": beat, "feedback_timeout_ms": 100.0})
+    return can_default.model_copy(update={"heartbeat": beat, "feedback_timeout_ms": 400.0})
 
 
 @pytest.fixture
