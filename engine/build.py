@@ -17,6 +17,7 @@ from .dynamics import PlatformDynamics
 from .errors import ConfigError
 from .estimator import StateEstimator
 from .kinematics import Hexapod
+from .limits import LimitMonitor, MachineLimits, RunLimits, Watchdog, load_limits
 from .machine import Machine, SimMachine
 from .machine_config import MachineConfig
 from .observer import StiffnessObserver
@@ -118,8 +119,15 @@ def build_run(
     pacer: Pacer | None = None,
     recorder: SampleRecorder | None = None,
     on_tick: Callable[[int, RunState], None] | None = None,
+    machine_limits: MachineLimits | None = None,
+    limits: RunLimits | None = None,
 ) -> RunLoop:
-    """Assemble estimator, stiffness estimator, controller and loop around a machine."""
+    """Assemble estimator, stiffness estimator, controller, limits and loop around a machine.
+
+    ``machine_limits`` is the machine's (outer) layer with the watchdog (default: the packaged
+    ``engine/data/limits-default.yaml``; ``engine.limits.MACHINE_OFF`` for none); ``limits`` the
+    run's (inner, specimen) layer.
+    """
     cfg = machine.config
     hexapod, dynamics = build_hexapod(cfg)
     estimator = StateEstimator(cfg, hexapod, dynamics)
@@ -132,6 +140,14 @@ def build_run(
     controller = build_controller(cfg, settings, stiffness, hexapod, dynamics)
     half = cfg.actuator.stroke_m / 2
     controller.set_stroke(hexapod.home_lengths - half, hexapod.home_lengths + half)
+    outer = load_limits(None) if machine_limits is None else machine_limits
+    monitor = LimitMonitor(
+        outer,
+        limits,
+        home_nut_m=hexapod.home_lengths,
+        stroke_m=cfg.actuator.stroke_m,
+        non_finite_action=outer.watchdog.non_finite.action,
+    )
     return RunLoop(
         machine,
         estimator,
@@ -141,6 +157,8 @@ def build_run(
         pacer=pacer,
         recorder=recorder,
         on_tick=on_tick,
+        limits=monitor,
+        watchdog=Watchdog(outer.watchdog, cfg.dt_s),
     )
 
 

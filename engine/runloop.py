@@ -1,5 +1,11 @@
 """The run loop: read → estimate → control → limit → write, at the control rate, in a worker thread.
 
+The limits (:mod:`engine.limits`, their own component) gate the command: the watchdog checks the
+reading before anything is computed from it, the limit monitor checks the measured state before
+the controller is called, and the controller's output is checked for finiteness before it is
+written. A trip above *indicate* stops the controller from being called at all (the frozen leg
+set-points are written instead) until the operator's reset and a resume or stop.
+
 Crossing the thread boundary happens in three named places only: operator commands come in through
 ``commands`` (a queue polled without blocking once per tick), sample blocks go out through the
 recorder's bounded queue, events through ``events``. Any exception inside the loop moves the run
@@ -8,66 +14,44 @@ to FAULT and disables the drives before the thread ends.
 
 from __future__ import annotations
 
-import itertools
 import queue
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from . import channels as ch
 from .commands import Program
 from .control import ControlOutput, ForceController
 from .errors import EngineError
-from .estimator import MachineState, StateEstimator
-from .machine import Machine, TruthSource
+from .estimator import StateEstimator
+from .events import OPERATOR_COMMANDS, Event, RunSummary
+from .limits import MACHINE_OFF, LimitMonitor, Trip, Watchdog
+from .limits.kernel import all_finite
+from .machine import LegCommand, Machine, TruthSource
 from .observer import StiffnessObserver
 from .pacing import Pacer, SimulatedTime
-from .plant import PlantTruth
 from .recorder import SampleRecorder
-from .states import LIVE, STATE_CODES, RunState, next_state
+from .rows import fill_row
+from .states import (
+    ACTION_RANK,
+    LATCHED,
+    LIVE,
+    POSITION_HOLD,
+    STATE_CODES,
+    TRIP_EVENTS,
+    RunState,
+    next_state,
+)
 
 Array = NDArray[np.float64]
 
-_CMD, _MEAS, _DISP = ch.span("cmd"), ch.span("meas"), ch.span("disp")
-_KEST, _KTRUE, _KP = ch.span("kest"), ch.span("ktrue"), ch.span("kp")
-_LF, _LL, _FD, _LC = ch.span("leg_force"), ch.span("leg_length"), ch.span("fd"), ch.span("leg_cmd")
-_TRUE, _TDISP = ch.span("true"), ch.span("true_disp")
-_STATE = ch.INDEX["state"]
-# The six-wide groups of a row in the order _record fills them. When they tile the row between
-# t and state, as they do, one concatenate writes them all (~12 slice assignments saved).
-_GROUPS = (_CMD, _MEAS, _DISP, _KEST, _KTRUE, _KP, _LF, _LL, _FD, _LC, _TRUE, _TDISP)
-_BODY = slice(_GROUPS[0].start, _GROUPS[-1].stop)
-_CONTIGUOUS = all(a.stop == b.start for a, b in itertools.pairwise(_GROUPS))
-_NAN6 = np.full(6, np.nan)
-_NAN6.setflags(write=False)
-_RECORDED = frozenset({RunState.RUNNING, RunState.PAUSED, RunState.STOPPING})
-# What an operator may ask for; 'complete', 'unloaded' and 'fault' belong to the loop itself.
-OPERATOR_COMMANDS = frozenset({"start", "pause", "resume", "stop", "abort", "reset"})
-
-
-@dataclass(frozen=True, slots=True)
-class Event:
-    """Something the operator or the record must know: a state change, a fault, a trip."""
-
-    t: float
-    kind: str
-    message: str
-    data: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True, slots=True)
-class RunSummary:
-    end_state: RunState
-    end_reason: str
-    ticks: int
-    rows: int
-    dropped_blocks: int
-    missed_deadlines: int
-    duration_s: float
+_RECORDED = frozenset(
+    {RunState.RUNNING, RunState.PAUSED, RunState.STOPPING}
+    | {RunState.HELD, RunState.CLEARED, RunState.UNLOADING}
+)
+_ZERO6 = np.zeros(6)
+_ZERO6.setflags(write=False)
 
 
 class RunLoop:
@@ -83,6 +67,8 @@ class RunLoop:
         recorder: where sample rows go.
         unload_s: duration of the controlled unload ramp after the program or on Stop.
         on_tick: an optional hook called after each tick with (tick, state) — progress bars.
+        limits: the limit monitor (default: none; the non-finite guard is always on).
+        watchdog: the reading and deadline watchdog (default: the non-finite guard only).
     """
 
     def __init__(
@@ -97,6 +83,8 @@ class RunLoop:
         recorder: SampleRecorder | None = None,
         unload_s: float = 0.1,
         on_tick: Callable[[int, RunState], None] | None = None,
+        limits: LimitMonitor | None = None,
+        watchdog: Watchdog | None = None,
     ) -> None:
         self.machine = machine
         self.estimator = estimator
@@ -108,6 +96,8 @@ class RunLoop:
         self.unload_s = unload_s
         self.on_tick = on_tick
         self.dt_s = machine.config.dt_s
+        self.limits = limits or LimitMonitor(MACHINE_OFF, None, home_nut_m=_ZERO6, stroke_m=1.0)
+        self.watchdog = watchdog or Watchdog(MACHINE_OFF.watchdog, self.dt_s)
         self.commands: queue.SimpleQueue[str] = queue.SimpleQueue()
         self.events: queue.SimpleQueue[Event] = queue.SimpleQueue()
         self.state = RunState.IDLE
@@ -120,6 +110,11 @@ class RunLoop:
         self._t = 0.0
         self._thread: threading.Thread | None = None
         self.last_summary: RunSummary | None = None
+        self._meas_wrench = np.zeros(6)
+        self._last_out = ControlOutput(LegCommand(_ZERO6, _ZERO6), _ZERO6, _ZERO6, _ZERO6)
+        self._held: ControlOutput | None = None  # ... frozen (zero velocity), made on demand
+        self._frozen = False  # this tick computes no command
+        self._drives_off = False
 
     # -- the thread boundary -------------------------------------------------------------------
     def submit(self, command: str) -> None:
@@ -141,7 +136,10 @@ class RunLoop:
         if new is not self.state:
             self.events.put(Event(self._t, "state", f"{self.state} → {new}", {"event": event}))
             if event in ("stop", "complete"):
-                self._unload_from = self._wrench_cmd.copy()
+                # from a position hold the command is stale (a broken specimen carries nothing):
+                # unload from the load that is there
+                held = self.state in POSITION_HOLD
+                self._unload_from = (self._meas_wrench if held else self._wrench_cmd).copy()
                 self._unload_t = 0.0
             self.state = new
         if reason:
@@ -158,10 +156,17 @@ class RunLoop:
                 self.events.put(Event(self._t, "rejected", msg, {"command": cmd}))
                 continue
             reason = {"stop": "stopped by operator", "abort": "aborted by operator"}.get(cmd, "")
+            if cmd == "stop" and self.state in LATCHED:
+                msg = f"stop in '{self.state}': latched, nothing moves until reset"
+                self.events.put(Event(self._t, "latched", msg, {"command": cmd}))
             try:
                 self._transition(cmd, reason)
             except EngineError as err:
                 self.events.put(Event(self._t, "rejected", str(err), {"command": cmd}))
+                continue
+            if cmd == "reset":  # only clears the latch: a standing condition trips again
+                self.limits.rearm()
+                self.watchdog.rearm()
             if self.state is RunState.ABORTED:
                 self.machine.disable()
 
@@ -170,19 +175,12 @@ class RunLoop:
         """Run until a terminal state; returns the summary. Never raises for loop faults."""
         tick = 0
         try:
-            self.machine.enable()
-            reading = self.machine.read()
-            self.estimator.tare(reading)
-            state = self.estimator.update(reading)
-            self.controller.start(state)
-            self._transition("arm")
+            self.begin()
             self.pacer.start()
             while self.state in LIVE:
-                self.pacer.wait(tick)
-                self._handle_commands()
-                if self.state not in LIVE:
+                late_s = self.pacer.wait(tick)
+                if not self.step(tick, late_s):
                     break
-                self._tick(tick)
                 tick += 1
         except Exception as err:  # the loop must never die silently with the drives on
             self.machine.disable()
@@ -204,6 +202,27 @@ class RunLoop:
         )
         return self.last_summary
 
+    def begin(self) -> None:
+        """Enable, tare, start the controller from the present state, arm."""
+        self.machine.enable()
+        reading = self.machine.read()
+        self.estimator.tare(reading)
+        state = self.estimator.update(reading)
+        self.controller.start(state)
+        self._meas_wrench = state.wrench
+        self._last_out = ControlOutput(
+            LegCommand(state.nut_position_m.copy(), _ZERO6), _ZERO6, _ZERO6, _ZERO6
+        )
+        self._transition("arm")
+
+    def step(self, tick: int, late_s: float = 0.0) -> bool:
+        """Take the operator's commands, then one tick; False if the run ended before it."""
+        self._handle_commands()
+        if self.state not in LIVE:
+            return False
+        self._tick(tick, late_s)
+        return True
+
     def _setpoint(self) -> Array:
         s = self.state
         if s is RunState.RUNNING:
@@ -212,7 +231,7 @@ class RunLoop:
             if self.program_time_s > self.program.duration_s - 0.5 * self.dt_s:
                 self._transition("complete", "program completed")
             return cmd
-        if s is RunState.STOPPING:
+        if s is RunState.STOPPING or s is RunState.UNLOADING:
             frac = max(0.0, 1.0 - self._unload_t / self.unload_s)
             self._unload_t += self.dt_s
             if frac == 0.0:
@@ -222,62 +241,86 @@ class RunLoop:
             return self._wrench_cmd  # program hold: keep the load where it is
         return np.zeros(6)  # ARMED: hold zero load
 
-    def _tick(self, tick: int) -> None:
+    def _tick(self, tick: int, late_s: float = 0.0) -> None:
+        self._frozen = False
         reading = self.machine.read()  # read
+        trips = self.watchdog.check(reading, late_s)  # limit: the reading, before any use
+        if trips is not None:
+            self._trip(trips)
+        if not self.watchdog.finite:  # nothing is computed from a non-finite value
+            self._write(self._hold_output())
+            if self.on_tick is not None:
+                self.on_tick(tick, self.state)
+            return
         recording = self.state in _RECORDED
         truth = self._truth.truth() if (recording and self._truth is not None) else None
         state = self.estimator.update(reading)  # estimate
+        self._meas_wrench = state.wrench
         if recording:
             self.stiffness.update(state.wrench, state.deformation)
+        trips = self.limits.check(self.state, self._wrench_cmd, state)  # limit: measured state
+        if trips is not None:
+            self._trip(trips)
         rec_state = self.state
-        wrench_cmd = self._setpoint()
-        self._wrench_cmd = wrench_cmd
-        out = self.controller.update(wrench_cmd, state)  # control
-        # limit: the limits layer (its own component) comes with the safety issue; the stroke is
-        # already enforced on the set-point by the controller.
-        self.machine.write(out.command)  # write
-        self.estimator.note_command(out.command)
+        if self._frozen or not self.limits.finite or rec_state in POSITION_HOLD:
+            out = self._hold_output()  # no new command: the frozen leg set-points
+            wrench_cmd = self._wrench_cmd
+        else:
+            wrench_cmd = self._setpoint()
+            self._wrench_cmd = wrench_cmd
+            out = self.controller.update(wrench_cmd, state)  # control
+            cmd = out.command
+            if all_finite(cmd.position_m, cmd.velocity_m_s, out.desired_leg_force_n):  # limit
+                self._last_out, self._held = out, None
+            else:
+                nan, act = float("nan"), self.watchdog.config.non_finite.action
+                self._trip([Trip("watchdog.non_finite", "command", nan, nan, act)])
+                out = self._hold_output()
+        self._write(out)  # write
         if recording:
-            self._record(rec_state, wrench_cmd, state, out, truth)
+            fill_row(
+                self.recorder.row(),
+                self._t,
+                STATE_CODES[rec_state],
+                wrench_cmd,
+                state,
+                self.stiffness.stiffness,
+                out,
+                truth,
+            )
             self._t += self.dt_s
         if self.on_tick is not None:
             self.on_tick(tick, self.state)
 
-    def _record(
-        self,
-        rec_state: RunState,
-        cmd: Array,
-        state: MachineState,
-        out: ControlOutput,
-        truth: PlantTruth | None,
-    ) -> None:
-        r = self.recorder.row()
-        r[0] = self._t
-        if truth is not None:
-            k_true, true_wrench, true_disp = (
-                truth.stiffness.diagonal(),
-                truth.wrench,
-                truth.deformation,
+    def _write(self, out: ControlOutput) -> None:
+        if not self._drives_off:  # nothing after a disable trip
+            self.machine.write(out.command)
+            self.estimator.note_command(out.command)
+
+    def _hold_output(self) -> ControlOutput:
+        """The last command written, frozen: same leg set-points, zero velocity."""
+        if self._held is None:
+            last = self._last_out  # the last command written (begin(): the nuts at the start)
+            self._held = ControlOutput(
+                LegCommand(last.command.position_m, _ZERO6),
+                last.desired_leg_force_n,
+                last.error_n,
+                last.kp_effective_m_n,
             )
-        else:
-            k_true = true_wrench = true_disp = _NAN6
-        values = (
-            cmd,
-            state.wrench,
-            state.deformation,
-            self.stiffness.stiffness,
-            k_true,
-            out.kp_effective_m_n,
-            state.leg_force_n,
-            state.legs.lengths,
-            out.desired_leg_force_n,
-            out.command.position_m,
-            true_wrench,
-            true_disp,
-        )
-        if _CONTIGUOUS:
-            np.concatenate(values, out=r[_BODY])
-        else:
-            for span, value in zip(_GROUPS, values, strict=True):
-                r[span] = value
-        r[_STATE] = STATE_CODES[rec_state]
+        return self._held
+
+    def _trip(self, trips: list[Trip]) -> None:
+        """Record every trip; act on the worst if it is above what the state already does."""
+        for trip in trips:
+            self.events.put(Event(self._t, "limit", trip.message, trip.data()))
+        worst = max(trips, key=lambda t: t.rank)
+        if worst.rank <= ACTION_RANK[self.state]:  # indicate, or no escalation
+            return
+        self._frozen = True  # the trip's tick writes the frozen set-points
+        if worst.action == "stop":
+            self._unload_from = self._meas_wrench.copy()  # a break carries nothing: no reload
+            self._unload_t = 0.0
+        self._transition(TRIP_EVENTS[worst.action], worst.message)
+        if worst.action == "disable":
+            self.machine.disable()
+            self._drives_off = True

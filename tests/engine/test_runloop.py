@@ -309,13 +309,13 @@ def test_abort_disables_the_drives_at_once(sim_machine: SimMachine, program: Pro
 
 
 FAIL_ON_READ = 150  # the 150th read (or write) of the run fails
+# A NaN reading no longer faults: the watchdog holds (tests/engine/test_limits.py).
 
 
 @pytest.mark.parametrize(
     ("how", "cause"),
     [
         ("read-raises", "RuntimeError: load-cell bus timeout"),
-        ("read-nan", "MachineFault: non-finite sensor value"),
         ("write-raises", "OSError: drive 3 reports following error"),
     ],
 )

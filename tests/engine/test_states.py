@@ -16,7 +16,16 @@ from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
 from engine.errors import EngineError, IllegalTransition
-from engine.states import LIVE, STATE_CODES, TERMINAL, TRANSITIONS, RunState, next_state
+from engine.states import (
+    LATCHED,
+    LIVE,
+    POSITION_HOLD,
+    STATE_CODES,
+    TERMINAL,
+    TRANSITIONS,
+    RunState,
+    next_state,
+)
 
 S = RunState
 
@@ -44,18 +53,45 @@ EXPECTED: dict[tuple[RunState, str], RunState] = {
     (S.FINISHED, "stop"): S.FINISHED,
     (S.ABORTED, "stop"): S.ABORTED,
     (S.FAULT, "stop"): S.FAULT,
+    # limit trips: hold from where the force loop runs, stop also from a hold, disable anywhere
+    (S.ARMED, "trip_hold"): S.HELD,
+    (S.RUNNING, "trip_hold"): S.HELD,
+    (S.PAUSED, "trip_hold"): S.HELD,
+    (S.STOPPING, "trip_hold"): S.HELD,
+    (S.CLEARED, "trip_hold"): S.HELD,
+    (S.ARMED, "trip_stop"): S.UNLOADING,
+    (S.RUNNING, "trip_stop"): S.UNLOADING,
+    (S.PAUSED, "trip_stop"): S.UNLOADING,
+    (S.STOPPING, "trip_stop"): S.UNLOADING,
+    (S.CLEARED, "trip_stop"): S.UNLOADING,
+    (S.HELD, "trip_stop"): S.UNLOADING,
+    **{(s, "trip_disable"): S.TRIPPED for s in (S.ARMED, S.RUNNING, S.PAUSED, S.STOPPING)},
+    **{(s, "trip_disable"): S.TRIPPED for s in (S.HELD, S.CLEARED, S.UNLOADING)},
+    (S.UNLOADING, "unloaded"): S.TRIPPED,
+    # the latch: reset clears it, a second command moves
+    (S.HELD, "reset"): S.CLEARED,
+    (S.CLEARED, "resume"): S.RUNNING,
+    (S.CLEARED, "stop"): S.STOPPING,
+    (S.HELD, "stop"): S.HELD,
+    (S.UNLOADING, "stop"): S.UNLOADING,
+    (S.TRIPPED, "stop"): S.TRIPPED,
     # abort from every live state
     (S.ARMED, "abort"): S.ABORTED,
     (S.RUNNING, "abort"): S.ABORTED,
     (S.PAUSED, "abort"): S.ABORTED,
     (S.STOPPING, "abort"): S.ABORTED,
+    (S.HELD, "abort"): S.ABORTED,
+    (S.CLEARED, "abort"): S.ABORTED,
+    (S.UNLOADING, "abort"): S.ABORTED,
     # fault from everywhere
     **{(s, "fault"): S.FAULT for s in RunState},
-    # reset only from terminal states
+    # reset only from terminal states (and from HELD: clears the latch only)
     (S.FINISHED, "reset"): S.IDLE,
     (S.ABORTED, "reset"): S.IDLE,
     (S.FAULT, "reset"): S.IDLE,
+    (S.TRIPPED, "reset"): S.IDLE,
 }
+MOVING = {S.RUNNING, S.PAUSED, S.STOPPING}  # where the force loop computes new commands
 
 ILLEGAL = [(s, e) for s, e in itertools.product(RunState, EVENTS) if (s, e) not in EXPECTED]
 
@@ -66,12 +102,17 @@ def test_table_is_exactly_the_expected_table() -> None:
 
 
 def test_state_sets_partition_the_states() -> None:
-    assert {S.ARMED, S.RUNNING, S.PAUSED, S.STOPPING} == LIVE
-    assert {S.FINISHED, S.ABORTED, S.FAULT} == TERMINAL
+    assert {S.ARMED, S.RUNNING, S.PAUSED, S.STOPPING, S.HELD, S.CLEARED, S.UNLOADING} == LIVE
+    assert {S.FINISHED, S.ABORTED, S.FAULT, S.TRIPPED} == TERMINAL
+    assert {S.HELD, S.UNLOADING, S.TRIPPED} == LATCHED
+    assert {S.HELD, S.CLEARED} == POSITION_HOLD
     assert not LIVE & TERMINAL
     assert set(RunState) == LIVE | TERMINAL | {S.IDLE}
     # the recorded state codes are distinct small integers, one per state
     assert sorted(STATE_CODES.values()) == list(range(len(RunState)))
+    # the codes of stored runs keep their meaning: new states only ever append
+    old = ["idle", "armed", "running", "paused", "stopping", "finished", "aborted", "fault"]
+    assert [STATE_CODES[RunState(v)] for v in old] == list(range(8))
 
 
 @pytest.mark.parametrize(("state", "event"), sorted(EXPECTED), ids=str)
@@ -115,9 +156,9 @@ def test_unknown_event_raises_in_every_state(state: RunState, event: str) -> Non
 @pytest.mark.parametrize("state", list(RunState))
 def test_stop_is_legal_in_every_state(state: RunState) -> None:
     after = next_state(state, "stop")
-    # stop never starts anything and never leaves a terminal state
-    assert after in {S.IDLE, S.STOPPING} | TERMINAL
-    if state in TERMINAL or state is S.IDLE:
+    # stop never starts anything, never leaves a terminal state and never clears a latch
+    assert after in {S.IDLE, S.STOPPING} | TERMINAL | LATCHED
+    if state in TERMINAL or state in LATCHED or state is S.IDLE:
         assert after is state
 
 
@@ -135,6 +176,8 @@ def test_abort_from_every_live_state(state: RunState) -> None:
 def test_reset_only_from_terminal_states(state: RunState) -> None:
     if state in TERMINAL:
         assert next_state(state, "reset") is S.IDLE
+    elif state is S.HELD:
+        assert next_state(state, "reset") is S.CLEARED  # clears the latch, still holding
     else:
         with pytest.raises(IllegalTransition):
             next_state(state, "reset")
@@ -162,6 +205,7 @@ class RunStateMachine(RuleBasedStateMachine):
         super().__init__()
         self.state = S.IDLE
         self.visited: set[RunState] = {S.IDLE}
+        self.latched = False  # a trip happened and no reset since
 
     @rule(event=ALL_EVENTS)
     def apply(self, event: str) -> None:
@@ -176,6 +220,15 @@ class RunStateMachine(RuleBasedStateMachine):
             raise AssertionError(f"{event!r} changed terminal state {before} to {after}")
         if before in TERMINAL and event == "stop":
             assert after is before
+        if after in LATCHED:
+            self.latched = True
+        if event == "reset":
+            self.latched = False
+        # after any trip nothing moves until reset: no path to where commands are computed
+        if self.latched:
+            assert after not in MOVING, f"{event!r} moved {before} to {after} before a reset"
+        if event.startswith("trip_"):
+            assert after in LATCHED
         self.state = after
         self.visited.add(after)
 
