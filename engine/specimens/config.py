@@ -1,4 +1,5 @@
-"""The specimen file, validated by pydantic: stiffness, damping, schedule, plasticity, fracture.
+"""The specimen file, validated by pydantic: stiffness, damping, schedule, plasticity, fracture,
+and an optional ``fatigue`` section (:mod:`engine.fatigue.config`).
 
 Units are SI (N/m, N·m/rad, N, N·m, m, rad, s). Per-DOF lists are in the order
 ``[x, y, z, rx, ry, rz]``; ``null`` in ``plastic.yield`` / ``fracture.*`` means "not on this DOF".
@@ -18,6 +19,7 @@ from pydantic import (
     model_validator,
 )
 
+from ..fatigue.config import FatigueConfig
 from ..units import DOF_NAMES, N_DOF
 from .base import Array
 from .linear import check_stiffness_matrix
@@ -121,6 +123,7 @@ class SpecimenConfig(_Model):
     schedule: tuple[ScheduleEntry, ...] = ()
     plastic: PlasticConfig | None = None
     fracture: FractureConfig | None = None
+    fatigue: FatigueConfig | None = None  # None: no fatigue law (the specimen is unchanged)
 
     @field_validator("stiffness", mode="before")
     @classmethod
@@ -199,6 +202,33 @@ class SpecimenConfig(_Model):
                     "is null: that DOF never deforms plastically"
                 )
         return v
+
+    @model_validator(mode="after")
+    def _fatigue_fits(self) -> SpecimenConfig:
+        """A fatigue law needs a diagonal stiffness, no bilinear plasticity, the gauge length and
+        diameter, and the file's stiffness on the axis equal to E·A/L."""
+        f = self.fatigue
+        if f is None:
+            return self
+        if self.plastic is not None:
+            raise ValueError("`fatigue` and `plastic` exclude each other: remove one")
+        if self.is_coupled:
+            raise ValueError("a fatigue specimen needs a diagonal stiffness (6 numbers)")
+        if self.fracture is not None and self.fracture.plastic_strain_limit is not None:
+            raise ValueError("a fatigue specimen breaks by damage: remove plastic_strain_limit")
+        g = self.geometry
+        if g.gauge_length_m is None or g.diameter_m is None:
+            raise ValueError("`fatigue` needs geometry.gauge_length_m and geometry.diameter_m")
+        e = f.material.youngs_modulus_pa
+        k_axis = float(np.diag(self.stiffness_matrix)[f.axis_index])
+        k_material = e * np.pi * g.diameter_m**2 / 4.0 / g.gauge_length_m
+        if abs(k_axis - k_material) > f.stiffness_rtol * k_material:
+            raise ValueError(
+                f"stiffness on {f.axis} is {k_axis:.6g} N/m but E·A/L = {k_material:.6g} N/m "
+                f"(E={e:.4g} Pa, d={g.diameter_m:g} m, L={g.gauge_length_m:g} m); make them "
+                f"agree within {f.stiffness_rtol:.0%}"
+            )
+        return self
 
     @property
     def stiffness_matrix(self) -> Array:

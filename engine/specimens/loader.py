@@ -77,7 +77,7 @@ def find_specimen(name_or_path: str | Path, search_dirs: Sequence[Path]) -> Path
 
 
 def build_specimen(cfg: SpecimenConfig) -> Specimen:
-    """The factory: a linear (diagonal or coupled) or an elastic–plastic specimen."""
+    """The factory: a linear (diagonal or coupled), an elastic–plastic or a fatigue specimen."""
     schedule = StiffnessSchedule([(e.start_s, e.end_s, e.factor) for e in cfg.schedule])
     fracture = None
     if cfg.fracture is not None:
@@ -87,6 +87,21 @@ def build_specimen(cfg: SpecimenConfig) -> Specimen:
             max_force=f.max_force_array,
             residual_factor=f.residual_factor,
             duration_s=f.duration_s,
+        )
+    if cfg.fatigue is not None:
+        from ..fatigue.specimen import FatigueSpecimen  # engine.fatigue imports this package
+
+        g = cfg.geometry
+        if g.gauge_length_m is None or g.diameter_m is None:  # SpecimenConfig checks this
+            raise ConfigError(f"{cfg.name}: fatigue needs gauge_length_m and diameter_m")
+        return FatigueSpecimen.from_config(
+            cfg.fatigue,
+            np.diag(cfg.stiffness_matrix),
+            gauge_length_m=g.gauge_length_m,
+            diameter_m=g.diameter_m,
+            damping_s=cfg.damping_s,
+            schedule=schedule,
+            fracture=fracture,
         )
     if cfg.plastic is None:
         return LinearSpecimen(

@@ -80,7 +80,7 @@ def test_fk_inverts_ik_from_home(hexapod: Hexapod, step: Array) -> None:
     result = hexapod.forward(hexapod.leg_lengths(truth), hexapod.home)
     dp, dr = _pose_error(result.pose, truth)
     assert dp < 1e-9
-    assert dr < 1e-9
+    assert dr < 5e-9  # the length tolerance's rotation: < 1e-9 m on the 0.125 m platform circle
     assert result.residual_m < FK_TOLERANCE_M
     assert result.iterations <= 5
     np.testing.assert_allclose(result.state.lengths, hexapod.leg_lengths(result.pose), atol=1e-12)

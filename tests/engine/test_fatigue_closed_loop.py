@@ -1,0 +1,79 @@
+"""Closed-loop smoke test: the AISI 4340 fatigue specimen under the existing adaptive force
+controller (engine.build + RunLoop, as tests/engine/test_runloop.py does).
+
+Fz = ±62 kN at 10 Hz (σ_a ≈ 1.23 GPa nominal; Basquin ≈ 100 cycles, but the plain loop
+delivers ~53/−58 kN, and the life is 200–300 cycles: the closed loop on this strongly
+nonlinear specimen is sensitive, a 4e-5 change of the area moved fracture from 199 to 300
+cycles). The per-cycle secant stiffness from :class:`engine.cycles.CycleCounter` is noisy
+while the adaptive loop settles (±30 % cycle to cycle in the first ~100 cycles, up to ±15 %
+later, so the drop criterion here is 30 %, not the 10 % a lab would use), stays level
+for most of the life, then falls; the specimen breaks; the force-control end-of-test criterion
+sees the drop; the loop finishes without a fault (the stroke limit holds the platform after the
+break, as in any force-controlled break without a switch to displacement control).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine import channels as ch
+from engine.build import ControllerSettings, build_machine, build_run
+from engine.commands import Program, Sine
+from engine.cycles import CycleCounter
+from engine.fatigue import EndCriteria, EndOfTest, FatigueSpecimen
+from engine.machine import SimMachine
+from engine.machine_config import MachineConfig
+from engine.specimens import load_specimen
+from engine.states import RunState
+
+from .conftest import PROFILES
+
+AMPLITUDE_N = 62e3
+FREQUENCY_HZ = 10.0
+DURATION_S = 45.0
+
+
+def test_fatigue_specimen_softens_and_breaks_under_force_control(
+    machine_config: MachineConfig,
+) -> None:
+    cfg = load_specimen(PROFILES / "specimens" / "smooth-steel-4340.yaml")
+    machine = build_machine("sim", machine_config, specimen=cfg, seed=0)
+    assert isinstance(machine, SimMachine)
+    spec = machine.plant.specimen
+    assert isinstance(spec, FatigueSpecimen)
+    program = Program(
+        {"Fz": Sine(amplitude=AMPLITUDE_N, frequency_hz=FREQUENCY_HZ)}, duration_s=DURATION_S
+    )
+    loop = build_run(machine, program, ControllerSettings(kind="adaptive"))
+    loop.submit("start")
+    summary = loop.run()
+
+    assert summary.end_state is RunState.FINISHED, summary.end_reason
+    assert spec.broken
+    assert spec.fracture_time_s is not None
+    load_cycles = spec.fracture_time_s * FREQUENCY_HZ
+    assert 100 < load_cycles < 440  # a few hundred cycles, before the program ends
+
+    rows = np.concatenate(loop.recorder.drain())
+    records = [r for r in CycleCounter(program).feed(rows) if r.channel == "Fz"]
+    k = np.array([r.stiffness or 0.0 for r in records])
+    n_break = int(load_cycles)
+    medians = [float(np.median(k[i : i + 10])) for i in range(20, n_break - 15, 10)]
+    stable = float(np.median(medians))
+    assert max(abs(m / stable - 1) for m in medians) < 0.15  # level for most of the life
+    assert float(np.median(k[n_break - 4 : n_break])) < 0.85 * stable  # then it softens
+    assert abs(rows[-200:, ch.span("meas").start + 2]).max() < 0.02 * AMPLITUDE_N  # broken
+
+    criteria = EndCriteria(
+        control="force",
+        stiffness_drop=0.30,
+        displacement_growth=1.0,
+        stable_window=10,
+        stable_tolerance=0.05,
+        stable_by_cycle=120,
+    )
+    end = EndOfTest(criteria)
+    reason = next(r for rec in records if (r := end.update_record(rec)) is not None)
+    assert reason.kind in ("stiffness-drop", "displacement-growth")
+    # the drop criterion ends the test in the last cycles before fracture
+    assert load_cycles - 30 < reason.cycle <= load_cycles + 1
