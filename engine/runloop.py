@@ -156,6 +156,11 @@ class RunLoop:
                 self.events.put(Event(self._t, "rejected", msg, {"command": cmd}))
                 continue
             reason = {"stop": "stopped by operator", "abort": "aborted by operator"}.get(cmd, "")
+            standing = self.limits.standing() if cmd == "resume" else []
+            if self.state is RunState.CLEARED and standing:
+                msg = f"resume refused: {', '.join(standing)} not yet back inside; stop to unload"
+                self.events.put(Event(self._t, "rejected", msg, {"command": cmd}))
+                continue
             if cmd == "stop" and self.state in LATCHED:
                 msg = f"stop in '{self.state}': latched, nothing moves until reset"
                 self.events.put(Event(self._t, "latched", msg, {"command": cmd}))
@@ -164,7 +169,7 @@ class RunLoop:
             except EngineError as err:
                 self.events.put(Event(self._t, "rejected", str(err), {"command": cmd}))
                 continue
-            if cmd == "reset":  # only clears the latch: a standing condition trips again
+            if cmd == "reset":  # clears the latch; a standing condition only allows the unload
                 self.limits.rearm()
                 self.watchdog.rearm()
             if self.state is RunState.ABORTED:

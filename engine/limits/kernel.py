@@ -31,8 +31,11 @@ KIND, SIG_A, SIG_B, DOF, PERSIST, MASK = 0, 1, 2, 3, 4, 5
 N_ICOLS = 6
 N_FCOLS = 4
 # per-row state columns (float): consecutive count, peak |command|, following flag
-COUNT, PEAK, FOLLOW = 0, 1, 2
-N_STATE = 3
+COUNT, PEAK, FOLLOW, QUIET = 0, 1, 2, 3
+N_STATE = 4
+# After a reset, a limit still exceeded (a standing condition) is quiet: it does not trip again
+# until its signal has stayed inside for this many ticks (noise at the threshold is no crossing).
+REARM_TICKS = 50
 
 
 @njit(cache=True)
@@ -87,6 +90,13 @@ def check(  # noqa: PLR0917 - numba kernels take positional arguments
             v = f / c if c > 0.0 else 0.0
             bad = following and f < p3 * c
         values[r] = v
+        if st[r, QUIET] > 0.0:  # standing since the last reset: re-arm only once back inside
+            if bad:
+                st[r, QUIET] = REARM_TICKS
+            else:
+                st[r, QUIET] -= 1.0
+                st[r, COUNT] = 0.0
+            continue
         if bad:
             st[r, COUNT] += 1.0
             if st[r, COUNT] == irows[r, PERSIST]:

@@ -226,10 +226,28 @@ class LimitMonitor:
         return Trip(row.limit, row.channel, v, thr, row.action)
 
     def rearm(self) -> None:
-        """The operator's reset: clear the latches and the counts, so a limit still exceeded
-        trips again on the next tick (a reset never hides a standing condition)."""
-        self._st[:, k.COUNT] = 0.0
+        """The operator's reset: clear the latches and re-arm every limit.
+
+        A limit still exceeded at the reset (a *standing* condition, e.g. the load a position hold
+        keeps) stays visibly active but does not trip again for this same crossing: it re-arms
+        once its signal is back inside. While any condition stands the run may only unload
+        (stop) — resuming the program is refused (:meth:`standing`) — so a reset never lets
+        motion continue past a limit, and never traps the operator in a hold either.
+        """
+        standing = self._st[:, k.COUNT] >= self._irows[:, k.PERSIST]
+        # the rows that tripped too: a held load hovering at its threshold is the same crossing
+        latched = np.array([row.limit in self.tripped for row in self._rows], dtype=bool)
+        standing = standing | latched
+        self._st[:, k.QUIET] = np.where(standing, float(k.REARM_TICKS), 0.0)
+        self._st[:, k.COUNT] = np.where(standing, self._st[:, k.COUNT], 0.0)
         self.tripped.clear()
+
+    def standing(self) -> list[str]:
+        """Names of the limits tripped or exceeded at the last reset that have not yet stayed
+        back inside for ``REARM_TICKS`` (quiet rows): while any stands, only unloading is
+        allowed."""
+        quiet = self._st[:, k.QUIET] > 0.0
+        return sorted({self._rows[r].limit for r in np.flatnonzero(quiet)})
 
     def status(self) -> list[dict[str, Any]]:
         """One entry per limit of each layer (enabled or not) with its channels, whether it is

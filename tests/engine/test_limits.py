@@ -474,24 +474,28 @@ def test_missed_deadlines_in_a_row_stop(
 
 
 # -- reset rules ---------------------------------------------------------------------------------
-def test_reset_with_the_condition_standing_trips_again(
+def test_reset_with_the_condition_standing_allows_only_the_unload(
     machine_config: MachineConfig, paper_steel: SpecimenConfig
 ) -> None:
     limits = RunLimits.model_validate(
         {"wrench": {"enabled": True, "upper": _six(2, 8e3), "action": "hold"}}
     )
-    loop, spy, probe = make(machine_config, paper_steel, FZ_RAMP, limits=limits,
-                            script={150: "stop", 160: "reset", 175: "abort"})  # fmt: skip
+    script = {150: "stop", 160: "reset", 165: "resume", 175: "stop"}
+    loop, spy, probe = make(machine_config, paper_steel, FZ_RAMP, limits=limits, script=script)
     summary = loop.run()
     trips = [k for k, _ in limit_events(probe)]
-    # the reset re-arms: the held load sits at the threshold, so it trips again at once
-    assert len(trips) == 2 and 161 <= trips[1] < 170
+    # the held load stands at the threshold: after the reset it neither re-trips on noise nor
+    # lets the program resume; stop unloads it under control
+    assert len(trips) == 1
     latched = [(k, e.message) for k, e in probe.events if e.kind == "latched"]
     assert [k for k, _ in latched] == [151]  # stop in HELD: accepted, nothing moves
-    assert summary.end_state is S.ABORTED
+    refused = [e.message for _, e in probe.events if e.kind == "rejected"]
+    assert any("resume refused" in m and "run.wrench" in m for m in refused)
+    assert summary.end_state is S.FINISHED
     frozen = spy.writes[trips[0] - 1][1]
-    for _, pos, _ in spy.writes[trips[0] :]:
+    for _, pos, _ in spy.writes[trips[0] : 176]:  # held until the stop, resume or not
         np.testing.assert_array_equal(pos, frozen)
+    assert abs(spy.writes[-1][1] - frozen).max() > 0  # then it unloaded
 
 
 # -- the run state machine under random commands and injected trips --------------------------
@@ -558,7 +562,9 @@ class Interlock(RuleBasedStateMachine):
                 assert e.data["command"] != "stop", "stop was refused"
         self.probe.events.clear()
         if after in LATCHED and before not in LATCHED:
-            self.frozen = last if last is not None else spy.writes[-1][1]
+            # a trip on the very first tick: the frozen set-point is the one that tick wrote
+            # (hold), or there is none (disable writes nothing)
+            self.frozen = last if last is not None else (spy.writes[-1][1] if spy.writes else None)
             self.reset_since_trip = False
         if before is S.HELD and after is S.CLEARED:  # only a reset does this (the table)
             self.reset_since_trip = True
