@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from engine.errors import EngineError
 
 from .admin_cli import add_migrate_parser
+from .auth_cli import add_create_admin_parser
 from .client import add_run_parser
 from .errors import ServiceError
 from .report_cli import add_report_parser
@@ -27,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_parser(sub)
     add_report_parser(sub)
     add_migrate_parser(sub)
+    add_create_admin_parser(sub)
     return parser
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,7 @@ import httpx
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-TERMINAL = {"finished", "aborted", "fault", "interrupted", "failed"}
+TERMINAL = {"finished", "aborted", "fault", "tripped", "interrupted", "failed"}
 
 
 def add_run_parser(sub: Any) -> None:
@@ -29,6 +30,11 @@ def add_run_parser(sub: Any) -> None:
     p.add_argument("--operator", default="")
     p.add_argument("--out", type=Path, default=Path("."), help="folder for report and data")
     p.add_argument("--data", choices=["csv", "parquet"], help="also download the samples")
+    p.add_argument(
+        "--api-key",
+        default=os.environ.get("HEXATEST_API_KEY", ""),
+        help="API key (hx_...; default $HEXATEST_API_KEY), operator role or above",
+    )
     p.set_defaults(func=run_remote)
 
 
@@ -53,7 +59,8 @@ def run_remote(args: argparse.Namespace) -> int:
         "start": True,
     }
     body = {k: v for k, v in body.items() if v is not None}
-    with httpx.Client(base_url=args.server, timeout=60) as http:
+    headers = {"Authorization": f"Bearer {args.api_key}"} if args.api_key else {}
+    with httpx.Client(base_url=args.server, timeout=60, headers=headers) as http:
         r = http.post("/api/runs", json=body)
         if r.status_code != 201:
             return _fail(r)

@@ -8,20 +8,23 @@ the run manager. ``close`` stops the live run under control before anything else
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+from prometheus_client import CollectorRegistry
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from engine.build import build_hexapod
 from engine.kinematics import Hexapod
+from engine.limits import LimitMonitor, load_limits
 from engine.machine_config import MachineConfig, load_machine
 
 from . import paths
 from .db import make_engine, make_sessionmaker, upgrade_to_head
 from .live import Hub
+from .metrics import make_registry
 from .runs.manager import RunManager
 from .services import profiles as profile_service
 from .settings import Settings
@@ -49,6 +52,20 @@ def machine_for(settings: Settings) -> tuple[MachineConfig, CanConfig | None]:
     return machine, None
 
 
+def machine_limits_status(machine: MachineConfig, hexapod: Hexapod) -> list[dict[str, Any]]:
+    """The machine (outer) limit layer as the status bar lists it: name, kind, action, enabled
+    and thresholds per channel (engine/data/limits-default.yaml)."""
+    outer = load_limits(None)
+    monitor = LimitMonitor(
+        outer,
+        None,
+        home_nut_m=hexapod.home_lengths,
+        stroke_m=machine.actuator.stroke_m,
+        non_finite_action=outer.watchdog.non_finite.action,
+    )
+    return monitor.status()
+
+
 @dataclass
 class Console:
     settings: Settings
@@ -59,6 +76,8 @@ class Console:
     hub: Hub
     runs: RunManager
     interrupted: list[int]
+    metrics: CollectorRegistry = field(default_factory=CollectorRegistry)
+    limits: list[dict[str, Any]] = field(default_factory=list)
     scene: LiveScene | None = None
 
     @classmethod
@@ -107,6 +126,8 @@ class Console:
             interrupted=interrupted,
             scene=scene,
         )
+        console.metrics = make_registry(console)
+        console.limits = machine_limits_status(machine, hexapod)
         with sessions() as s:
             profile_service.sync_builtins(s, console.profile_dirs())
             s.commit()

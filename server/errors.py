@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 
 class ServiceError(Exception):
     """Base: a request the service refuses, with the HTTP status the API should answer."""
@@ -13,6 +15,10 @@ class ServiceError(Exception):
         self.message = message
         self.field = field
         self.limit = limit
+
+    def headers(self) -> dict[str, str]:
+        """HTTP headers the answer carries (``WWW-Authenticate``, ``Retry-After``)."""
+        return {}
 
     def detail(self) -> dict[str, object]:
         d: dict[str, object] = {"message": self.message}
@@ -53,3 +59,29 @@ class TooLarge(ServiceError):
 
 class Unavailable(ServiceError):
     status = 503
+
+
+class Unauthorized(ServiceError):
+    """No identity, or one that is not (or no longer) valid: log in or send a key."""
+
+    status = 401
+
+    def headers(self) -> dict[str, str]:
+        return {"WWW-Authenticate": "Bearer"}
+
+
+class Forbidden(ServiceError):
+    """An identity whose role does not allow the request."""
+
+    status = 403
+
+
+class RateLimited(ServiceError):
+    status = 429
+
+    def __init__(self, message: str, *, retry_after_s: float) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s
+
+    def headers(self) -> dict[str, str]:
+        return {"Retry-After": str(max(1, math.ceil(self.retry_after_s)))}

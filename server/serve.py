@@ -28,6 +28,25 @@ def add_serve_parser(sub: Any) -> None:
     p.set_defaults(func=run_serve)
 
 
+def configure_logging(fmt: str, level: str) -> None:
+    """Text lines for a person at a terminal; JSON objects (one per line) for a log collector."""
+    handler = logging.StreamHandler()
+    if fmt == "json":
+        from pythonjsonlogger.json import JsonFormatter
+
+        handler.setFormatter(
+            JsonFormatter(
+                "%(asctime)s %(levelname)s %(name)s %(message)s",
+                rename_fields={"asctime": "time", "levelname": "level", "name": "logger"},
+            )
+        )
+    else:
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger()
+    root.handlers[:] = [handler]
+    root.setLevel(level)
+
+
 def run_serve(args: argparse.Namespace) -> int:
     overrides = {
         k: v
@@ -41,9 +60,13 @@ def run_serve(args: argparse.Namespace) -> int:
         if v is not None
     }
     settings = load_settings(args.settings, **overrides)
-    logging.basicConfig(
-        level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
-    )
+    configure_logging(settings.log_format, settings.log_level)
     app = create_app(settings)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="info")
+    uvicorn.run(
+        app,
+        host=settings.host,
+        port=settings.port,
+        log_level=settings.log_level.lower(),
+        log_config=None,  # uvicorn's loggers go through the handler configured above
+    )
     return 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, SecretStr, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 MachineKind = Literal["sim", "can-emulated", "can"]
@@ -58,7 +58,22 @@ class Settings(BaseSettings):
     export_max_rows: int = Field(
         5_000_000, ge=1, description="largest sample export in rows (413 beyond: use t0/t1/every)"
     )
+    log_format: Literal["text", "json"] = Field(
+        "text", description="console logs as text lines or as JSON objects (one per line)"
+    )
+    log_level: Literal["DEBUG", "INFO", "WARNING", "ERROR"] = "INFO"
     live_rate_hz: float = Field(30.0, ge=5, le=120, description="live frames per second")
+    # -- users, tokens and origins (server/auth, docs/security.md) --
+    auth_secret: SecretStr = Field(
+        SecretStr(""), description="login-token key (32+ chars); empty: <data_dir>/auth-secret"
+    )
+    token_ttl_s: int = Field(1800, ge=900, le=3600, description="login token lifetime [s]")
+    cors_origins: tuple[str, ...] = Field((), description="origins allowed by CORS (exact)")
+    ws_origins: tuple[str, ...] = Field(
+        (), description="extra origins allowed on /ws/live (besides the console's own)"
+    )
+    login_rate_per_min: int = Field(10, ge=1, description="logins a minute per address and user")
+    export_rate_per_min: int = Field(30, ge=1, description="data/report downloads a minute")
 
     @model_validator(mode="after")
     def _default_database(self) -> Settings:

@@ -1,16 +1,22 @@
 """A lab-automation script: create a profile, run it, follow it live, download the report.
 
-python docs/examples/automate.py http://127.0.0.1:8000
+HEXATEST_API_KEY=hx_... python docs/examples/automate.py http://127.0.0.1:8000
+
+The key comes from the console (an engineer or admin: POST /api/keys). This script creates a
+profile, so its key needs the engineer role; one that only runs tests needs operator.
 """
 
 import json
+import os
 import sys
 
 import httpx
 
 BASE = sys.argv[1] if len(sys.argv) > 1 else "http://127.0.0.1:8000"
 
-with httpx.Client(base_url=BASE, timeout=60) as api:
+KEY = os.environ.get("HEXATEST_API_KEY", "")
+
+with httpx.Client(base_url=BASE, timeout=60, headers={"X-API-Key": KEY}) as api:
     # 1. a new profile: the built-in case 5.1 method, 1 s long, as "tbt-short"
     doc = api.get("/api/profiles/tension-bending-torsion").json()["document"]
     doc.update(name="tbt-short", duration_s=1.0)

@@ -6,11 +6,26 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
 
+from ..auth import Gate
 from ..console import Console
 from ..settings import Settings
 from . import errors
-from .routes import live, machine, profiles, results, runs, specimens, ui
+from .routes import (
+    audit,
+    auth,
+    keys,
+    live,
+    machine,
+    ops,
+    profiles,
+    results,
+    runs,
+    specimens,
+    ui,
+    users,
+)
 
 
 def create_app(settings: Settings) -> FastAPI:
@@ -18,6 +33,7 @@ def create_app(settings: Settings) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         console = Console.open(settings)
         app.state.console = console
+        app.state.gate = Gate.from_settings(settings)  # token key, rate limits, origins
         try:
             yield
         finally:
@@ -30,8 +46,19 @@ def create_app(settings: Settings) -> FastAPI:
         lifespan=lifespan,
     )
     errors.install(app)
+    app.add_middleware(
+        CORSMiddleware,
+        allow_origins=list(settings.cors_origins),  # exact origins only; none by default
+        allow_methods=["GET", "POST", "PUT", "PATCH", "DELETE"],
+        allow_headers=["Authorization", "X-API-Key", "Content-Type"],
+    )
     for r in (
         machine.router,
+        auth.router,
+        users.router,
+        keys.router,
+        audit.router,
+        ops.router,
         profiles.router,
         specimens.router,
         runs.router,

@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from engine.build import ControllerSettings
+from engine.limits import RunLimits
 
 Name = Annotated[str, Field(min_length=1, max_length=80)]
 
@@ -73,13 +74,18 @@ class SpecimenPublic(_Out):
 # -- runs ----------------------------------------------------------------------------------
 class RunCreate(_In):
     profile: Name
-    version: Annotated[int, Field(ge=1)] | None = Field(None, description="default: latest")
+    version: Annotated[int, Field(ge=1, le=2**31 - 1)] | None = Field(
+        None, description="default: latest"
+    )
     variant: Annotated[str, Field(min_length=1, max_length=80)] | None = None
-    specimen_id: Annotated[int, Field(ge=1)] | None = None
+    specimen_id: Annotated[int, Field(ge=1, le=2**31 - 1)] | None = None
     specimen_model: Annotated[str, Field(min_length=1, max_length=120)] | None = Field(
         None, description="built-in simulator specimen (default: the profile's)"
     )
     controller: ControllerSettings = ControllerSettings()
+    limits: RunLimits | None = Field(
+        None, description="the run's (specimen) limits, inside the machine's; off by default"
+    )
     operator: Annotated[str, Field(max_length=80)] = ""
     pacing: Literal["realtime", "fast"] | None = Field(
         None, description="follow the wall clock (default) or run as fast as possible (sim)"
@@ -115,6 +121,7 @@ class RunPublic(_Out):
     variant: str
     specimen_id: int | None
     controller: dict[str, Any]
+    limits: dict[str, Any] | None = None
     pacing: str
     seed: int
     operator: str
@@ -187,3 +194,83 @@ class MachinePublic(BaseModel):
     connected: bool
     live_run: int | None
     stream_clients: int
+    limits: list[dict[str, Any]] = Field(
+        default_factory=list,
+        description="machine limits: name, kind, enabled, action, tripped (latched in the run)",
+    )
+
+
+class AuditPage(BaseModel):
+    total: int
+    items: list[AuditPublic]
+
+
+# -- users, login, API keys ----------------------------------------------------------------
+Username = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9._@-]+$")]
+Password = Annotated[str, Field(min_length=8, max_length=256)]
+RoleName = Literal["viewer", "operator", "engineer", "admin"]
+
+
+class LoginBody(_In):
+    username: Annotated[str, Field(min_length=1, max_length=64)]
+    password: Annotated[str, Field(min_length=1, max_length=256)]
+
+
+class UserPublic(_Out):
+    id: int
+    username: str
+    role: RoleName
+    active: bool
+    created_at: datetime
+    created_by: str
+    last_login_at: datetime | None
+
+
+class TokenPublic(BaseModel):
+    access_token: str
+    token_type: Literal["bearer"] = "bearer"
+    expires_in: int
+    expires_at: int
+    user: UserPublic
+
+
+class Me(BaseModel):
+    username: str
+    role: RoleName
+    via: Literal["token", "key"]
+    key_prefix: str
+    expires_at: int | None
+
+
+class UserCreate(_In):
+    username: Username
+    password: Password
+    role: RoleName = "viewer"
+
+
+class UserUpdate(_In):
+    role: RoleName | None = None
+    active: bool | None = None
+    password: Password | None = None
+
+
+class KeyCreate(_In):
+    name: Name = Field(description="what the key is for (e.g. the lab script's name)")
+    role: RoleName | None = Field(None, description="the key's scope; default and at most yours")
+    expires_in_days: Annotated[int, Field(ge=1, le=3650)] | None = None
+
+
+class KeyPublic(_Out):
+    id: int
+    name: str
+    prefix: str
+    role: RoleName
+    created_by: str
+    created_at: datetime
+    expires_at: datetime | None
+    revoked_at: datetime | None
+    last_used_at: datetime | None
+
+
+class KeyCreated(KeyPublic):
+    key: str = Field(description="the key itself: shown once, store it now")

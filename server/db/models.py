@@ -8,6 +8,7 @@ Tables:
     cycles                       per-cycle summaries per channel.
     events                       state changes, limit trips, faults of a run.
     audit_log                    append-only record of who did what (triggers refuse edits).
+    users / api_keys             people who log in (argon2 hashes) and automation keys (SHA-256).
 """
 
 from __future__ import annotations
@@ -91,8 +92,18 @@ class Specimen(Base):
 
 
 # States in which a run holds its station's machine (server/store/runs.py HOLDING).
-HOLDING_STATES = ("starting", "armed", "running", "paused", "stopping")
-_HOLDING_SQL = "state IN ('starting', 'armed', 'running', 'paused', 'stopping')"
+# A latched trip (held, cleared, unloading) still holds it: nothing else may move it until reset.
+HOLDING_STATES = (
+    "starting",
+    "armed",
+    "running",
+    "paused",
+    "stopping",
+    "held",
+    "cleared",
+    "unloading",
+)
+_HOLDING_SQL = "state IN (" + ", ".join(f"'{s}'" for s in HOLDING_STATES) + ")"
 
 
 class Run(Base):
@@ -119,6 +130,7 @@ class Run(Base):
     specimen_id: Mapped[int | None] = mapped_column(ForeignKey("specimens.id"), nullable=True)
     specimen_model: Mapped[dict[str, Any]] = mapped_column(JSON)
     controller: Mapped[dict[str, Any]] = mapped_column(JSON)
+    limits: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)  # run (inner) layer
     pacing: Mapped[str] = mapped_column(String(16))
     seed: Mapped[int] = mapped_column(Integer, default=0)
     operator: Mapped[str] = mapped_column(String(80), default="")
@@ -191,8 +203,42 @@ class AuditEntry(Base):
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow, index=True)
-    actor: Mapped[str] = mapped_column(String(80))
+    actor: Mapped[str] = mapped_column(String(80), index=True)
     action: Mapped[str] = mapped_column(String(64), index=True)
-    target: Mapped[str] = mapped_column(String(120), default="")
+    target: Mapped[str] = mapped_column(String(120), default="", index=True)
     reason: Mapped[str] = mapped_column(Text, default="")
     detail: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+
+
+# -- users, roles and API keys (server/auth) ------------------------------------------------
+class User(Base):
+    """A person who logs in; ``role`` is one of server.auth.Role (viewer < … < admin)."""
+
+    __tablename__ = "users"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    username: Mapped[str] = mapped_column(String(80), unique=True)
+    password_hash: Mapped[str] = mapped_column(String(255))  # argon2id, PHC string
+    role: Mapped[str] = mapped_column(String(16))
+    active: Mapped[bool] = mapped_column(Boolean, default=True)
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+    created_by: Mapped[str] = mapped_column(String(80), default="")
+    last_login_at: Mapped[datetime | None] = mapped_column(Timestamp, nullable=True)
+
+
+class ApiKey(Base):
+    """An automation client's key: only its SHA-256 is stored; ``prefix`` identifies it."""
+
+    __tablename__ = "api_keys"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(80))
+    prefix: Mapped[str] = mapped_column(String(16))
+    key_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    role: Mapped[str] = mapped_column(String(16))  # the key's scope: at most its owner's role
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id"), index=True)
+    created_by: Mapped[str] = mapped_column(String(80))
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+    expires_at: Mapped[datetime | None] = mapped_column(Timestamp, nullable=True)
+    revoked_at: Mapped[datetime | None] = mapped_column(Timestamp, nullable=True)
+    last_used_at: Mapped[datetime | None] = mapped_column(Timestamp, nullable=True)

@@ -7,7 +7,6 @@ GIL for microseconds per forward). Nothing here imports the server's web or data
 
 from __future__ import annotations
 
-import copy
 import multiprocessing
 import multiprocessing.queues
 import os
@@ -61,7 +60,7 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
     except Exception as err:
         out.put(("error", {"message": f"{type(err).__name__}: {err}"}))
         return
-    _warm_up(loop)
+    _warm_up(spec)
     scheduling = (
         realtime_priority(spec.rt_priority) if spec.pacing == "realtime" else "normal (fast pacing)"
     )
@@ -106,14 +105,24 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
     out.put(("done", done))
 
 
-def _warm_up(loop: RunLoop) -> None:
-    """Load the compiled kernels before the first paced tick (a first call costs milliseconds).
+def _warm_up(spec: RunSpec) -> None:
+    """Load every compiled kernel before the first paced tick.
 
-    The stiffness estimator's kernels first run when loading starts; a scratch copy takes that
-    first call, so the run's own estimator is untouched (runs stay tick for tick reproducible).
+    A kernel's first call in a process loads it from numba's cache (milliseconds) or, on a fresh
+    install, compiles it (seconds): either would make the first paced ticks late and trip the
+    deadline watchdog. A scratch run on a simulated machine (same machine file, specimen and
+    controller) takes those first calls for 40 ticks; the run's own objects are untouched, so
+    a run stays tick for tick reproducible.
     """
-    scratch = copy.deepcopy(loop.stiffness)
-    scratch.update(np.full(6, 1.0e3), np.full(6, 1.0e-6))
+    machine = build_machine("sim", spec.machine, specimen=spec.specimen, seed=spec.seed)
+    program = profile_from_dict(spec.profile, "run profile").program(spec.variant)
+    scratch = build_run(machine, program, spec.controller)
+    scratch.begin()
+    scratch.submit("start")
+    for tick in range(40):
+        if not scratch.step(tick):
+            break
+    scratch.machine.disable()
 
 
 def _build(spec: RunSpec) -> tuple[RunLoop, Pacer]:
@@ -125,7 +134,9 @@ def _build(spec: RunSpec) -> tuple[RunLoop, Pacer]:
         MeasuredWallClock(spec.machine.dt_s) if spec.pacing == "realtime" else SimulatedTime()
     )
     recorder = SampleRecorder(block_rows=spec.block_rows, max_blocks=100_000)
-    loop = build_run(machine, program, spec.controller, pacer=pacer, recorder=recorder)
+    loop = build_run(
+        machine, program, spec.controller, pacer=pacer, recorder=recorder, limits=spec.limits
+    )
     loop.unload_s = spec.unload_s
     return loop, pacer
 
@@ -158,6 +169,7 @@ def _status(loop: RunLoop, pacer: Pacer) -> dict[str, Any]:
         "rows": loop.recorder.rows_written,
         "dropped_blocks": loop.recorder.dropped_blocks,
         "missed": getattr(pacer, "missed", 0),
+        "tripped": sorted(loop.limits.tripped),  # latched limits, cleared by reset
         "lateness": _lateness(pacer),
     }
 

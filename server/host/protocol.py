@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 from engine.build import ControllerSettings
+from engine.limits import RunLimits
 from engine.machine_config import MachineConfig
 from engine.specimens import SpecimenConfig
 
@@ -40,4 +41,5 @@ class RunSpec:
     unload_s: float = 0.1
     rt_priority: int = 50  # SCHED_FIFO priority of the paced engine process; 0: normal
     can: CanConfig | None = None  # the CAN file, for the CAN machine kinds
+    limits: RunLimits | None = None  # the run's (inner) limit layer
     extra: dict[str, Any] = field(default_factory=dict)

@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-COMMANDS = ("pause", "resume", "stop", "abort")
+COMMANDS = ("pause", "resume", "stop", "abort", "reset")
 STOP_WAIT_S = 10.0
 
 
@@ -92,6 +92,14 @@ class RunManager:
         self._observer = observer
         self._lock = threading.Lock()
         self.active: ActiveRun | None = None
+        self._rows_done = 0  # committed by runs that have ended (since this console started)
+
+    @property
+    def samples_stored(self) -> int:
+        """Control ticks committed to the database since this console started."""
+        a = self.active
+        live = a.writer.rows if a is not None and not a.finished.is_set() else 0
+        return self._rows_done + live
 
     # -- queries ---------------------------------------------------------------------------
     def live_status(self, run_id: int) -> dict[str, Any] | None:
@@ -204,6 +212,7 @@ class RunManager:
         return a
 
     def _finished(self, a: ActiveRun, done: dict[str, Any]) -> None:
+        self._rows_done += a.writer.rows
         try:
             finish_run(self._sessions, a, done)
         except Exception:

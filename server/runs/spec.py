@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, Any
 
 from engine.build import ControllerSettings
 from engine.commands import Program
+from engine.limits import RunLimits
 from engine.machine_config import MachineConfig
 from engine.profile import Profile, profile_from_dict
 from engine.specimens import SpecimenConfig
@@ -41,4 +42,5 @@ def run_spec(
         seed=run.seed,
         rt_priority=rt_priority,
         can=can,
+        limits=RunLimits.model_validate(run.limits) if run.limits else None,
     )

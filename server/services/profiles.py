@@ -142,6 +142,8 @@ def update(
     last = store.latest(s, row)
     if last.content_hash == store.content_hash(doc):
         return row, last, False
+    if not reason.strip():
+        raise Invalid("reason: an edit needs a reason (the audit trail keeps it)", field="reason")
     v = store.add_version(s, row, doc, author=actor, reason=reason)
     audit.record(
         s,

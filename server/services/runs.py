@@ -11,6 +11,7 @@ from engine import channels as ch
 from engine.build import ControllerSettings, settings_for_rate
 from engine.errors import ConfigError
 from engine.kinematics import Hexapod
+from engine.limits import RunLimits
 from engine.machine_config import MachineConfig
 from engine.specimens import SpecimenConfig
 
@@ -39,6 +40,7 @@ def create_run(
     machine: MachineConfig,
     hexapod: Hexapod,
     specimen_dirs: list[Path],
+    limits: RunLimits | None = None,
 ) -> Run:
     row = profile_store.get(s, profile_name)
     if row is None:
@@ -84,6 +86,7 @@ def create_run(
         controller=settings_for_rate(controller, machine.rates.control_rate_hz).model_dump(
             mode="json"
         ),
+        limits=limits.model_dump(mode="json", by_alias=True) if limits is not None else None,
         pacing=pacing,
         seed=seed,
         operator=operator,

@@ -9,12 +9,12 @@ from typing import Any
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from ..db.models import Cycle, Event, Profile, ProfileVersion, Run
+from ..db.models import HOLDING_STATES, Cycle, Event, Profile, ProfileVersion, Run
 
 # States in which a run holds its machine (the database is the arbiter between consoles).
-HOLDING = ("starting", "armed", "running", "paused", "stopping")
+HOLDING = HOLDING_STATES
 # What a run ends as; "interrupted": the console died while it was live.
-ENDED = ("finished", "aborted", "fault", "interrupted", "failed")
+ENDED = ("finished", "aborted", "fault", "tripped", "interrupted", "failed")
 
 
 def get(session: Session, run_id: int) -> Run | None:

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -11,10 +12,15 @@ import pytest
 from fastapi.testclient import TestClient
 
 from server.api import create_app
+from server.auth import Role
+from server.services import users as user_service
 from server.settings import Settings
+from server.store import users as user_store
 from tests.support.postgres import PostgresServer
 
-TERMINAL = {"finished", "aborted", "fault", "interrupted", "failed"}
+TERMINAL = {"finished", "aborted", "fault", "tripped", "interrupted", "failed"}
+PASSWORD = "correct horse battery"
+ROLES = ("viewer", "operator", "engineer", "admin")
 
 
 @pytest.fixture(scope="session")
@@ -47,10 +53,52 @@ def settings(tmp_path: Path, database_url: str) -> Settings:
     )
 
 
+def add_user(app: Any, username: str, role: str, password: str = PASSWORD) -> None:
+    """A user straight in the console's database (idempotent: consoles may share one)."""
+    with app.state.console.sessions() as s:
+        if user_store.by_name(s, username) is None:
+            user_service.create_user(s, username, password, Role(role), actor="tests")
+            s.commit()
+
+
+def log_in(c: TestClient, username: str, password: str = PASSWORD) -> TestClient:
+    """Log ``c`` in: every later request carries the token."""
+    r = c.post("/api/auth/login", json={"username": username, "password": password})
+    assert r.status_code == 200, r.text
+    c.headers["Authorization"] = f"Bearer {r.json()['access_token']}"
+    return c
+
+
+@contextmanager
+def admin_client(settings: Settings) -> Iterator[TestClient]:
+    """A started console and a client logged in as its admin."""
+    with TestClient(create_app(settings)) as c:
+        add_user(c.app, "admin", "admin")
+        yield log_in(c, "admin")
+
+
 @pytest.fixture
 def client(settings: Settings) -> Iterator[TestClient]:
-    with TestClient(create_app(settings)) as c:
+    """The console, and a client logged in as admin (``as_role`` gives the other roles)."""
+    with admin_client(settings) as c:
         yield c
+
+
+@pytest.fixture
+def as_role(client: TestClient) -> Callable[[str], TestClient]:
+    """A client of the same console logged in as a user of the given role (or none: "anon")."""
+    made: dict[str, TestClient] = {}
+
+    def make(role: str) -> TestClient:
+        if role not in made:
+            c = TestClient(client.app)  # the lifespan already runs under ``client``
+            if role != "anon":
+                add_user(client.app, role, role)
+                log_in(c, role)
+            made[role] = c
+        return made[role]
+
+    return make
 
 
 def wait_for_end(client: TestClient, run_id: int, timeout_s: float = 120.0) -> dict[str, Any]:

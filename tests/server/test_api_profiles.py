@@ -31,7 +31,6 @@ def test_create_then_edit_makes_versions(client: TestClient) -> None:
     r = client.post(
         "/api/profiles",
         json={"document": doc, "reason": "new method"},
-        headers={"X-Operator": "alice"},
     )
     assert r.status_code == 201, r.text
     assert r.json()["version"] == 1

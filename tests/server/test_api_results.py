@@ -11,12 +11,11 @@ import pytest
 from fastapi.testclient import TestClient
 
 from engine import channels as ch
-from server.api import create_app
 from server.outputs import read_timeseries_csv
 from server.settings import Settings
 from server.simulate import simulate
 
-from .conftest import wait_for_end
+from .conftest import admin_client, wait_for_end
 
 
 def _run(client: TestClient, profile: str, variant: str) -> dict:
@@ -112,7 +111,7 @@ def test_bad_export_requests_are_4xx(client: TestClient, settings: Settings) -> 
 
 def test_export_cap_is_413_before_any_byte(settings: Settings) -> None:
     small = settings.model_copy(update={"export_max_rows": 1000})
-    with TestClient(create_app(small)) as c:
+    with admin_client(small) as c:
         rid = _run(c, "tension-bending-torsion", "triangle")["id"]
         r = c.get(f"/api/runs/{rid}/data")
         assert r.status_code == 413

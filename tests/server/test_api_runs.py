@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from server.api import create_app
 from server.settings import Settings
 from server.store import samples as sample_store
 
-from .conftest import wait_for_end, wait_for_state
+from .conftest import admin_client, wait_for_end, wait_for_state
 
 TBT = {"profile": "tension-bending-torsion", "variant": "triangle"}
 
@@ -134,17 +133,17 @@ def test_run_through_the_api_matches_hexatest_simulate(client: TestClient, setti
 
 
 def test_restart_keeps_finished_runs_and_marks_live_ones_interrupted(settings: Settings) -> None:
-    with TestClient(create_app(settings)) as c:
+    with admin_client(settings) as c:
         done = wait_for_end(c, _start(c)["id"])
     # a run left "running" in the database, as a crash would leave it
-    with TestClient(create_app(settings)) as c:
+    with admin_client(settings) as c:
         console = c.app.state.console
         with console.sessions() as s:
             from server.store import runs as run_store
 
             run_store.set_fields(s, done["id"], state="running")
             s.commit()
-    with TestClient(create_app(settings)) as c:
+    with admin_client(settings) as c:
         again = c.get(f"/api/runs/{done['id']}").json()
         assert again["state"] == "interrupted"
         assert again["rows"] == done["rows"]  # committed samples intact

@@ -10,14 +10,14 @@ from engine.errors import ConfigError
 from server.api import create_app
 from server.settings import Settings
 
-from .conftest import wait_for_end
+from .conftest import admin_client, wait_for_end
 
 pytestmark = pytest.mark.slow
 
 
 def test_run_over_the_emulated_can_bus(settings: Settings) -> None:
     can = settings.model_copy(update={"machine": "can-emulated"})
-    with TestClient(create_app(can)) as c:
+    with admin_client(can) as c:
         machine = c.get("/api/machine").json()
         assert machine["kind"] == "can-emulated"
         assert 500 <= machine["control_rate_hz"] <= 520  # the highest rate the bus budget allows

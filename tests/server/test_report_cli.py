@@ -7,20 +7,18 @@ from pathlib import Path
 
 import pypdf
 import pytest
-from fastapi.testclient import TestClient
 
-from server.api import create_app
 from server.cli import main
 from server.settings import Settings
 
-from .conftest import wait_for_end
+from .conftest import admin_client, wait_for_end
 
 
 def test_report_command_writes_pdf_and_html(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     settings = Settings(data_dir=tmp_path / "data", default_pacing="fast", viser_enabled=False)
-    with TestClient(create_app(settings)) as c:
+    with admin_client(settings) as c:
         r = c.post("/api/runs", json={"profile": "tension-bending-torsion", "start": True})
         rid = wait_for_end(c, r.json()["id"])["id"]
     monkeypatch.chdir(tmp_path)

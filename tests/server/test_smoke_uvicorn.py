@@ -28,8 +28,30 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+PASSWORD = "smoke test password"
+
+
+def _admin(url: str) -> dict[str, str]:
+    """Log in as the admin that ``hexatest create-admin`` made; the headers for httpx."""
+    r = httpx.post(f"{url}/api/auth/login", json={"username": "admin", "password": PASSWORD})
+    r.raise_for_status()
+    return {"Authorization": f"Bearer {r.json()['access_token']}"}
+
+
 def _serve(data: Path, port: int) -> subprocess.Popen[bytes]:
     env = {**os.environ, "HEXATEST_DEFAULT_PACING": "fast", "HEXATEST_VISER_ENABLED": "false"}
+    admin = ["create-admin", "admin", "--password-stdin", "--data-dir", str(data)]
+    made = subprocess.run(
+        [sys.executable, "-m", "server.cli", *admin],
+        input=PASSWORD + "\n",
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert made.returncode == 0, made.stdout + made.stderr
     cmd = [
         sys.executable,
         "-m",
@@ -76,9 +98,14 @@ def server(tmp_path: Path) -> Iterator[tuple[str, Path, int]]:
 
 def test_readme_script_and_cli_against_real_uvicorn(server: tuple[str, Path, int]) -> None:
     url, tmp, _port = server
+    admin = _admin(url)
+    made = httpx.post(f"{url}/api/keys", json={"name": "smoke", "role": "engineer"}, headers=admin)
+    assert made.status_code == 201, made.text
+    env = {**os.environ, "HEXATEST_API_KEY": made.json()["key"]}
     out = subprocess.run(
         [sys.executable, str(SCRIPT), url],
         check=False,
+        env=env,
         cwd=tmp,
         capture_output=True,
         text=True,
@@ -107,6 +134,7 @@ def test_readme_script_and_cli_against_real_uvicorn(server: tuple[str, Path, int
             "csv",
         ],
         check=False,
+        env=env,
         cwd=REPO,
         capture_output=True,
         text=True,
@@ -117,7 +145,7 @@ def test_readme_script_and_cli_against_real_uvicorn(server: tuple[str, Path, int
     csv = next((tmp / "cli").glob("run-*.csv")).read_text().splitlines()
     assert csv[0].startswith("t,cmd_Fx") and len(csv) == 2102  # header + 2.1 s at 1 kHz
 
-    runs = httpx.get(f"{url}/api/runs").json()
+    runs = httpx.get(f"{url}/api/runs", headers=admin).json()
     assert runs["total"] == 2
     assert {r["state"] for r in runs["items"]} == {"finished"}
     spec = httpx.get(f"{url}/openapi.json").json()
@@ -129,18 +157,20 @@ def test_restart_keeps_finished_runs(tmp_path: Path) -> None:
     proc = _serve(tmp_path / "data", port)
     url = f"http://127.0.0.1:{port}"
     body = {"profile": "tension-bending-torsion", "variant": "triangle", "start": True}
-    rid = httpx.post(f"{url}/api/runs", json=body, timeout=60).json()["id"]
+    h = _admin(url)
+    rid = httpx.post(f"{url}/api/runs", json=body, timeout=60, headers=h).json()["id"]
     deadline = time.monotonic() + 120
-    while httpx.get(f"{url}/api/runs/{rid}").json()["state"] != "finished":
+    while httpx.get(f"{url}/api/runs/{rid}", headers=h).json()["state"] != "finished":
         assert time.monotonic() < deadline
         time.sleep(0.2)
-    before = httpx.get(f"{url}/api/runs/{rid}").json()
+    before = httpx.get(f"{url}/api/runs/{rid}", headers=h).json()
     _stop(proc)
     proc = _serve(tmp_path / "data", port)
     try:
-        after = httpx.get(f"{url}/api/runs/{rid}").json()
+        # the signing key is kept in the data folder: the token from before the restart works
+        after = httpx.get(f"{url}/api/runs/{rid}", headers=h).json()
         assert after["state"] == "finished" and after["rows"] == before["rows"] == 2101
-        data = httpx.get(f"{url}/api/runs/{rid}/data", params={"channels": "t"}).text
+        data = httpx.get(f"{url}/api/runs/{rid}/data", params={"channels": "t"}, headers=h).text
         assert len(data.splitlines()) == 2102
     finally:
         _stop(proc)

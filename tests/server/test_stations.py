@@ -6,11 +6,10 @@ from pathlib import Path
 
 from fastapi.testclient import TestClient
 
-from server.api import create_app
 from server.settings import Settings
 from tests.support.postgres import PostgresServer
 
-from .conftest import wait_for_end, wait_for_state
+from .conftest import admin_client, wait_for_end, wait_for_state
 
 TBT = {"profile": "tbt-20s", "variant": "triangle", "pacing": "realtime"}
 
@@ -24,8 +23,8 @@ def test_two_stations_share_one_database(postgres: PostgresServer, tmp_path: Pat
         )
 
     with (
-        TestClient(create_app(settings("station-a"))) as a,
-        TestClient(create_app(settings("station-b"))) as b,
+        admin_client(settings("station-a")) as a,
+        admin_client(settings("station-b")) as b,
     ):
         doc = a.get("/api/profiles/tension-bending-torsion").json()["document"]
         doc.update(name="tbt-20s", duration_s=20.0)  # long enough to overlap the two runs

@@ -22,7 +22,9 @@ import uvicorn
 from playwright.sync_api import BrowserContext, Page, sync_playwright
 
 from server.api import create_app
+from server.auth import Identity, Role
 from server.console import Console
+from server.services import users as user_service
 from server.settings import Settings
 
 CHROMIUM = "/usr/bin/chromium"
@@ -36,6 +38,7 @@ CHROMIUM_ARGS = [
     "--no-first-run",
 ]
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+ADMIN, PASSWORD = "lab-admin", "web test password"
 
 
 def free_port() -> int:
@@ -49,13 +52,18 @@ class LiveServer:
     url: str
     app: Any
     server: uvicorn.Server
+    key: str = ""  # an admin API key for the tests' own HTTP calls
 
     @property
     def console(self) -> Console:
         return self.app.state.console
 
+    @property
+    def headers(self) -> dict[str, str]:
+        return {"Authorization": f"Bearer {self.key}"}
+
     def api(self, path: str) -> Any:
-        r = httpx.get(self.url + path, timeout=10)
+        r = httpx.get(self.url + path, timeout=10, headers=self.headers)
         r.raise_for_status()
         return r.json()
 
@@ -82,7 +90,7 @@ def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer
         if not thread.is_alive() or time.monotonic() > deadline:
             raise RuntimeError("the console did not start")
         time.sleep(0.05)
-    yield LiveServer(f"http://127.0.0.1:{port}", app, server)
+    yield LiveServer(f"http://127.0.0.1:{port}", app, server, key=_admin_key(app))
     server.should_exit = True
     thread.join(30)
 
@@ -107,11 +115,32 @@ def browser_context(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Browse
         context.close()
 
 
+def _admin_key(app: Any) -> str:
+    """The console's admin (made as ``hexatest create-admin`` would) and an API key of theirs."""
+    with app.state.console.sessions() as s:
+        user = user_service.create_user(s, ADMIN, PASSWORD, Role.admin, actor="tests")
+        who = Identity(user.id, user.username, Role.admin, "token")
+        made = user_service.create_key(s, who, name="web tests", role=None, expires_in_days=None)
+        s.commit()
+    return made.key
+
+
+def log_in(page: Page, live_server: LiveServer) -> None:
+    """Log in through the page's login form (the token stays in this tab's sessionStorage)."""
+    page.goto(live_server.url + "/")
+    page.fill('[data-testid="login-username"]', ADMIN)
+    page.fill('[data-testid="login-password"]', PASSWORD)
+    page.click('[data-testid="login-submit"]')
+    page.wait_for_selector("#login", state="hidden")
+
+
 @pytest.fixture
-def page(browser_context: BrowserContext) -> Iterator[Page]:
+def page(browser_context: BrowserContext, live_server: LiveServer) -> Iterator[Page]:
+    """A new tab, logged in as the console's admin."""
     p = browser_context.new_page()
     errors: list[str] = []
     p.on("pageerror", lambda e: errors.append(str(e)))
+    log_in(p, live_server)
     yield p
     p.close()
     assert not errors, f"JavaScript errors in the page: {errors}"

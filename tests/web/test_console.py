@@ -37,6 +37,7 @@ def long_profile(live_server: LiveServer) -> str:
     r = httpx.post(
         live_server.url + "/api/profiles",
         json={"document": soak_profile("browser-soak", 120.0)},
+        headers=live_server.headers,
         timeout=30,
     )
     assert r.status_code == 201, r.text
@@ -151,14 +152,18 @@ def test_run_live_view_stop_and_report(
     expect(page.get_by_test_id("detail-state")).to_have_text("finished")
     expect(page.locator('[data-testid="detail-plots"] .uplot').first).to_be_visible(timeout=30_000)
     href = page.get_by_test_id("report-pdf").get_attribute("href")
-    report = page.request.get(live_server.url + href, timeout=120_000)
+    report = page.request.get(live_server.url + href, timeout=120_000, headers=live_server.headers)
     assert report.status == 200
     assert report.headers["content-type"].startswith("application/pdf")
     assert report.body()[:4] == b"%PDF"
     shot(page, "run-detail")
-    page.goto(live_server.url + f"/api/runs/{run_id}/report?format=html")
-    expect(page.locator("body")).to_contain_text(long_profile)
-    shot(page, "report-html")
+    # the report link fetches with the token and opens the document in a new tab
+    with page.context.expect_page() as opened:
+        page.click('[data-testid="report-html"]')
+    report_tab = opened.value
+    expect(report_tab.locator("body")).to_contain_text(long_profile, timeout=120_000)
+    shot(report_tab, "report-html")
+    report_tab.close()
 
     # history: the run is found by its operator
     page.goto(live_server.url + "/#/runs")

@@ -1,6 +1,7 @@
 // The single page: a hash router over the console's pages; the status bar is always shown.
 
-import { startStatusBar } from "./status.js";
+import { login, logout, openAuthed, session, whoami } from "./api.js";
+import { startStatusBar, toast } from "./status.js";
 import * as profiles from "./pages/profiles.js";
 import * as specimens from "./pages/specimens.js";
 import * as setup from "./pages/setup.js";
@@ -49,6 +50,64 @@ async function route() {
   el.innerHTML = `<p class="error">No page ${hash}</p>`;
 }
 
+// -- login, logout, the role on the body (CSS hides or greys what the role may not do) --------
+const $ = (id) => document.getElementById(id);
+
+function showUser() {
+  const u = session.user;
+  document.body.classList.remove(...[...document.body.classList].filter((c) => c.startsWith("role-")));
+  if (u) document.body.classList.add(`role-${u.role}`);
+  $("sb-user").textContent = u ? `${u.username} (${u.role})` : "not logged in";
+  $("logout").hidden = !u;
+}
+
+function showLogin(message = "") {
+  session.user = null;
+  showUser();
+  const err = document.querySelector('[data-testid="login-error"]');
+  err.textContent = message;
+  err.hidden = !message;
+  $("login").hidden = false;
+  $("login-form").elements.username.focus();
+}
+
+$("login-form").addEventListener("submit", async (e) => {
+  e.preventDefault();
+  const f = e.target.elements;
+  try {
+    await login(f.username.value, f.password.value);
+  } catch (err) {
+    showLogin(err.status === 429 ? "Too many attempts: wait a minute." : "Wrong user or password.");
+    return;
+  }
+  f.password.value = "";
+  $("login").hidden = true;
+  showUser();
+  route();
+});
+
+$("logout").addEventListener("click", async () => {
+  await logout().catch(() => {});
+  showLogin();
+});
+
+window.addEventListener("auth-required", () => {
+  if ($("login").hidden) showLogin("Your session has ended: log in again.");
+});
+
+// Reports and downloads need the token: fetched by script, then opened or saved.
+document.addEventListener("click", (e) => {
+  const a = e.target.closest("a[data-authed]");
+  if (!a) return;
+  e.preventDefault();
+  openAuthed(a.getAttribute("href"), { download: a.hasAttribute("download") }).catch((err) =>
+    toast(`Download failed: ${err.message}`, "error"));
+});
+
 startStatusBar();
-window.addEventListener("hashchange", route);
-route();
+window.addEventListener("hashchange", () => session.user && route());
+whoami().then((u) => {
+  showUser();
+  if (u) route();
+  else showLogin();
+});

@@ -1,7 +1,7 @@
 // The status bar: station, machine and connection, live run and state, limits, the Stop button.
 // Polled once a second; Stop (button or Esc) POSTs stop for whatever run holds the machine.
 
-import { get, post } from "./api.js";
+import { can, get, post, token } from "./api.js";
 
 const $ = (id) => document.getElementById(id);
 export const state = { machine: null, liveRun: null, runState: "idle" };
@@ -32,6 +32,7 @@ function showState(s) {
 }
 
 async function poll() {
+  if (!token()) return;
   try {
     const m = await get("/api/machine");
     state.machine = m;
@@ -62,6 +63,10 @@ async function poll() {
 }
 
 export async function stopLive() {
+  if (!can("operator")) {
+    toast("Stop needs an operator login (this user may only watch). Use the machine's E-stop.", "error");
+    return;
+  }
   const m = await get("/api/machine").catch(() => state.machine);
   const id = m && m.live_run;
   if (!id) {

@@ -1,5 +1,9 @@
 """Live data: a WebSocket for the UI, Server-Sent Events for read-only automation clients.
 
+Both need a viewer: the SSE stream takes the usual headers (or ``token=`` for EventSource);
+the WebSocket takes ``token=`` or the subprotocols ``hexatest, bearer.<token>`` and checks its
+Origin (the console's own page or an origin listed in the settings).
+
 Both carry the same messages: ``frame`` (decimated samples since the last frame, run state and
 progress), ``event`` (state changes, faults, trips) and ``done``. A client that reads too slowly
 loses its oldest frames (``dropped`` counts them); it never slows the engine or other clients.
@@ -12,12 +16,13 @@ import json
 from collections.abc import AsyncIterator
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect, status
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
+from ...errors import ServiceError
 from ...live import LIVE_CHANNELS, Message, Subscriber
 from ...store import runs as run_store
-from ..deps import ConsoleDep
+from ..deps import ConsoleDep, StreamViewerDep, authenticate
 
 router = APIRouter(tags=["live"])
 KEEPALIVE_S = 5.0
@@ -74,7 +79,8 @@ async def _messages(
 @router.get("/api/live", response_class=EventSourceResponse)
 async def live_sse(
     console: ConsoleDep,
-    run_id: Annotated[int | None, Query(ge=1, description="only this run")] = None,
+    _: StreamViewerDep,
+    run_id: Annotated[int | None, Query(ge=1, le=2**31 - 1, description="only this run")] = None,
     channels: Annotated[
         str | None, Query(max_length=2000, description=f"comma-separated of {len(LIVE_CHANNELS)}")
     ] = None,
@@ -98,11 +104,14 @@ async def live_sse(
 @router.websocket("/ws/live")
 async def live_ws(
     websocket: WebSocket,
-    run_id: Annotated[int | None, Query(ge=1)] = None,
+    run_id: Annotated[int | None, Query(ge=1, le=2**31 - 1)] = None,
     channels: Annotated[str | None, Query(max_length=2000)] = None,
 ) -> None:
     console = websocket.app.state.console
-    await websocket.accept()
+    subprotocol = await _admit(websocket, console)
+    if subprotocol is False:
+        return
+    await websocket.accept(subprotocol=subprotocol or None)
     sub = console.hub.subscribe(run_id)
     wanted = _channels(channels)
     try:
@@ -118,3 +127,34 @@ async def live_ws(
         pass
     finally:
         console.hub.unsubscribe(sub)
+
+
+SUBPROTOCOL = "hexatest"
+BEARER = "bearer."
+
+
+async def _admit(websocket: WebSocket, console: Any) -> str | bool:
+    """Check Origin and credential before accepting; refuses the handshake (1008) otherwise.
+
+    Returns the subprotocol to answer with ("" for none), or False when refused.
+    """
+    gate = websocket.app.state.gate
+    origin = websocket.headers.get("origin")
+    host = websocket.headers.get("host")
+    if not gate.origin_allowed(origin, host=host, secure=websocket.url.scheme == "wss"):
+        await websocket.close(code=status.WS_1008_POLICY_VIOLATION, reason="origin not allowed")
+        return False
+    offered = websocket.scope.get("subprotocols") or []
+    credential = websocket.query_params.get("token") or websocket.headers.get("x-api-key")
+    auth = websocket.headers.get("authorization", "")
+    if not credential and auth.lower().startswith("bearer "):
+        credential = auth[7:].strip()
+    for p in offered:
+        if not credential and p.startswith(BEARER):
+            credential = p[len(BEARER) :]
+    try:
+        await asyncio.to_thread(authenticate, console, gate, credential)
+    except ServiceError as err:
+        await websocket.close(code=status.WS_1008_POLICY_VIOLATION, reason=err.message[:120])
+        return False
+    return SUBPROTOCOL if SUBPROTOCOL in offered else ""

@@ -7,17 +7,20 @@ from typing import Any
 from fastapi import APIRouter
 from sqlalchemy import text
 
-from ..deps import ConsoleDep
+from ..deps import READ, ConsoleDep
 from ..schemas import MachinePublic
 
 router = APIRouter(tags=["machine"])
 
 
-@router.get("/api/machine", response_model=MachinePublic)
+@router.get("/api/machine", response_model=MachinePublic, dependencies=READ)
 def machine(console: ConsoleDep) -> MachinePublic:
     a = console.runs.active
     live = a.run_id if a is not None and not a.finished.is_set() else None
+    tripped = set(a.status.get("tripped", ())) if (a is not None and live) else set()
+    limits = [{**lim, "tripped": lim["name"] in tripped} for lim in console.limits]
     return MachinePublic(
+        limits=limits,
         station=console.settings.station,
         kind=console.settings.machine,
         name=console.machine.name,

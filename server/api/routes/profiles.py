@@ -14,10 +14,10 @@ from ...errors import NotFound
 from ...services import profiles as service
 from ...store import audit
 from ...store import profiles as store
-from ..deps import ActorDep, ConsoleDep, SessionDep
+from ..deps import READ, ConsoleDep, EngineerDep, SessionDep
 from ..schemas import ProfileDetail, ProfilePublic, ProfileVersionPublic, ProfileWrite
 
-router = APIRouter(prefix="/api/profiles", tags=["profiles"])
+router = APIRouter(prefix="/api/profiles", tags=["profiles"], dependencies=READ)
 ProfileName = Annotated[
     str, Path(min_length=1, max_length=80, pattern=r"^[a-z0-9]+(?:[-_][a-z0-9]+)*$")
 ]
@@ -61,7 +61,7 @@ def profile_schema() -> dict[str, Any]:
 
 @router.post("", response_model=ProfileDetail, status_code=status.HTTP_201_CREATED)
 def create_profile(
-    body: ProfileWrite, s: SessionDep, console: ConsoleDep, actor: ActorDep
+    body: ProfileWrite, s: SessionDep, console: ConsoleDep, who: EngineerDep
 ) -> ProfilePublic:
     row, v = service.create(
         s,
@@ -69,7 +69,7 @@ def create_profile(
         machine=console.machine,
         hexapod=console.hexapod,
         specimen_dirs=console.specimen_dirs(),
-        actor=actor,
+        actor=who.actor,
         reason=body.reason or "created",
     )
     s.commit()
@@ -84,9 +84,12 @@ def get_profile(name: ProfileName, s: SessionDep) -> ProfilePublic:
 
 @router.put("/{name}", response_model=ProfileDetail)
 def edit_profile(
-    name: ProfileName, body: ProfileWrite, s: SessionDep, console: ConsoleDep, actor: ActorDep
+    name: ProfileName, body: ProfileWrite, s: SessionDep, console: ConsoleDep, who: EngineerDep
 ) -> ProfilePublic:
-    """Save an edit as the next version (unchanged documents keep the present version)."""
+    """Save an edit as the next version (unchanged documents keep the present version).
+
+    An edit that makes a version needs a ``reason`` (422 naming ``reason`` without one).
+    """
     row, v, _created = service.update(
         s,
         name,
@@ -94,7 +97,7 @@ def edit_profile(
         machine=console.machine,
         hexapod=console.hexapod,
         specimen_dirs=console.specimen_dirs(),
-        actor=actor,
+        actor=who.actor,
         reason=body.reason,
     )
     s.commit()
@@ -102,11 +105,11 @@ def edit_profile(
 
 
 @router.delete("/{name}", status_code=status.HTTP_204_NO_CONTENT)
-def archive_profile(name: ProfileName, s: SessionDep, actor: ActorDep) -> None:
+def archive_profile(name: ProfileName, s: SessionDep, who: EngineerDep) -> None:
     """Archive (hide) a profile; its versions stay, because runs point at them."""
     row = _row(s, name)
     row.archived = True
-    audit.record(s, actor, "profile.archive", f"profile:{name}")
+    audit.record(s, who.actor, "profile.archive", f"profile:{name}")
     s.commit()
 
 

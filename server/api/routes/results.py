@@ -16,10 +16,10 @@ from ...reports import render_html, render_pdf
 from ...services.reports import build_report
 from ...store import runs as run_store
 from ...store import samples as sample_store
-from ..deps import ConsoleDep, SessionDep
+from ..deps import READ, ConsoleDep, ExportQuota, SessionDep
 from .runs import RunId, get_run
 
-router = APIRouter(prefix="/api/runs", tags=["results"])
+router = APIRouter(prefix="/api/runs", tags=["results"], dependencies=READ)
 Format = Literal["csv", "parquet", "json", "jsonl"]
 MEDIA = {
     "csv": "text/csv",
@@ -48,7 +48,8 @@ def _cycle_window(s: SessionDep, run_id: int, first: int | None, last: int | Non
 @router.get(
     "/{run_id}/data",
     response_class=StreamingResponse,
-    responses={200: {"content": {m: {} for m in MEDIA.values()}}, 413: {}, 422: {}},
+    responses={200: {"content": {m: {} for m in MEDIA.values()}}, 413: {}, 422: {}, 429: {}},
+    dependencies=[ExportQuota],
 )
 def data(
     run_id: RunId,
@@ -60,8 +61,8 @@ def data(
     ] = None,
     t0: Annotated[float | None, Query(description="from time [s]")] = None,
     t1: Annotated[float | None, Query(description="to time [s]")] = None,
-    cycle_from: Annotated[int | None, Query(ge=1)] = None,
-    cycle_to: Annotated[int | None, Query(ge=1)] = None,
+    cycle_from: Annotated[int | None, Query(ge=1, le=2**63 - 1)] = None,
+    cycle_to: Annotated[int | None, Query(ge=1, le=2**63 - 1)] = None,
     every: Annotated[int, Query(ge=1, le=1_000_000, description="keep every n-th row")] = 1,
     units_row: bool = False,
 ) -> StreamingResponse:
@@ -92,24 +93,35 @@ def data(
     sessions = console.sessions
     n = len(names)
 
-    def blocks() -> Iterator:
+    def read_blocks() -> Iterator:
         with sessions() as own:  # the request's session closes before the body streams
             yield from sample_store.iter_blocks(own, run_id, n, t0=t0, t1=t1)
+
+    source = read_blocks()
 
     kw = {"columns": cols, "t0": t0, "t1": t1, "every": every, "max_rows": cap}
     units = dict(ch.UNITS)
     if format == "csv":
-        body = export.iter_csv(blocks(), names, units_row=units_row, units=units, **kw)
+        body = export.iter_csv(source, names, units_row=units_row, units=units, **kw)
     elif format == "jsonl":
-        body = export.iter_jsonl(blocks(), names, **kw)
+        body = export.iter_jsonl(source, names, **kw)
     elif format == "json":
-        body = export.iter_json(blocks(), names, units=units, **kw)
+        body = export.iter_json(source, names, units=units, **kw)
     else:
         meta = {"run_id": run_id, "station": run.station, "rate_hz": run.control_rate_hz}
-        body = export.iter_parquet(blocks(), names, units=units, metadata=meta, **kw)
+        body = export.iter_parquet(source, names, units=units, metadata=meta, **kw)
     filename = f"run-{run_id}.{format}"
+
+    def streamed() -> Iterator[bytes]:
+        # An exporter stops reading at t1 or the row cap: close the block reader then, so its
+        # session goes back to the pool now rather than whenever the garbage collector runs.
+        try:
+            yield from body
+        finally:
+            source.close()
+
     return StreamingResponse(
-        body,
+        streamed(),
         media_type=MEDIA[format],
         headers={"Content-Disposition": f'attachment; filename="{filename}"'},
     )
@@ -117,8 +129,9 @@ def data(
 
 @router.get(
     "/{run_id}/report",
-    responses={200: {"content": {"application/pdf": {}, "text/html": {}}}},
+    responses={200: {"content": {"application/pdf": {}, "text/html": {}}}, 429: {}},
     response_class=Response,
+    dependencies=[ExportQuota],
 )
 def report(run_id: RunId, s: SessionDep, format: Literal["pdf", "html"] = "pdf") -> Response:
     """The run's report (machine, specimen, exact profile version, results, plots, events)."""

@@ -13,7 +13,7 @@ from ...services.runs import create_run
 from ...store import audit
 from ...store import profiles as profile_store
 from ...store import runs as store
-from ..deps import ActorDep, ConsoleDep, SessionDep
+from ..deps import READ, ConsoleDep, OperatorDep, SessionDep
 from ..schemas import (
     AuditPublic,
     CyclePublic,
@@ -25,9 +25,9 @@ from ..schemas import (
     RunPublic,
 )
 
-router = APIRouter(prefix="/api/runs", tags=["runs"])
-RunId = Annotated[int, Path(ge=1, le=2**63 - 1, description="run id")]
-Command = Literal["pause", "resume", "stop", "abort"]
+router = APIRouter(prefix="/api/runs", tags=["runs"], dependencies=READ)
+RunId = Annotated[int, Path(ge=1, le=2**31 - 1, description="run id")]  # an INTEGER key
+Command = Literal["pause", "resume", "stop", "abort", "reset"]
 
 
 def public(s: SessionDep, console: ConsoleDep, run: Run, *, detail: bool = False) -> RunPublic:
@@ -61,7 +61,7 @@ def get_run(s: SessionDep, run_id: int) -> Run:
 
 
 @router.post("", response_model=RunDetail, status_code=status.HTTP_201_CREATED)
-def create(body: RunCreate, s: SessionDep, console: ConsoleDep, actor: ActorDep) -> RunPublic:
+def create(body: RunCreate, s: SessionDep, console: ConsoleDep, who: OperatorDep) -> RunPublic:
     """Create a run of an exact profile version on a specimen; ``start: true`` starts it too."""
     run = create_run(
         s,
@@ -71,7 +71,8 @@ def create(body: RunCreate, s: SessionDep, console: ConsoleDep, actor: ActorDep)
         specimen_id=body.specimen_id,
         specimen_model=body.specimen_model,
         controller=body.controller,
-        operator=body.operator or actor,
+        limits=body.limits,
+        operator=body.operator or who.username,
         pacing=body.pacing or console.settings.default_pacing,
         seed=body.seed,
         station=body.station or console.settings.station,
@@ -82,7 +83,7 @@ def create(body: RunCreate, s: SessionDep, console: ConsoleDep, actor: ActorDep)
     )
     s.commit()
     if body.start:
-        console.runs.start(run.id, actor)
+        console.runs.start(run.id, who.actor)
     s.expire_all()
     return public(s, console, get_run(s, run.id), detail=True)
 
@@ -99,7 +100,7 @@ def list_runs(
     until: datetime | None = None,
     search: Annotated[str | None, Query(max_length=80)] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=2**31 - 1)] = 0,
 ) -> RunPage:
     rows, total = store.listing(
         s,
@@ -122,20 +123,24 @@ def read(run_id: RunId, s: SessionDep, console: ConsoleDep) -> RunPublic:
 
 
 @router.post("/{run_id}/start", response_model=RunDetail)
-def start(run_id: RunId, s: SessionDep, console: ConsoleDep, actor: ActorDep) -> RunPublic:
+def start(run_id: RunId, s: SessionDep, console: ConsoleDep, who: OperatorDep) -> RunPublic:
     get_run(s, run_id)
-    console.runs.start(run_id, actor)
+    console.runs.start(run_id, who.actor)
     s.expire_all()
     return public(s, console, get_run(s, run_id), detail=True)
 
 
 @router.post("/{run_id}/{command}", response_model=RunPublic)
 def command(
-    run_id: RunId, command: Command, s: SessionDep, console: ConsoleDep, actor: ActorDep
+    run_id: RunId, command: Command, s: SessionDep, console: ConsoleDep, who: OperatorDep
 ) -> RunPublic:
-    """Pause, resume, stop (controlled unload) or abort (drives off at once) the live run."""
+    """Pause, resume, stop (controlled unload) or abort (drives off at once) the live run;
+    reset clears a latched limit trip (held → cleared; then resume or stop).
+
+    Operator and above; never rate-limited.
+    """
     get_run(s, run_id)
-    console.runs.command(run_id, command, actor)
+    console.runs.command(run_id, command, who.actor)
     return public(s, console, get_run(s, run_id))
 
 
@@ -145,7 +150,7 @@ def events(
     s: SessionDep,
     kind: Annotated[str | None, Query(max_length=32)] = None,
     limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=2**31 - 1)] = 0,
 ) -> list[object]:
     get_run(s, run_id)
     return list(store.events(s, run_id, kind=kind, limit=limit, offset=offset))
@@ -156,10 +161,10 @@ def cycles(
     run_id: RunId,
     s: SessionDep,
     channel: Annotated[str | None, Query(pattern=r"^(Fx|Fy|Fz|Mx|My|Mz)$")] = None,
-    first: Annotated[int | None, Query(ge=1)] = None,
-    last: Annotated[int | None, Query(ge=1)] = None,
+    first: Annotated[int | None, Query(ge=1, le=2**63 - 1)] = None,
+    last: Annotated[int | None, Query(ge=1, le=2**63 - 1)] = None,
     limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=2**31 - 1)] = 0,
 ) -> list[object]:
     get_run(s, run_id)
     return list(

@@ -14,11 +14,11 @@ from ...errors import Conflict, Invalid, NotFound
 from ...services.profiles import specimen_model
 from ...store import audit
 from ...store import specimens as store
-from ..deps import ActorDep, ConsoleDep, SessionDep
+from ..deps import READ, ConsoleDep, OperatorDep, SessionDep
 from ..schemas import SpecimenCreate, SpecimenPublic
 
-router = APIRouter(prefix="/api/specimens", tags=["specimens"])
-Id = Annotated[int, Path(ge=1, le=2**63 - 1)]
+router = APIRouter(prefix="/api/specimens", tags=["specimens"], dependencies=READ)
+Id = Annotated[int, Path(ge=1, le=2**31 - 1)]  # an INTEGER key
 
 
 @router.get("/models")
@@ -49,14 +49,14 @@ def list_specimens(
     s: SessionDep,
     search: Annotated[str | None, Query(max_length=80)] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 100,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=2**31 - 1)] = 0,
 ) -> list[Specimen]:
     return store.listing(s, search=search, limit=limit, offset=offset)
 
 
 @router.post("", response_model=SpecimenPublic, status_code=status.HTTP_201_CREATED)
 def create_specimen(
-    body: SpecimenCreate, s: SessionDep, console: ConsoleDep, actor: ActorDep
+    body: SpecimenCreate, s: SessionDep, console: ConsoleDep, who: OperatorDep
 ) -> Specimen:
     if store.by_code(s, body.code) is not None:
         raise Conflict(f"specimen {body.code!r} exists", field="code")
@@ -69,7 +69,7 @@ def create_specimen(
     )
     s.add(row)
     s.flush()
-    audit.record(s, actor, "specimen.create", f"specimen:{row.id}", detail={"code": body.code})
+    audit.record(s, who.actor, "specimen.create", f"specimen:{row.id}", detail={"code": body.code})
     s.commit()
     return row
 

@@ -14,7 +14,7 @@ from fastapi.responses import FileResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
 from ...paths import REPO_ROOT
-from ..deps import ConsoleDep
+from ..deps import READ, ConsoleDep
 
 WEB_DIR = REPO_ROOT / "web"
 router = APIRouter(tags=["ui"])
@@ -30,7 +30,7 @@ def ui() -> RedirectResponse:
     return RedirectResponse("/")
 
 
-@router.get("/api/viz")
+@router.get("/api/viz", dependencies=READ)
 def viz(console: ConsoleDep) -> dict[str, Any]:
     """The live 3-D view: enabled, its port (same host as this API) and its counters."""
     scene = console.scene

@@ -1,14 +1,14 @@
 // The live run: progress, state, live values in display units, faults at once, end reason,
 // a rolling command-vs-response chart, the event log, and the viser 3-D view (own port).
 
-import { get, post } from "../api.js";
+import { get, post, token } from "../api.js";
 import { h } from "../dom.js";
 import { Rolling, chart } from "../plot.js";
 import { alarm, toast } from "../status.js";
 import * as u from "../units.js";
 
 const FAULTS = ["fault", "trip", "limit"];
-const TERMINAL = ["finished", "aborted", "fault", "interrupted", "failed"];
+const TERMINAL = ["finished", "aborted", "fault", "tripped", "interrupted", "failed"];
 
 function valuesTable() {
   const cell = (id) => h("td", { class: "num", "data-testid": `val-${id}` }, "—");
@@ -91,8 +91,8 @@ export async function page(el, runId) {
 
   el.append(
     h("div", { class: "page-head" }, h("h1", { text: `Run #${runId} · ${run.profile} v${run.profile_version} · ${run.variant}` }), stateEl,
-      h("button", { onclick: cmd("pause") }, "Pause"), h("button", { onclick: cmd("resume") }, "Resume"),
-      h("button", { class: "danger", onclick: cmd("stop") }, "Stop"), h("button", { class: "danger", onclick: cmd("abort"), title: "drives off at once" }, "Abort")),
+      h("button", { onclick: cmd("pause"), "data-min-role": "operator" }, "Pause"), h("button", { onclick: cmd("resume"), "data-min-role": "operator" }, "Resume"),
+      h("button", { class: "danger", onclick: cmd("stop"), "data-min-role": "operator" }, "Stop"), h("button", { class: "danger", onclick: cmd("abort"), title: "drives off at once", "data-min-role": "operator" }, "Abort")),
     banner,
     h("div", { class: "progress" }, h("div", { class: "bar", "data-testid": "live-progress" }, bar),
       h("div", { class: "progress-figures" }, pct, h("span", {}, "cycles ", cycles), h("span", {}, "elapsed ", elapsed),
@@ -114,7 +114,7 @@ export async function page(el, runId) {
     banner.className = `banner ${bad ? "banner-bad" : "banner-ok"}`;
     banner.replaceChildren(h("strong", {}, `Run ${state}`), `: ${reason || "—"} `,
       h("a", { href: `#/runs/${runId}` }, "results"), " · ",
-      h("a", { href: `/api/runs/${runId}/report?format=pdf`, target: "_blank", "data-testid": "live-report" }, "report (PDF)"));
+      h("a", { href: `/api/runs/${runId}/report?format=pdf`, target: "_blank", "data-testid": "live-report", "data-authed": true }, "report (PDF)"));
     if (state === "fault" || state === "aborted") alarm(`Run #${runId} ${state.toUpperCase()}: ${reason}`);
   }
   function addEvent(ev) {
@@ -136,7 +136,7 @@ export async function page(el, runId) {
   }
   alarm(null);
 
-  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/live?run_id=${runId}`);
+  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/live?run_id=${runId}&token=${encodeURIComponent(token() || "")}`);
   // Messages only queue up here; drawing happens once per animation frame with whatever came
   // in since, so a busy page (e.g. software WebGL in the 3-D view) skips frames instead of
   // falling behind the machine.

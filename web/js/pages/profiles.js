@@ -9,7 +9,7 @@ export async function list(el) {
   const rows = await get("/api/profiles");
   el.append(
     h("div", { class: "page-head" }, h("h1", { text: "Profiles" }),
-      h("a", { class: "button", href: "#/profiles/new", "data-testid": "new-profile" }, "New profile")),
+      h("a", { class: "button", href: "#/profiles/new", "data-testid": "new-profile", "data-min-role": "engineer" }, "New profile")),
     h("table", { class: "table", "data-testid": "profiles" },
       h("thead", {}, h("tr", {}, ["Name", "Title", "Version", "Variants", "Duration", "Updated", ""].map((t) => h("th", { text: t })))),
       h("tbody", {}, rows.map((p) => h("tr", {},
@@ -19,7 +19,7 @@ export async function list(el) {
         h("td", { text: p.variants.join(", ") }),
         h("td", { text: `${p.duration_s} s` }),
         h("td", { text: when(p.updated_at) }),
-        h("td", {}, h("a", { href: `#/setup?profile=${p.name}` }, "Run…")),
+        h("td", {}, h("a", { href: `#/setup?profile=${p.name}`, "data-min-role": "operator" }, "Run…")),
       )))),
   );
 }
@@ -30,8 +30,8 @@ export async function view(el, name, version) {
   el.append(
     h("div", { class: "page-head" },
       h("h1", { text: `${p.name} · v${p.version}` }),
-      h("a", { class: "button", href: `#/profiles/${name}/edit` }, "Edit (new version)"),
-      h("a", { class: "button", href: `#/setup?profile=${name}` }, "Run…")),
+      h("a", { class: "button", href: `#/profiles/${name}/edit`, "data-min-role": "engineer" }, "Edit (new version)"),
+      h("a", { class: "button", href: `#/setup?profile=${name}`, "data-min-role": "operator" }, "Run…")),
     h("p", { class: "muted", text: p.title }),
     h("div", { class: "columns" },
       h("section", {}, h("h2", { text: "Document" }), renderForm(p.document, { readOnly: true })),
@@ -126,6 +126,6 @@ export async function edit(el, name) {
     h("p", { class: "muted", text: "Values are SI (N, N·m, s, Hz); the machine limits are checked on save." }),
     msg, body,
     h("div", { class: "actions" }, reason,
-      h("button", { type: "button", class: "primary", onclick: save, "data-testid": "save-profile" }, "Save")),
+      h("button", { type: "button", class: "primary", onclick: save, "data-testid": "save-profile", "data-min-role": "engineer" }, "Save")),
   );
 }

@@ -61,6 +61,6 @@ export async function page(el, preselect) {
       row("Profile", profile), row("Version", version), row("Variant", variant),
       row("Specimen", specimen), row("Simulator specimen", model), row("Controller", controller),
       row("Operator", operator), row("Pacing", pacing),
-      h("div", { class: "actions" }, h("button", { class: "primary big", onclick: start, "data-testid": "start-run" }, "Start test"))),
+      h("div", { class: "actions" }, h("button", { class: "primary big", onclick: start, "data-testid": "start-run", "data-min-role": "operator" }, "Start test"))),
   );
 }

@@ -61,7 +61,7 @@ export async function page(el) {
         field("diameter", "Diameter", diameter, "mm"),
         field("model", "Simulator model", model),
         field("notes", "Notes", notes),
-        h("div", { class: "actions" }, h("button", { class: "primary", onclick: save, "data-testid": "save-specimen" }, "Register"))),
+        h("div", { class: "actions" }, h("button", { class: "primary", onclick: save, "data-testid": "save-specimen", "data-min-role": "operator" }, "Register"))),
       h("section", {}, h("h2", { text: "Registered" }),
         h("table", { class: "table" },
           h("thead", {}, h("tr", {}, ["#", "ID", "Material", "Gauge", "Model", "Created"].map((t) => h("th", { text: t })))),
