@@ -96,7 +96,9 @@ def test_run_live_view_stop_and_report(
     expect(page).to_have_url(re.compile(r"#/live/\d+$"), timeout=30_000)
     run_id = int(page.url.rsplit("/", 1)[1])
     expect(page.get_by_test_id("live-state")).to_have_text("running", timeout=30_000)
-    expect(page.locator("#sb-state")).to_have_text("running", timeout=10_000)
+    # the status bar polls every few seconds; in headless Chromium the page can stall for
+    # several seconds while the viser iframe starts (software WebGL shares its renderer)
+    expect(page.locator("#sb-state")).to_have_text("running", timeout=30_000)
 
     # live values change: Fz measured (kN) and the elapsed clock, at realtime pacing
     expect(page.get_by_test_id("val-meas-2")).not_to_have_text("—", timeout=10_000)
