@@ -58,11 +58,30 @@ def _serve(data: Path, port: int) -> subprocess.Popen[bytes]:
     raise SystemExit("console did not start")
 
 
+PASSWORD = "bench-hosting password"
+HEADERS: dict[str, str] = {}
+
+
+def _log_in(url: str, data: Path) -> None:
+    """The admin ``hexatest create-admin`` makes, logged in; every client uses its token."""
+    subprocess.run(
+        [sys.executable, "-m", "server.cli", "create-admin", "admin", "--password-stdin",
+         "--data-dir", str(data)],
+        input=PASSWORD + "\n", text=True, cwd=REPO, check=True, capture_output=True,
+    )  # fmt: skip
+    r = httpx.post(f"{url}/api/auth/login", json={"username": "admin", "password": PASSWORD})
+    r.raise_for_status()
+    HEADERS["Authorization"] = f"Bearer {r.json()['access_token']}"
+
+
 def _profile(url: str, duration_s: float) -> str:
-    doc = httpx.get(f"{url}/api/profiles/tension-bending-torsion").json()["document"]
+    doc = httpx.get(f"{url}/api/profiles/tension-bending-torsion", headers=HEADERS).json()
+    doc = doc["document"]
     name = f"bench-hosting-{int(duration_s)}"
     doc.update(name=name, duration_s=duration_s)
-    r = httpx.post(f"{url}/api/profiles", json={"document": doc, "reason": "benchmark"})
+    r = httpx.post(
+        f"{url}/api/profiles", json={"document": doc, "reason": "benchmark"}, headers=HEADERS
+    )
     if r.status_code not in (201, 409):
         raise SystemExit(r.text)
     return name
@@ -70,7 +89,7 @@ def _profile(url: str, duration_s: float) -> str:
 
 def _poller(url: str, rid: int, stop: threading.Event, counts: list[int], hz: float) -> None:
     """One client polling like a dashboard: status, machine, run list, profiles in turn."""
-    with httpx.Client(base_url=url, timeout=10) as c:
+    with httpx.Client(base_url=url, timeout=10, headers=HEADERS) as c:
         paths = (f"/api/runs/{rid}", "/api/machine", "/api/runs?limit=20", "/api/profiles")
         i = 0
         t_next = time.monotonic()
@@ -84,7 +103,7 @@ def _poller(url: str, rid: int, stop: threading.Event, counts: list[int], hz: fl
 
 def _stream(url: str, rid: int, stop: threading.Event, counts: list[int]) -> None:
     with (
-        httpx.Client(base_url=url, timeout=None) as c,
+        httpx.Client(base_url=url, timeout=None, headers=HEADERS) as c,
         c.stream("GET", "/api/live", params={"run_id": rid}) as r,
     ):
         for line in r.iter_lines():
@@ -96,7 +115,7 @@ def _stream(url: str, rid: int, stop: threading.Event, counts: list[int]) -> Non
 
 def _run(url: str, profile: str, pollers: int, streams: int, hz: float) -> dict[str, object]:
     body = {"profile": profile, "variant": "triangle", "pacing": "realtime", "start": True}
-    rid = httpx.post(f"{url}/api/runs", json=body, timeout=60).json()["id"]
+    rid = httpx.post(f"{url}/api/runs", json=body, timeout=60, headers=HEADERS).json()["id"]
     stop, counts = threading.Event(), [0, 0]
     threads = [
         threading.Thread(target=_poller, args=(url, rid, stop, counts, hz), daemon=True)
@@ -108,17 +127,16 @@ def _run(url: str, profile: str, pollers: int, streams: int, hz: float) -> dict[
     t0 = time.monotonic()
     for t in threads:
         t.start()
-    while httpx.get(f"{url}/api/runs/{rid}", timeout=30).json()["state"] not in (
-        "finished",
-        "aborted",
-        "fault",
+    ended = ("finished", "aborted", "fault", "tripped")
+    while (
+        httpx.get(f"{url}/api/runs/{rid}", timeout=30, headers=HEADERS).json()["state"] not in ended
     ):
         time.sleep(0.5)
     wall = time.monotonic() - t0
     stop.set()
     for t in threads:
         t.join(10)
-    run = httpx.get(f"{url}/api/runs/{rid}").json()
+    run = httpx.get(f"{url}/api/runs/{rid}", headers=HEADERS).json()
     return {
         "run": rid,
         "lateness": run["summary"]["lateness"],
@@ -143,6 +161,7 @@ def main() -> int:
         url = f"http://127.0.0.1:{port}"
         proc = _serve(Path(tmp) / "data", port)
         try:
+            _log_in(url, Path(tmp) / "data")
             profile = _profile(url, args.duration)
             print(
                 f"hexatest hosting benchmark: {args.duration:g} s paced at 1 kHz, "
