@@ -8,15 +8,19 @@ from __future__ import annotations
 
 import argparse
 import getpass
+import secrets
 import sys
 from pathlib import Path
 from typing import Any
 
+from sqlalchemy import func, select
+
 from .auth import Role
 from .db import make_engine, make_sessionmaker, upgrade_to_head
+from .db.models import User
 from .errors import Invalid
 from .services import users as service
-from .settings import load_settings
+from .settings import Settings, load_settings
 from .store import users as store
 
 MIN_PASSWORD = 8
@@ -64,3 +68,29 @@ def run_create_admin(args: argparse.Namespace) -> int:
         engine.dispose()
     print(f"admin {args.username!r} {what}")
     return 0
+
+
+INITIAL_PASSWORD_FILE = "initial-admin-password"
+
+
+def bootstrap_admin(settings: Settings) -> Path | None:
+    """A console with no users at all gets an ``admin`` with a random password, written to
+    ``<data_dir>/initial-admin-password`` (mode 0600) — the first login on a fresh install
+    (as Jenkins does). Returns the file, or None when users exist. Log in and change it, or
+    replace it with ``hexatest create-admin``."""
+    engine = make_engine(settings.database_url, sqlite_synchronous=settings.sqlite_synchronous)
+    try:
+        upgrade_to_head(engine)
+        with make_sessionmaker(engine)() as s:
+            if s.scalar(select(func.count()).select_from(User)):
+                return None
+            password = secrets.token_urlsafe(12)
+            service.create_user(s, "admin", password, Role.admin, actor="console (first start)")
+            s.commit()
+    finally:
+        engine.dispose()
+    path = settings.data_dir / INITIAL_PASSWORD_FILE
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.touch(mode=0o600)
+    path.write_text(password + "\n")
+    return path

@@ -10,6 +10,7 @@ from typing import Any
 import uvicorn
 
 from .api import create_app
+from .auth_cli import bootstrap_admin
 from .settings import load_settings
 
 
@@ -61,6 +62,13 @@ def run_serve(args: argparse.Namespace) -> int:
     }
     settings = load_settings(args.settings, **overrides)
     configure_logging(settings.log_format, settings.log_level)
+    first = bootstrap_admin(settings)
+    if first is not None:
+        logging.getLogger("hexatest").warning(
+            "no users yet: created 'admin'; its password is in %s (log in and change it, or "
+            "run hexatest create-admin NAME)",
+            first,
+        )
     app = create_app(settings)
     uvicorn.run(
         app,
