@@ -89,6 +89,9 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
             # so it stops itself — abort disables the drives at once. Checked every ~10 ms.
             loop.submit("abort")
             orphaned = True
+            # Nobody reads the queue any more, and this process holds its read end too, so a
+            # full pipe would block the exit forever: do not wait for the queue's flush.
+            out.cancel_join_thread()
         _take_commands(loop, commands, FORWARD_S)
         _forward(loop, out)
         now = time.monotonic()
@@ -97,6 +100,8 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
             last_status = now
     thread.join()
     loop.machine.close()
+    if orphaned:
+        return  # the run is aborted and the drives are off; there is no one to report to
     _forward(loop, out)
     summary = loop.last_summary
     done = asdict(summary) if summary is not None else {}

@@ -1,0 +1,121 @@
+"""Crash safety: SIGKILL the console during a run, start it again.
+
+The run is marked interrupted, every sample committed before the kill is there (contiguous
+blocks, rows = their sum), the SQLite file passes ``PRAGMA integrity_check``, the orphaned engine
+process stopped its run (drives off) by itself, and a new run starts and finishes.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from .test_smoke_uvicorn import REPO, _free_port
+
+pytestmark = pytest.mark.slow
+PASSWORD = "crash test password"
+
+
+def _start(data: Path, port: int, log: Path) -> subprocess.Popen[bytes]:
+    env = {**os.environ, "HEXATEST_VISER_ENABLED": "false"}
+    cmd = [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--data-dir",
+           str(data)]  # fmt: skip
+    with log.open("ab") as out:  # the child keeps its own descriptor
+        proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=1).status_code == 200:
+                return proc
+        except httpx.TransportError:
+            pass
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.2)
+    proc.kill()
+    raise AssertionError("the console did not start")
+
+
+def _client(url: str) -> httpx.Client:
+    r = httpx.post(f"{url}/api/auth/login", json={"username": "admin", "password": PASSWORD})
+    r.raise_for_status()
+    auth = {"Authorization": f"Bearer {r.json()['access_token']}"}
+    return httpx.Client(base_url=url, timeout=30, headers=auth)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
+    data, log, port = tmp_path / "data", tmp_path / "console.log", _free_port()
+    url = f"http://127.0.0.1:{port}"
+    proc = _start(data, port, log)
+    subprocess.run(
+        [sys.executable, "-m", "server.cli", "create-admin", "admin", "--password-stdin",
+         "--data-dir", str(data)],
+        input=PASSWORD + "\n", text=True, cwd=REPO, check=True, capture_output=True,
+    )  # fmt: skip
+    api = _client(url)
+    doc = api.get("/api/profiles/tension-bending-torsion").json()["document"]
+    doc.update(name="tbt-60s", duration_s=60.0)
+    assert api.post("/api/profiles", json={"document": doc}).status_code == 201
+    body = {"profile": "tbt-60s", "variant": "triangle", "pacing": "realtime", "start": True}
+    rid = api.post("/api/runs", json=body).json()["id"]
+    deadline = time.monotonic() + 60
+    while api.get(f"/api/runs/{rid}").json()["rows"] < 3000:  # > 3 s of committed samples
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    engine_pid = next(e["data"]["pid"] for e in api.get(f"/api/runs/{rid}/events").json()
+                      if e["kind"] == "engine")  # fmt: skip
+    committed = api.get(f"/api/runs/{rid}").json()["rows"]
+    api.close()
+
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(10)
+    deadline = time.monotonic() + 5
+    while _alive(engine_pid) and time.monotonic() < deadline:  # the orphan stops itself
+        time.sleep(0.05)
+    assert not _alive(engine_pid), "the engine process kept running after the console died"
+
+    db = data / "hexatest.db"
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        blocks = conn.execute(
+            "SELECT seq, first_row, n_rows FROM sample_blocks WHERE run_id = ? ORDER BY seq", (rid,)
+        ).fetchall()
+    assert [b[0] for b in blocks] == list(range(len(blocks)))  # no gap in the blocks
+    assert all(b[1] == sum(x[2] for x in blocks[:i]) for i, b in enumerate(blocks))
+    stored = sum(b[2] for b in blocks)
+    assert stored >= committed  # everything committed before the kill (and what followed)
+
+    proc = _start(data, port, log)
+    try:
+        with _client(url) as api:
+            run = api.get(f"/api/runs/{rid}").json()
+            assert run["state"] == "interrupted"
+            assert "interrupted" in run["end_reason"]
+            assert run["rows"] <= stored  # the row count never claims more than is stored
+            csv = api.get(f"/api/runs/{rid}/data", params={"channels": "t"}).text.splitlines()
+            assert len(csv) - 1 == stored
+            new = {"profile": "tension-bending-torsion", "pacing": "fast", "start": True}
+            again = api.post("/api/runs", json=new).json()
+            deadline = time.monotonic() + 120
+            while (state := api.get(f"/api/runs/{again['id']}").json()["state"]) != "finished":
+                assert state not in ("fault", "failed", "aborted", "tripped"), state
+                assert time.monotonic() < deadline
+                time.sleep(0.3)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(60)
