@@ -84,6 +84,14 @@ class Console:
     def open(cls, settings: Settings) -> Console:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         db = make_engine(settings.database_url, sqlite_synchronous=settings.sqlite_synchronous)
+        try:
+            return cls._open(settings, db)
+        except BaseException:  # e.g. a CAN rate the bus cannot carry: leave no connection open
+            db.dispose()
+            raise
+
+    @classmethod
+    def _open(cls, settings: Settings, db: Engine) -> Console:
         upgrade_to_head(db)
         sessions = make_sessionmaker(db)
         machine, can = machine_for(settings)

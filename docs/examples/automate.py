@@ -36,8 +36,8 @@ with httpx.Client(base_url=BASE, timeout=60, headers={"X-API-Key": KEY}) as api:
             if not line.startswith("data: "):
                 continue
             msg = json.loads(line[6:])
-            if msg["type"] == "frame":
-                print(f"  {msg['status']['percent']:5.1f} %", end="\r")
+            if msg["type"] == "frame":  # the first frames may come before any status
+                print(f"  {msg['status'].get('percent', 0.0):5.1f} %", end="\r")
             elif msg["type"] == "done":
                 print(f"run {run['id']} {msg['state']}: {msg['end_reason']}")
                 break

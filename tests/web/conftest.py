@@ -74,9 +74,8 @@ def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer
         data_dir=tmp_path_factory.mktemp("web") / "data",
         default_pacing="realtime",
         station="web-station",
-        viser_port=0,
-        engine_rt_priority=0,
-    )
+        viser_port=0,  # real-time scheduling as in production: without it, on a loaded
+    )  # machine the deadline watchdog rightly stops the run
     app = create_app(settings)
     port = free_port()
     config = uvicorn.Config(
