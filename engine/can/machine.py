@@ -16,23 +16,7 @@ cell on the analog input if so wired; load-cell nodes answer with theirs). ``rea
 those TPDOs and decodes them: the following ``read`` sees the machine one period after the
 ``write``, as :class:`engine.machine.SimMachine` does.
 
-Faults (each raises :class:`engine.can.errors.CanFault`, a ``MachineFault``, from the next
-``read`` or ``write``, so the run loop moves to FAULT within two cycles and disables):
-
-- a heartbeat consumer for every node: no heartbeat for ``consumer_timeout_ms``, or a node that
-  left OPERATIONAL;
-- an EMCY from any node (error codes other than 0x00xx "no error");
-- a drive fault (statusword bit 3), or a drive that left OPERATION ENABLED while enabled;
-- a feedback PDO missing for ``missing_pdo_cycles`` consecutive cycles (a single miss reuses the
-  last value);
-- bus-off or a bus error: a send that fails, an error frame, the notifier thread dying.
-
-Safe reaction: in the cycle the fault is seen every reachable drive gets Quick Stop (controlword
-0x0002: it brakes on its quick-stop ramp and holds); the run loop's ``disable`` then sends Disable
-Voltage (0x0000: power stage off, holding brake on). The fault stays latched until the next
-``enable``, which is the operator's recovery: it clears the latch, redoes the NMT bring-up if a
-node has left OPERATIONAL, resets drive faults (controlword bit 7 rising edge) and walks every
-drive to OPERATION ENABLED again; a cause that persists raises again.
+Faults and the safe reaction to each: :mod:`engine.can.errors`.
 """
 
 from __future__ import annotations
@@ -45,12 +29,23 @@ from typing import Any
 import can
 import canopen
 import numpy as np
-from canopen.profiles.p402 import BaseNode402, State402
+from canopen.profiles.p402 import BaseNode402
 from numpy.typing import NDArray
 
 from ..machine import LegCommand, Reading
 from ..machine_config import MachineConfig
 from .budget import BusBudget, bus_budget
+from .cia402 import (
+    CW_DISABLE_VOLTAGE,
+    CW_ENABLE_OPERATION,
+    CW_QUICK_STOP,
+    NMT_OPERATIONAL,
+    SDO_ERRORS,
+    BusErrors,
+    sdo_write,
+    state_name,
+    step_towards,
+)
 from .config import CanConfig, PdoMapConfig, Role
 from .errors import CanFault
 from .network import CanNetwork, node_id
@@ -74,43 +69,6 @@ from .od import (
 )
 
 Array = NDArray[np.float64]
-NMT_OPERATIONAL = 5
-CW_ENABLE_OPERATION = State402.CW_OPERATION_ENABLED  # 0x000F
-CW_QUICK_STOP = State402.CW_QUICK_STOP  # 0x0002
-CW_DISABLE_VOLTAGE = State402.CW_DISABLE_VOLTAGE  # 0x0000
-CW_FAULT_RESET = 0x0080
-_SDO_ERRORS = (canopen.SdoCommunicationError, canopen.SdoAbortedError)
-
-
-def state_name(statusword: int) -> str:
-    """The CiA 402 state a statusword shows (canopen's table)."""
-    for name, (mask, bits) in State402.SW_MASK.items():
-        if statusword & mask == bits:
-            return str(name)
-    return "UNKNOWN"
-
-
-def _step_towards(state: str, target: str, previous_cw: int) -> int:
-    """The controlword that takes a drive one transition towards ``target`` (canopen's table)."""
-    if state == "FAULT":  # fault reset needs a rising edge of bit 7
-        return CW_DISABLE_VOLTAGE if previous_cw & CW_FAULT_RESET else CW_FAULT_RESET
-    nxt = target if (state, target) in State402.TRANSITIONTABLE else None
-    nxt = nxt or State402.next_state_indirect(state)
-    return int(State402.TRANSITIONTABLE.get((state, nxt), CW_DISABLE_VOLTAGE))
-
-
-class _BusErrors(can.Listener):
-    """Error frames and receive-thread errors become a pending bus fault."""
-
-    def __init__(self, report: Callable[[CanFault], None]) -> None:
-        self._report = report
-
-    def on_message_received(self, msg: can.Message) -> None:
-        if msg.is_error_frame:
-            self._report(CanFault("bus", f"error frame (id 0x{msg.arbitration_id:X})"))
-
-    def on_error(self, exc: Exception) -> None:
-        self._report(CanFault("bus", f"receive error: {exc}"))
 
 
 class CanMachine:
@@ -144,7 +102,7 @@ class CanMachine:
         self._clock = clock
         self.network = CanNetwork(bus, fd=can_config.fd)
         listeners: list[can.Listener] = self.network.listeners  # type: ignore[assignment]
-        listeners.append(_BusErrors(self._report))
+        listeners.append(BusErrors(self._report))
         self._cv = threading.Condition()
         self._pending: list[CanFault] = []
         self._fault: CanFault | None = None
@@ -382,28 +340,20 @@ class CanMachine:
                 raise self._trip(CanFault("drive-fault", msg, node_id(node)))
 
     # -- bring-up, homing, enable --------------------------------------------------------------
-    def _sdo(self, node: canopen.RemoteNode, index: int, value: int) -> None:
-        try:
-            node.sdo[index].raw = value
-        except _SDO_ERRORS as err:
-            raise CanFault(
-                "bring-up", f"SDO write 0x{index:04X} failed: {err}", node_id(node)
-            ) from err
-
     def _bring_up(self) -> None:
         """NMT bring-up: heartbeats and PDO maps by SDO in PRE-OPERATIONAL, then start all."""
         self._up = False
         self.network.nmt.state = "PRE-OPERATIONAL"
         period_us = round(self.dt_s * 1e6)
         for node in self._all_nodes():
-            self._sdo(node, HEARTBEAT_PRODUCER, self.can.heartbeat.producer_ms)
+            sdo_write(node, HEARTBEAT_PRODUCER, self.can.heartbeat.producer_ms)
             if node in self.drives:
-                self._sdo(node, COMM_CYCLE_PERIOD, period_us)
-                self._sdo(node, MODES_OF_OPERATION, MODE_CSP)
+                sdo_write(node, COMM_CYCLE_PERIOD, period_us)
+                sdo_write(node, MODES_OF_OPERATION, MODE_CSP)
             try:
                 node.rpdo.save()
                 node.tpdo.save()
-            except _SDO_ERRORS as err:
+            except SDO_ERRORS as err:
                 raise CanFault("bring-up", f"PDO mapping refused: {err}", node_id(node)) from err
         self._heartbeat_at.clear()
         self._nmt.clear()
@@ -433,7 +383,7 @@ class CanMachine:
             cws = [
                 (CW_ENABLE_OPERATION | extra_cw)
                 if s == target
-                else _step_towards(s, target, self._controlword[i])
+                else step_towards(s, target, self._controlword[i])
                 for i, s in enumerate(states)
             ]
             self._service_cycle(cws)
@@ -443,9 +393,9 @@ class CanMachine:
         length at the home pose, so position actual reads leg length at the nut."""
         homing = self.can.drives.homing
         for leg, node in enumerate(self.drives):
-            self._sdo(node, HOMING_METHOD, homing.method)
-            self._sdo(node, HOME_OFFSET, round(float(self._home_m[leg]) / self._unit_pos))
-            self._sdo(node, MODES_OF_OPERATION, MODE_HOMING)
+            sdo_write(node, HOMING_METHOD, homing.method)
+            sdo_write(node, HOME_OFFSET, round(float(self._home_m[leg]) / self._unit_pos))
+            sdo_write(node, MODES_OF_OPERATION, MODE_HOMING)
         self._walk_to("OPERATION ENABLED")
         deadline = self._clock() + homing.timeout_s
         done = SW_HOMING_ATTAINED | SW_TARGET_REACHED
@@ -461,7 +411,7 @@ class CanMachine:
             self._service_cycle([CW_ENABLE_OPERATION | CW_HOMING_START] * 6)
         self._service_cycle([CW_ENABLE_OPERATION] * 6)  # the new position actual, held
         for node in self.drives:
-            self._sdo(node, MODES_OF_OPERATION, MODE_CSP)
+            sdo_write(node, MODES_OF_OPERATION, MODE_CSP)
             if int(node.sdo[MODES_DISPLAY].raw) != MODE_CSP:
                 raise CanFault("homing", "drive did not switch to CSP after homing", node_id(node))
         self._service_cycle([CW_ENABLE_OPERATION] * 6)
@@ -522,7 +472,7 @@ class CanMachine:
         """Tare the load cells: the nodes' tare command, or an offset for analog inputs."""
         if self.cells:
             for cell in self.cells:
-                self._sdo(cell, self.can.load_cells.tare_index, 1)
+                sdo_write(cell, self.can.load_cells.tare_index, 1)
         else:
             self._zero_n = self._force_raw.copy()
 
