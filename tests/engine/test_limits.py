@@ -9,171 +9,37 @@ tick and a ``limit`` event naming the limit, the channel, the value and the thre
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import settings
-from hypothesis import strategies as st
-from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule
 from numpy.typing import NDArray
 
-from engine import channels as ch
-from engine.build import ControllerSettings, build_machine, build_run
-from engine.commands import Program, Ramp, Sine
+from engine.commands import Program, Ramp
 from engine.errors import ConfigError
-from engine.estimator import MachineState
-from engine.events import OPERATOR_COMMANDS, Event
 from engine.limits import (
     MACHINE_OFF,
-    MachineLimits,
     RunLimits,
     limits_from_dict,
     load_limits,
 )
-from engine.machine import LegCommand, Reading, SimMachine
 from engine.machine_config import MachineConfig
 from engine.profile import load_profile
-from engine.runloop import RunLoop
 from engine.specimens import SpecimenConfig, specimen_from_dict
-from engine.states import LATCHED, RunState
+from engine.states import RunState
 from tests.engine.conftest import PROFILES
+from tests.engine.limits_harness import (
+    FZ_RAMP,
+    HALF_STROKE,
+    Probe,
+    S,
+    _six,
+    limit_events,
+    make,
+)
 
 Array = NDArray[np.float64]
-S = RunState
-_DISP = ch.span("disp")
-HALF_STROKE = 0.06
-
-
-# -- a machine and a loop that log what happens, tick by tick ---------------------------------
-class SpyMachine:
-    """A SimMachine wrapper logging every write with the loop's state at that moment; it can
-    corrupt readings (NaN, a leg-force spike, a frozen timestamp) from a chosen read on."""
-
-    kind = "sim"
-
-    def __init__(self, inner: SimMachine) -> None:
-        self.inner, self.config = inner, inner.config
-        self.loop: RunLoop | None = None
-        self.writes: list[tuple[RunState, Array, Array]] = []
-        self.disables = 0
-        self.nan = False
-        self.spike_n = 0.0
-        self.stale: Reading | None = None
-        self.freeze_t = False
-
-    def read(self) -> Reading:
-        r = self.inner.read()
-        if self.freeze_t:
-            self.stale = self.stale or r
-            return self.stale
-        force = r.leg_force_n
-        if self.nan:
-            force = force.copy()
-            force[4] = np.nan
-        elif self.spike_n:
-            force = force + np.array([self.spike_n, 0, 0, 0, 0, 0])
-        return Reading(r.t, force, r.nut_position_m, r.nut_velocity_m_s, r.enabled)
-
-    def write(self, command: LegCommand) -> None:
-        state = self.loop.state if self.loop is not None else S.IDLE
-        self.writes.append((state, command.position_m.copy(), command.velocity_m_s.copy()))
-        self.inner.write(command)
-
-    def enable(self) -> None:
-        self.inner.enable()
-
-    def disable(self) -> None:
-        self.disables += 1
-        self.inner.disable()
-
-    def close(self) -> None:
-        self.inner.close()
-
-    def truth(self) -> Any:
-        return self.inner.truth()
-
-
-@dataclass
-class Probe:
-    """What each tick measured and commanded (from the estimator and controller calls)."""
-
-    states: list[MachineState] = field(default_factory=list)  # one per tick (tare excluded)
-    commands: list[Array] = field(default_factory=list)  # wrench commanded, one per tick
-    events: list[tuple[int, Event]] = field(default_factory=list)
-    run_states: list[RunState] = field(default_factory=list)
-
-
-def attach(loop: RunLoop, script: dict[int, str] | None = None) -> Probe:
-    probe = Probe()
-    est_update, ctl_update = loop.estimator.update, loop.controller.update
-    first = [True]
-
-    def update(reading: Reading) -> MachineState:
-        ms = est_update(reading)
-        if first[0]:
-            first[0] = False  # the begin() estimate after the tare
-        else:
-            probe.states.append(ms)
-            probe.commands.append(loop._wrench_cmd.copy())  # the command this state answers
-        return ms
-
-    def control(wrench: Array, ms: MachineState) -> Any:
-        assert np.all(np.isfinite(wrench)), "a command computed from a non-finite value"
-        assert np.all(np.isfinite(ms.wrench)) and np.all(np.isfinite(ms.nut_position_m))
-        return ctl_update(wrench, ms)
-
-    def on_tick(tick: int, state: RunState) -> None:
-        probe.run_states.append(state)
-        while not loop.events.empty():
-            probe.events.append((tick, loop.events.get()))
-        for cmd in (script or {}).get(tick, "").split():
-            if cmd.startswith("spike="):  # a disturbance on load cell 1 from the next read on
-                loop.machine.spike_n = float(cmd[6:])  # type: ignore[attr-defined]
-            else:
-                loop.submit(cmd)
-
-    loop.estimator.update = update  # type: ignore[method-assign]
-    loop.controller.update = control  # type: ignore[method-assign]
-    loop.on_tick = on_tick
-    return probe
-
-
-def make(
-    machine_config: MachineConfig,
-    specimen: SpecimenConfig,
-    program: Program,
-    *,
-    machine_limits: MachineLimits = MACHINE_OFF,
-    limits: RunLimits | None = None,
-    script: dict[int, str] | None = None,
-    start: bool = True,
-) -> tuple[RunLoop, SpyMachine, Probe]:
-    inner = build_machine("sim", machine_config, specimen=specimen, seed=0)
-    assert isinstance(inner, SimMachine)
-    spy = SpyMachine(inner)
-    loop = build_run(
-        spy,  # type: ignore[arg-type]
-        program,
-        ControllerSettings(kind="adaptive"),
-        machine_limits=machine_limits,
-        limits=limits,
-    )
-    spy.loop = loop
-    probe = attach(loop, script)
-    if start:
-        loop.submit("start")
-    return loop, spy, probe
-
-
-def limit_events(probe: Probe) -> list[tuple[int, Event]]:
-    return [(k, e) for k, e in probe.events if e.kind == "limit"]
-
-
-FZ_RAMP = Program(
-    {"Fz": [Ramp(to=20e3, duration_s=0.2), Ramp(to=20e3, duration_s=0.2)]}, duration_s=0.4
-)
 
 
 # -- the configuration --------------------------------------------------------------------------
@@ -207,12 +73,6 @@ def test_invalid_limits_name_the_field(section: dict[str, Any], message: str) ->
 
 
 # -- each limit type trips in the tick of the crossing -------------------------------------------
-def _six(i: int, v: float) -> list[float | None]:
-    out: list[float | None] = [None] * 6
-    out[i] = v
-    return out
-
-
 @dataclass(frozen=True)
 class Case:
     name: str  # the limit, without the layer
@@ -496,108 +356,3 @@ def test_reset_with_the_condition_standing_allows_only_the_unload(
     for _, pos, _ in spy.writes[trips[0] : 176]:  # held until the stop, resume or not
         np.testing.assert_array_equal(pos, frozen)
     assert abs(spy.writes[-1][1] - frozen).max() > 0  # then it unloaded
-
-
-# -- the run state machine under random commands and injected trips --------------------------
-LONG = Program({"Fz": Sine(amplitude=10e3, frequency_hz=2.5)}, duration_s=30.0)
-MOVING = frozenset({S.ARMED, S.RUNNING, S.PAUSED, S.STOPPING})
-
-
-class Interlock(RuleBasedStateMachine):
-    """Operator commands, injected trips (a leg-force spike with a drawn action, NaN readings)
-    and ticks, in random order, against the real loop on the simulator. Invariant: after any
-    trip no new command is written until a reset — in HELD/CLEARED every write is the frozen
-    set-point, UNLOADING only unloads, a terminal state writes nothing, program time stands."""
-
-    @initialize(
-        action=st.sampled_from(["hold", "stop", "disable"]),
-        nan_action=st.sampled_from(["hold", "stop"]),
-    )
-    def build(self, action: str, nan_action: str) -> None:
-        machine_config = _MACHINE[0]
-        off = {"enabled": False}
-        watchdog = {"deadlines": off, "stale": off, "non_finite": {"action": nan_action}}
-        lim = MachineLimits.model_validate({"watchdog": watchdog})
-        limits = RunLimits.model_validate(
-            {"leg_force": {"enabled": True, "abs": _six(0, 25e3), "action": action}}
-        )
-        self.loop, self.spy, self.probe = make(
-            machine_config, _SPECIMEN[0], LONG, machine_limits=lim, limits=limits, start=False
-        )
-        self.loop.begin()
-        self.tick = 0
-        self.frozen: Array | None = None  # the set-point frozen by the last latching trip
-        self.reset_since_trip = True
-
-    @rule(command=st.sampled_from(sorted(OPERATOR_COMMANDS | {"jump"})))
-    def operator(self, command: str) -> None:
-        self.loop.submit(command)
-
-    @rule()
-    def spike(self) -> None:
-        self.spy.spike_n = 40e3  # leg 1 reads 40 kN for one tick
-
-    @rule()
-    def nan(self) -> None:
-        self.spy.nan = True
-
-    @rule(n=st.integers(1, 15))
-    def ticks(self, n: int) -> None:
-        for _ in range(n):
-            if self.loop.state not in LIVE_STATES:
-                return
-            self._one_tick()
-
-    def _one_tick(self) -> None:
-        loop, spy = self.loop, self.spy
-        n_writes, t_prog = len(spy.writes), loop.program_time_s
-        last = spy.writes[-1][1] if spy.writes else None
-        before = loop.state
-        loop.step(self.tick)
-        self.tick += 1
-        spy.spike_n, spy.nan = 0.0, False
-        after, new = loop.state, spy.writes[n_writes:]
-        for _, e in self.probe.events:
-            if e.kind == "rejected":
-                assert e.data["command"] != "stop", "stop was refused"
-        self.probe.events.clear()
-        if after in LATCHED and before not in LATCHED:
-            # a trip on the very first tick: the frozen set-point is the one that tick wrote
-            # (hold), or there is none (disable writes nothing)
-            self.frozen = last if last is not None else (spy.writes[-1][1] if spy.writes else None)
-            self.reset_since_trip = False
-        if before is S.HELD and after is S.CLEARED:  # only a reset does this (the table)
-            self.reset_since_trip = True
-        if not self.reset_since_trip or after is S.CLEARED:
-            assert loop.program_time_s == t_prog, "the program advanced after a trip"
-        if after in (S.HELD, S.CLEARED) or (after is S.UNLOADING and before is not S.UNLOADING):
-            assert self.frozen is not None
-            for _, pos, vel in new:
-                np.testing.assert_array_equal(pos, self.frozen)
-                np.testing.assert_array_equal(vel, 0.0)
-        if after is S.TRIPPED and before is not S.UNLOADING:
-            assert new == [] and not spy.inner.plant.actuators.enabled
-        if not self.reset_since_trip:
-            assert after not in MOVING - {S.ARMED}, f"{before} → {after} before a reset"
-
-    @invariant()
-    def terminal_writes_nothing(self) -> None:
-        if hasattr(self, "loop") and self.loop.state in TERMINAL_STATES:
-            n = len(self.spy.writes)
-            self.loop.step(self.tick)
-            assert len(self.spy.writes) == n
-
-
-_MACHINE: list[MachineConfig] = []
-_SPECIMEN: list[SpecimenConfig] = []
-LIVE_STATES = frozenset(RunState) - {S.IDLE, S.FINISHED, S.ABORTED, S.FAULT, S.TRIPPED}
-TERMINAL_STATES = frozenset({S.FINISHED, S.ABORTED, S.FAULT, S.TRIPPED})
-
-Interlock.TestCase.settings = settings(max_examples=40, stateful_step_count=30, deadline=None)
-
-
-def test_interlock_state_machine(
-    machine_config: MachineConfig, paper_steel: SpecimenConfig
-) -> None:
-    _MACHINE[:], _SPECIMEN[:] = [machine_config], [paper_steel]
-    Interlock.TestCase("runTest").runTest()
