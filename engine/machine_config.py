@@ -7,14 +7,12 @@ default file (``engine/data/machine-default.yaml``) is an engineering assumption
 from __future__ import annotations
 
 import math
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .config_files import parse_yaml_mapping, read_yaml_mapping
-from .errors import ConfigError
+from .config_files import load_config, validate_config
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -128,26 +126,11 @@ class MachineConfig(_Model):
         return 1.0 / self.rates.control_rate_hz
 
 
-def _format_errors(err: ValidationError, source: str) -> str:
-    lines = [f"{source}: invalid machine file"]
-    for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "(root)"
-        lines.append(f"  {loc}: {e['msg']}")
-    return "\n".join(lines)
-
-
 def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> MachineConfig:
     """Validate a parsed machine file; raises ConfigError naming the field."""
-    try:
-        return MachineConfig.model_validate(data)
-    except ValidationError as err:
-        raise ConfigError(_format_errors(err, source)) from err
+    return validate_config(MachineConfig, data, source, "machine file")
 
 
 def load_machine(path: str | Path | None = None) -> MachineConfig:
     """Load a machine file, or the default one shipped with the package when ``path`` is None."""
-    if path is None:
-        text = resources.files("engine.data").joinpath("machine-default.yaml").read_text()
-        data = parse_yaml_mapping(text, "machine-default.yaml", "machine file")
-        return machine_from_dict(data, "machine-default.yaml")
-    return machine_from_dict(read_yaml_mapping(path, "machine file"), str(path))
+    return load_config(MachineConfig, path, "machine-default.yaml", "machine file")

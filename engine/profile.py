@@ -24,7 +24,7 @@ from pydantic import (
 )
 
 from . import commands
-from .config_files import read_yaml_mapping
+from .config_files import format_validation_error, read_yaml_mapping
 from .errors import ConfigError
 
 MAX_FREQUENCY_HZ = 100.0  # well above what a ball-screw hexapod follows at full load; typo guard
@@ -35,22 +35,6 @@ NonNegative = Annotated[float, Field(ge=0)]
 Frequency = Annotated[float, Field(gt=0, le=MAX_FREQUENCY_HZ)]
 Slug = Annotated[str, StringConstraints(pattern=r"^[a-z0-9]+(?:[-_][a-z0-9]+)*$")]
 WrenchName = Literal["Fx", "Fy", "Fz", "Mx", "My", "Mz"]
-
-
-def format_validation_error(err: ValidationError, source: str, what: str = "profile file") -> str:
-    """One ``loc: msg`` line per error under a ``source: invalid <what>`` header.
-
-    Cross-field checks of a model validator arrive as one root error whose message already holds
-    ``loc: msg`` lines; those are emitted as they are.
-    """
-    lines = [f"{source}: invalid {what}"]
-    for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"])
-        if not loc and e["type"] == "value_error":
-            lines.extend(f"  {line}" for line in str(e["ctx"]["error"]).splitlines())
-        else:
-            lines.append(f"  {loc or '(root)'}: {e['msg']}")
-    return "\n".join(lines)
 
 
 class _Model(BaseModel):
@@ -237,7 +221,7 @@ def profile_from_dict(data: dict[str, Any], source: str = "<dict>") -> Profile:
     try:
         return Profile.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(format_validation_error(err, source)) from err
+        raise ConfigError(format_validation_error(err, source, "profile file")) from err
 
 
 def load_profile(path: str | Path) -> Profile:

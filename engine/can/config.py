@@ -9,14 +9,12 @@ so a value on the wire is ``round(si / unit)``.
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config_files import parse_yaml_mapping, read_yaml_mapping
-from ..errors import ConfigError
+from ..config_files import load_config, validate_config
 
 DataType = Literal["u8", "u16", "u32", "i8", "i16", "i32"]
 BITS: dict[str, int] = {"u8": 8, "u16": 16, "u32": 32, "i8": 8, "i16": 16, "i32": 32}
@@ -196,25 +194,11 @@ class CanConfig(_Model):
         return ids
 
 
-def _format_errors(err: ValidationError, source: str) -> str:
-    lines = [f"{source}: invalid CAN file"]
-    for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "(root)"
-        lines.append(f"  {loc}: {e['msg']}")
-    return "\n".join(lines)
-
-
 def can_from_dict(data: dict[str, Any], source: str = "<dict>") -> CanConfig:
     """Validate a parsed CAN file; raises ConfigError naming the field."""
-    try:
-        return CanConfig.model_validate(data)
-    except ValidationError as err:
-        raise ConfigError(_format_errors(err, source)) from err
+    return validate_config(CanConfig, data, source, "CAN file")
 
 
 def load_can_config(path: str | Path | None = None) -> CanConfig:
     """Load a CAN file, or the default shipped with the package when ``path`` is None."""
-    if path is None:
-        text = resources.files("engine.data").joinpath("can-default.yaml").read_text()
-        return can_from_dict(parse_yaml_mapping(text, "can-default.yaml", "CAN file"), "default")
-    return can_from_dict(read_yaml_mapping(path, "CAN file"), str(path))
+    return load_config(CanConfig, path, "can-default.yaml", "CAN file")

@@ -14,14 +14,12 @@ Actions form a ladder, ``indicate < hold < stop < disable`` (see :mod:`engine.li
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config_files import parse_yaml_mapping, read_yaml_mapping
-from ..errors import ConfigError
+from ..config_files import load_config, validate_config
 
 Action = Literal["indicate", "hold", "stop", "disable"]
 ACTIONS: tuple[Action, ...] = ("indicate", "hold", "stop", "disable")
@@ -179,21 +177,9 @@ MACHINE_OFF = MachineLimits(
 
 def limits_from_dict(data: dict[str, Any], source: str = "<dict>") -> MachineLimits:
     """Validate a parsed limits file; raises ConfigError naming the field."""
-    try:
-        return LimitsFile.model_validate(data).limits
-    except ValidationError as err:
-        lines = [f"{source}: invalid limits file"]
-        for e in err.errors():
-            loc = ".".join(str(p) for p in e["loc"]) or "(root)"
-            lines.append(f"  {loc}: {e['msg']}")
-        raise ConfigError("\n".join(lines)) from err
+    return validate_config(LimitsFile, data, source, "limits file").limits
 
 
 def load_limits(path: str | Path | None = None) -> MachineLimits:
     """Load a limits file, or the default shipped with the package when ``path`` is None."""
-    if path is None:
-        text = resources.files("engine.data").joinpath("limits-default.yaml").read_text()
-        return limits_from_dict(
-            parse_yaml_mapping(text, "limits-default.yaml", "limits file"), "limits-default.yaml"
-        )
-    return limits_from_dict(read_yaml_mapping(path, "limits file"), str(path))
+    return load_config(LimitsFile, path, "limits-default.yaml", "limits file").limits
