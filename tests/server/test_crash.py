@@ -10,44 +10,20 @@ from __future__ import annotations
 import os
 import signal
 import sqlite3
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import httpx
 import pytest
 
-from .test_smoke_uvicorn import REPO, _free_port
+from tests.support import console
 
 pytestmark = pytest.mark.slow
 PASSWORD = "crash test password"
 
 
-def _start(data: Path, port: int, log: Path) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "HEXATEST_VISER_ENABLED": "false"}
-    cmd = [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--data-dir",
-           str(data)]  # fmt: skip
-    with log.open("ab") as out:  # the child keeps its own descriptor
-        proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=1).status_code == 200:
-                return proc
-        except httpx.TransportError:
-            pass
-        assert proc.poll() is None, log.read_text()
-        time.sleep(0.2)
-    proc.kill()
-    raise AssertionError("the console did not start")
-
-
 def _client(url: str) -> httpx.Client:
-    r = httpx.post(f"{url}/api/auth/login", json={"username": "admin", "password": PASSWORD})
-    r.raise_for_status()
-    auth = {"Authorization": f"Bearer {r.json()['access_token']}"}
-    return httpx.Client(base_url=url, timeout=30, headers=auth)
+    return httpx.Client(base_url=url, timeout=30, headers=console.login(url, PASSWORD))
 
 
 def _alive(pid: int) -> bool:
@@ -59,14 +35,10 @@ def _alive(pid: int) -> bool:
 
 
 def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
-    data, log, port = tmp_path / "data", tmp_path / "console.log", _free_port()
-    url = f"http://127.0.0.1:{port}"
-    proc = _start(data, port, log)
-    subprocess.run(
-        [sys.executable, "-m", "server.cli", "create-admin", "admin", "--password-stdin",
-         "--data-dir", str(data)],
-        input=PASSWORD + "\n", text=True, cwd=REPO, check=True, capture_output=True,
-    )  # fmt: skip
+    data, log, port = tmp_path / "data", tmp_path / "console.log", console.free_port()
+    url, env = f"http://127.0.0.1:{port}", console.environment()
+    console.create_admin(data, PASSWORD, env)
+    proc = console.start(data, port, log, env)
     api = _client(url)
     doc = api.get("/api/profiles/tension-bending-torsion").json()["document"]
     doc.update(name="tbt-60s", duration_s=60.0)
@@ -100,7 +72,7 @@ def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
     stored = sum(b[2] for b in blocks)
     assert stored >= committed  # everything committed before the kill (and what followed)
 
-    proc = _start(data, port, log)
+    proc = console.start(data, port, log, env)
     try:
         with _client(url) as api:
             run = api.get(f"/api/runs/{rid}").json()
@@ -117,5 +89,4 @@ def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
                 assert time.monotonic() < deadline
                 time.sleep(0.3)
     finally:
-        proc.send_signal(signal.SIGINT)
-        proc.wait(60)
+        console.stop(proc)

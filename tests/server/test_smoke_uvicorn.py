@@ -7,8 +7,6 @@ SIGINT (graceful shutdown) and starts it again: every finished run is still ther
 from __future__ import annotations
 
 import os
-import signal
-import socket
 import subprocess
 import sys
 import time
@@ -18,82 +16,32 @@ from pathlib import Path
 import httpx
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.support import console
+from tests.support.console import REPO
+
 SCRIPT = REPO / "docs" / "examples" / "automate.py"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 PASSWORD = "smoke test password"
 
 
 def _admin(url: str) -> dict[str, str]:
-    """Log in as the admin that ``hexatest create-admin`` made; the headers for httpx."""
-    r = httpx.post(f"{url}/api/auth/login", json={"username": "admin", "password": PASSWORD})
-    r.raise_for_status()
-    return {"Authorization": f"Bearer {r.json()['access_token']}"}
+    return console.login(url, PASSWORD)
 
 
-def _serve(data: Path, port: int) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "HEXATEST_DEFAULT_PACING": "fast", "HEXATEST_VISER_ENABLED": "false"}
-    admin = ["create-admin", "admin", "--password-stdin", "--data-dir", str(data)]
-    made = subprocess.run(
-        [sys.executable, "-m", "server.cli", *admin],
-        input=PASSWORD + "\n",
-        cwd=REPO,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert made.returncode == 0, made.stdout + made.stderr
-    cmd = [
-        sys.executable,
-        "-m",
-        "server.cli",
-        "serve",
-        "--port",
-        str(port),
-        "--data-dir",
-        str(data),
-    ]
-    proc = subprocess.Popen(
-        cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
-    )
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=1).status_code == 200:
-                return proc
-        except httpx.TransportError:
-            pass
-        if proc.poll() is not None:
-            raise AssertionError(proc.stdout.read().decode() if proc.stdout else "server died")
-        time.sleep(0.2)
-    proc.kill()
-    raise AssertionError("the console did not answer /api/health within 60 s")
-
-
-def _stop(proc: subprocess.Popen[bytes]) -> str:
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=60)
-    return out.decode()
+def _serve(data: Path, port: int, log: Path) -> subprocess.Popen[bytes]:
+    env = console.environment(default_pacing="fast")
+    console.create_admin(data, PASSWORD, env)
+    return console.start(data, port, log, env)
 
 
 @pytest.fixture
 def server(tmp_path: Path) -> Iterator[tuple[str, Path, int]]:
-    port = _free_port()
-    proc = _serve(tmp_path / "data", port)
+    port = console.free_port()
+    proc = _serve(tmp_path / "data", port, tmp_path / "console.log")
     try:
         yield f"http://127.0.0.1:{port}", tmp_path, port
     finally:
         if proc.poll() is None:
-            _stop(proc)
+            console.stop(proc)
 
 
 def test_readme_script_and_cli_against_real_uvicorn(server: tuple[str, Path, int]) -> None:
@@ -153,8 +101,8 @@ def test_readme_script_and_cli_against_real_uvicorn(server: tuple[str, Path, int
 
 
 def test_restart_keeps_finished_runs(tmp_path: Path) -> None:
-    port = _free_port()
-    proc = _serve(tmp_path / "data", port)
+    port, log = console.free_port(), tmp_path / "console.log"
+    proc = _serve(tmp_path / "data", port, log)
     url = f"http://127.0.0.1:{port}"
     body = {"profile": "tension-bending-torsion", "variant": "triangle", "start": True}
     h = _admin(url)
@@ -164,8 +112,8 @@ def test_restart_keeps_finished_runs(tmp_path: Path) -> None:
         assert time.monotonic() < deadline
         time.sleep(0.2)
     before = httpx.get(f"{url}/api/runs/{rid}", headers=h).json()
-    _stop(proc)
-    proc = _serve(tmp_path / "data", port)
+    console.stop(proc)
+    proc = _serve(tmp_path / "data", port, log)
     try:
         # the signing key is kept in the data folder: the token from before the restart works
         after = httpx.get(f"{url}/api/runs/{rid}", headers=h).json()
@@ -173,4 +121,4 @@ def test_restart_keeps_finished_runs(tmp_path: Path) -> None:
         data = httpx.get(f"{url}/api/runs/{rid}/data", params={"channels": "t"}, headers=h).text
         assert len(data.splitlines()) == 2102
     finally:
-        _stop(proc)
+        console.stop(proc)

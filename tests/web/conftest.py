@@ -8,7 +8,6 @@ at /usr/bin/chromium (``make test`` installs it); without it the tests fail, the
 from __future__ import annotations
 
 import shutil
-import socket
 import threading
 import time
 from collections.abc import Iterator
@@ -26,6 +25,7 @@ from server.auth import Identity, Role
 from server.console import Console
 from server.services import users as user_service
 from server.settings import Settings
+from tests.support.console import free_port
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -39,12 +39,6 @@ CHROMIUM_ARGS = [
 ]
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 ADMIN, PASSWORD = "lab-admin", "web test password"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @dataclass

@@ -1,0 +1,73 @@
+"""The real console in a subprocess (``hexatest serve`` under uvicorn), for smoke and crash tests.
+
+Its output goes to a log file (a pipe nobody reads would block it once full); ``start`` waits for
+``/api/health``; ``create_admin`` is ``hexatest create-admin`` as an operator runs it.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def environment(**settings: str) -> dict[str, str]:
+    """This environment plus ``HEXATEST_<NAME>`` settings; the 3-D view off (its own tests)."""
+    env = {**os.environ, "HEXATEST_VISER_ENABLED": "false"}
+    env.update({f"HEXATEST_{k.upper()}": v for k, v in settings.items()})
+    return env
+
+
+def create_admin(data: Path, password: str, env: dict[str, str] | None = None) -> None:
+    cmd = [sys.executable, "-m", "server.cli", "create-admin", "admin", "--password-stdin",
+           "--data-dir", str(data)]  # fmt: skip
+    made = subprocess.run(cmd, input=password + "\n", text=True, cwd=REPO, env=env,
+                          capture_output=True, timeout=120, check=False)  # fmt: skip
+    assert made.returncode == 0, made.stdout + made.stderr
+
+
+def start(data: Path, port: int, log: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
+    """``hexatest serve`` on 127.0.0.1:``port``, once it answers /api/health."""
+    cmd = [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--data-dir",
+           str(data)]  # fmt: skip
+    with log.open("ab") as out:  # the child keeps its own descriptor
+        proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=1).status_code == 200:
+                return proc
+        except httpx.TransportError:
+            pass
+        if proc.poll() is not None:
+            raise AssertionError(log.read_text())
+        time.sleep(0.2)
+    proc.kill()
+    raise AssertionError("the console did not answer /api/health within 90 s")
+
+
+def stop(proc: subprocess.Popen[bytes]) -> None:
+    """SIGINT, as Ctrl-C: the console stops its run under control and shuts down."""
+    proc.send_signal(signal.SIGINT)
+    proc.wait(60)
+
+
+def login(url: str, password: str) -> dict[str, str]:
+    """The admin's Authorization header."""
+    r = httpx.post(f"{url}/api/auth/login", json={"username": "admin", "password": password})
+    r.raise_for_status()
+    return {"Authorization": f"Bearer {r.json()['access_token']}"}
