@@ -82,10 +82,6 @@ class Settings(BaseSettings):
             object.__setattr__(self, "database_url", url)
         return self
 
-    @property
-    def is_sqlite(self) -> bool:
-        return self.database_url.startswith("sqlite")
-
 
 def load_settings(env_file: Path | None = None, **overrides: object) -> Settings:
     """Settings from the environment, an optional dotenv file, then explicit overrides."""

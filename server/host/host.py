@@ -70,13 +70,6 @@ class EngineHost:
     def send(self, command: str) -> None:
         self._commands.put(command)
 
-    @property
-    def alive(self) -> bool:
-        return self._process.is_alive() and not self.finished.is_set()
-
-    def join(self, timeout: float | None = None) -> bool:
-        return self.finished.wait(timeout)
-
     def kill(self) -> None:
         if self._process.is_alive():
             self._process.kill()

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 from engine.build import ControllerSettings
@@ -42,4 +42,3 @@ class RunSpec:
     rt_priority: int = 50  # SCHED_FIFO priority of the paced engine process; 0: normal
     can: CanConfig | None = None  # the CAN file, for the CAN machine kinds
     limits: RunLimits | None = None  # the run's (inner) limit layer
-    extra: dict[str, Any] = field(default_factory=dict)

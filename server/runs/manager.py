@@ -36,7 +36,6 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-COMMANDS = ("pause", "resume", "stop", "abort", "reset")
 STOP_WAIT_S = 10.0
 
 
@@ -255,12 +254,6 @@ class RunManager:
                 a.host.kill()
                 a.finished.wait(STOP_WAIT_S)
         log.info("run %s stopped at shutdown by %s", a.run_id, actor)
-
-    def wait(self, run_id: int, timeout: float | None = None) -> bool:
-        a = self.active
-        if a is None or a.run_id != run_id:
-            return True
-        return a.finished.wait(timeout)
 
 
 def progress(a: ActiveRun) -> dict[str, Any]:

@@ -49,6 +49,7 @@ class SampleWriter:
         self.rows = 0
         self.state = "armed"
         self.status: dict[str, Any] = {}
+        self._committed: dict[str, Any] | None = None  # the status the last commit wrote
         self.commits = 0
         self._thread = threading.Thread(target=self._run, name=f"writer-{run_id}", daemon=True)
 
@@ -57,10 +58,6 @@ class SampleWriter:
 
     def join(self, timeout: float | None = None) -> None:
         self._thread.join(timeout)
-
-    @property
-    def alive(self) -> bool:
-        return self._thread.is_alive()
 
     # producer side (the host reader thread) — never blocks
     def put(self, kind: str, payload: Any) -> None:
@@ -97,8 +94,8 @@ class SampleWriter:
         self._on_finished(done)
 
     def _commit(self, blocks: list[np.ndarray], events: list[dict[str, Any]]) -> None:
-        if not blocks and not events and self.commits and not self.status:
-            return
+        if not blocks and not events and self.commits and self.status is self._committed:
+            return  # nothing new since the last commit
         with self._sessions() as s:
             if blocks:
                 block = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
@@ -150,3 +147,4 @@ class SampleWriter:
             )
             s.commit()
         self.commits += 1
+        self._committed = self.status
