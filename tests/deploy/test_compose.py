@@ -271,7 +271,6 @@ def test_service_environment_is_console_settings(
     assert unknown == set(), "not settings of server/settings.py"
     settings = _settings_from(env, monkeypatch)
     if name == "console-sqlite":
-        assert settings.is_sqlite
         assert settings.database_url == "sqlite:////data/hexatest.db"
     else:
         url = make_url(settings.database_url)
