@@ -23,10 +23,17 @@ Refinements over the paper (each switchable in :class:`PidGains`):
   appears, so the PID only corrects what the model gets wrong;
 - the integral is accumulated in length units (∑ K̂_av⁻¹ K_i e Δt) so a change of the estimate
   does not make the integral jump (bumpless gain scheduling);
-- two-degree-of-freedom structure: the PID acts on F_ref − F̂_e, where F_ref is the command
-  passed through a model of the drives (second order, one tick of transport delay) — the response
-  the feed-forward should produce. The feedback corrects only what the model gets wrong, so a
-  square-wave step does not wind up the integral or kick the P term (no overshoot from them);
+- two-degree-of-freedom structure: the PID acts on F_ref − F̂_e, where F_ref is the response
+  the feed-forward should produce by now. By default it comes from the measured nut positions,
+  F_ref = F_d − J_lᵀ K̂_av (q_ff + ∫ − q): the wrench the model expects where the nuts are, so
+  whatever the drives do on the way (lag, velocity or force saturation) the feedback sees only
+  what the model gets wrong (``reference_from_nuts``; the paper's square wave overshot 11 % with
+  the alternative, the command passed through a second-order model of the drives, which cannot
+  know when they saturate). A square-wave step does not wind up the integral or kick the P term;
+- set-point shaping: a command jump that would need a nut faster than half the drives' velocity
+  limit (a square-wave edge) is slowed down along its path, all nuts in proportion, so the
+  platform moves on a straight line in wrench space; unshaped, each drive slews on its own and,
+  on the softened specimen, the detour loads the shear axes several times their amplitude;
 - the fed-back wrench error passes a low-pass (80 Hz): the platform's leg modes (300–700 Hz,
   lightly damped) and the inertia compensation's one-tick lag would otherwise close an unstable
   loop once the specimen softens and M̂ω²/K grows tenfold;
@@ -81,6 +88,18 @@ class PidGains(BaseModel):
     reference_model: bool = Field(
         True, description="feed back the error against the modelled response (2-DOF PID)"
     )
+    setpoint_shaping: float = Field(
+        0.5,
+        ge=0,
+        le=1,
+        description="cap the feed-forward nut speed at this fraction of the drives' velocity "
+        "limit by slowing command jumps along their path (0 = off)",
+    )
+    reference_from_nuts: bool = Field(
+        True,
+        description="take the modelled response from the measured nut positions rather than "
+        "from a model of the drives (needs feedforward)",
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,6 +150,7 @@ class ForceController:
         par[kc.DT], par[kc.C_LEGS], par[kc.V_MAX] = self.dt_s, self.c_legs, self.v_max
         par[kc.A_D], par[kc.KP], par[kc.KI], par[kc.KD] = self._a_d, gains.kp, gains.ki, gains.kd
         par[kc.BW_RATIO] = gains.bandwidth_ratio
+        par[kc.SHAPE_RATIO] = gains.setpoint_shaping
         par[kc.PHI : kc.PHI + 4] = self._phi_f
         par[kc.GAMMA : kc.GAMMA + 4] = self._gamma_f
         self._par = par
@@ -139,6 +159,8 @@ class ForceController:
         self._flags[kc.VELOCITY_FF] = gains.velocity_feedforward
         self._flags[kc.FEEDFORWARD] = gains.feedforward
         self._flags[kc.BANDWIDTH] = gains.bandwidth_ratio > 0 and gains.ki > 0
+        self._flags[kc.REF_NUTS] = gains.reference_from_nuts and gains.feedforward
+        self._flags[kc.SHAPING] = gains.setpoint_shaping > 0 and gains.feedforward
 
     def set_stroke(self, q_min: Array, q_max: Array) -> None:
         """Nut positions the set-point may not leave (the limits layer is behind this)."""
@@ -216,14 +238,15 @@ class ForceController:
         self._pose0 = state.pose
         # _feedforward adds the offset: zero while it is measured.
         st[kc.FF_OFFSET] = st[kc.Q0] - self._feedforward(np.zeros(6), state, self._compliance())
+        st[kc.W_PREV] = state.wrench
+        st[kc.Q_SHAPED] = st[kc.Q0]  # shaping starts from the unloaded command, fed forward to q0
         self._error_filter = Biquad(self.gains.feedback_filter_hz, 1.0 / self.dt_s)
         self._started = True
 
     def update(self, wrench_cmd: Array, state: MachineState) -> ControlOutput:
         """One control step: eq. (17), then eq. (18) (classic) or (19)–(20) (adaptive).
 
-        One compiled call (:func:`engine.kernels_control.control_step`) does the arithmetic of
-        :meth:`update_numpy`, the same law written with numpy, to rounding.
+        One compiled call (:func:`engine.kernels_control.control_step`).
         """
         if not self._started:
             self.start(state)

@@ -1,11 +1,10 @@
 """Compiled kernel of the force controller's tick (:class:`engine.control.ForceController`).
 
-One call does what ``ForceController.update`` wrote as ~45 numpy calls: eq. (17), the reference
-model, the filtered wrench error, the compliance matrix of eq. (19)–(20), the model feed-forward
-(exact IK of the deflected pose, eq. 1), the PID with anti-windup and the stroke clip. The
-arithmetic is the numpy version's, operation by operation; the 6×6 products and solves are plain
-loops, so results agree with it to rounding. Conventions as in :mod:`engine.kernels`.
-"""
+One call: the model feed-forward (exact IK of the deflected pose, eq. 1) and the set-point
+shaping of command jumps, eq. (17), the reference response (from the measured nuts, or a model
+of the drives), the filtered wrench error, the compliance matrix of eq. (19)–(20), the PID with
+anti-windup and the stroke clip. The 6×6 products and solves are plain loops. Conventions as in
+:mod:`engine.kernels`."""
 
 from __future__ import annotations
 
@@ -21,23 +20,46 @@ Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 # Rows of the controller's state array ``st`` (all 6-vectors).
-REF_X, REF_XD, PEAK, CMD_PREV, INTEGRAL, DMEAS, F_PREV, SMOOTH_PREV, Q0, FF_OFFSET, INERTIA = range(
-    11
-)
-N_STATE_ROWS = 11
+(
+    REF_X,
+    REF_XD,
+    PEAK,
+    CMD_PREV,
+    INTEGRAL,
+    DMEAS,
+    F_PREV,
+    SMOOTH_PREV,
+    Q0,
+    FF_OFFSET,
+    INERTIA,
+    W_PREV,
+    CMD_SHAPED,
+    Q_SHAPED,
+) = range(14)
+N_STATE_ROWS = 14
 # Entries of the constants ``par``.
 DT, C_LEGS, V_MAX, A_D, KP, KI, KD, BW_RATIO = range(8)
 PHI = 8  # Φ00, Φ01, Φ10, Φ11 of the drive model (reference model), then Γ00 … Γ11
 GAMMA = 12
-N_PAR = 16
+SHAPE_RATIO = 16  # set-point shaping: the feed-forward nut speed cap, a fraction of V_MAX
+N_PAR = 17
 # Entries of the integer ``flags`` (HAS_PREV and PRIMED are state, set by the kernel).
-HAS_PREV, PRIMED, REFERENCE_MODEL, VELOCITY_FF, FEEDFORWARD, BANDWIDTH = range(6)
-N_FLAGS = 6
+(
+    HAS_PREV,
+    PRIMED,
+    REFERENCE_MODEL,
+    VELOCITY_FF,
+    FEEDFORWARD,
+    BANDWIDTH,
+    REF_NUTS,
+    SHAPING,
+) = range(8)
+N_FLAGS = 8
 # Rows of the output ``out``.
 OUT_Q, OUT_QD, OUT_FD, OUT_E, OUT_KP = range(5)
 N_OUT = 5
 # Bits of the returned status.
-SLEWING, STEP, SINGULAR = 1, 2, 4
+SLEWING, STEP, SINGULAR, SHAPED = 1, 2, 4, 8
 
 
 @njit(cache=True)
@@ -81,6 +103,34 @@ def feedforward(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
+def shape_command(cmd: Array, q_ff: Array, st: Array, par: Array) -> bool:
+    """Set-point shaping: slow a command jump down to a move all six drives can follow.
+
+    ``q_ff`` is the feed-forward of ``cmd``; ``st[Q_SHAPED]`` that of the last shaped command
+    ``st[CMD_SHAPED]``. If some nut would have to move faster than SHAPE_RATIO × V_MAX to get
+    there in one tick (a square-wave edge), ``cmd`` is moved back onto the straight line from
+    the last shaped command, to the fraction of the way that keeps the fastest nut at the cap
+    (the feed-forward is close to linear in the command over one tick). All nuts then move in
+    proportion and the platform along a straight line in wrench space; unshaped, each drive
+    slews at its own velocity limit, the legs arrive one after another, and on a soft specimen
+    the path's detour loads the stiff shear axes several times their amplitude.
+    Returns whether it shaped.
+    """
+    cap = par[SHAPE_RATIO] * par[V_MAX] * par[DT]
+    worst = 0.0
+    for i in range(6):
+        d = abs(q_ff[i] - st[Q_SHAPED, i])
+        if d > worst:  # noqa: PLR1730 - a NaN distance is skipped, not divided by
+            worst = d
+    if not worst > cap:
+        return False
+    s = cap / worst
+    for i in range(6):
+        cmd[i] = st[CMD_SHAPED, i] + s * (cmd[i] - st[CMD_SHAPED, i])
+    return True
+
+
+@njit(cache=True)
 def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     cmd: Array,
     jac: Array,
@@ -114,6 +164,24 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     if not lu_factor(jac, True, lu, piv):  # J_lᵀ, for f_d and e
         return SINGULAR
     tmp = np.empty(6)
+    q_ff = np.empty(6)  # the model feed-forward of the command (or the start position)
+    shaped = False
+    if flags[FEEDFORWARD] != 0:
+        if not feedforward(cmd, bias, c_e, A, B, p0, R0, c_legs, st[FF_OFFSET], q_ff):
+            return SINGULAR
+        if flags[SHAPING] != 0:
+            cmd = cmd.copy()
+            shaped = shape_command(cmd, q_ff, st, par)
+            if shaped and not feedforward(
+                cmd, bias, c_e, A, B, p0, R0, c_legs, st[FF_OFFSET], q_ff
+            ):
+                return SINGULAR
+            for i in range(6):
+                st[CMD_SHAPED, i] = cmd[i]
+                st[Q_SHAPED, i] = q_ff[i]
+    else:
+        for i in range(6):
+            q_ff[i] = st[Q0, i]
     # eq. (17): f_d = J_l⁻ᵀ (F_d + Ĉθ̇ + Ĝ)
     for i in range(6):
         tmp[i] = cmd[i] + bias[i]
@@ -130,14 +198,48 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         cmd_rate[i] = (cmd[i] - prev) / dt
         peak = max(st[PEAK, i], abs(cmd[i]))
         st[PEAK, i] = peak
-        if abs(cmd[i] - prev) > 0.2 * peak + 1e-9:
+        if abs(cmd[i] - prev) > 0.2 * peak + 1e-9 or shaped:
             step = True
         st[CMD_PREV, i] = cmd[i]
     flags[HAS_PREV] = 1
 
-    # Reference model F_ref(k): the drive response x⁺ = Φ x + Γ [F_d, Ḟ_d] in wrench space.
+    # eq. (20): K̂_av⁻¹ = J_l K̂_e⁻¹ J_lᵀ + C_legs
+    jc = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += jac[i, k] * c_e[k, j]
+            jc[i, j] = s
+    comp = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += jc[i, k] * jac[j, k]
+            comp[i, j] = s
+        comp[i, i] += c_legs
+
+    # Reference F_ref(k), the response the feed-forward should produce by now.
     ref = np.empty(6)
-    if flags[REFERENCE_MODEL] != 0:
+    if flags[REF_NUTS] != 0:
+        # From the measured nuts: F_ref = F_d − J_lᵀ K̂_av (q_ff + ∫ − q), the wrench the model
+        # expects where the nuts are (K̂_av = (K̂_av⁻¹)⁻¹, eq. 20): whatever the drives do on the
+        # way (lag, velocity saturation), the feedback sees only what the model gets wrong.
+        lu_c, piv_c, x = np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6)
+        if not lu_factor(comp, False, lu_c, piv_c):
+            return SINGULAR
+        for i in range(6):
+            tmp[i] = q_ff[i] + st[INTEGRAL, i] - nut[i]
+        lu_solve(lu_c, piv_c, tmp, x)
+        for i in range(6):
+            s = 0.0
+            for k in range(6):
+                s += jac[k, i] * x[k]
+            ref[i] = cmd[i] - s
+    elif flags[REFERENCE_MODEL] != 0:
+        # The drive response x⁺ = Φ x + Γ [F_d, Ḟ_d] in wrench space.
+
         use_rate = flags[VELOCITY_FF] != 0 and not step
         p00, p01, p10, p11 = par[PHI], par[PHI + 1], par[PHI + 2], par[PHI + 3]
         g00, g01, g10, g11 = par[GAMMA], par[GAMMA + 1], par[GAMMA + 2], par[GAMMA + 3]
@@ -167,23 +269,6 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     e = out[OUT_E]
     lu_solve(lu, piv, err, e)
 
-    # eq. (20): K̂_av⁻¹ = J_l K̂_e⁻¹ J_lᵀ + C_legs
-    jc = np.empty((6, 6))
-    for i in range(6):
-        for j in range(6):
-            s = 0.0
-            for k in range(6):
-                s += jac[i, k] * c_e[k, j]
-            jc[i, j] = s
-    comp = np.empty((6, 6))
-    for i in range(6):
-        for j in range(6):
-            s = 0.0
-            for k in range(6):
-                s += jc[i, k] * jac[j, k]
-            comp[i, j] = s
-        comp[i, i] += c_legs
-
     # PID terms: derivative on the filtered measurement, −d f_a/dt.
     action = np.empty(6)
     ki_e = np.empty(6)
@@ -193,14 +278,6 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         st[DMEAS, i] += par[A_D] * (rate - st[DMEAS, i])
         action[i] = kp * e[i] - kd * st[DMEAS, i]
         ki_e[i] = ki * e[i] * dt
-
-    q_ff = np.empty(6)
-    if flags[FEEDFORWARD] != 0:
-        if not feedforward(cmd, bias, c_e, A, B, p0, R0, c_legs, st[FF_OFFSET], q_ff):
-            return SINGULAR
-    else:
-        for i in range(6):
-            q_ff[i] = st[Q0, i]
 
     integral_step = np.empty(6)
     slewing = False
@@ -218,8 +295,10 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
             integral_step[i] = 0.0
             action[i] = 0.0
             st[REF_X, i] = wrench[i]
-            st[REF_XD, i] = 0.0
+            st[REF_XD, i] = (wrench[i] - st[W_PREV, i]) / dt
 
+    for i in range(6):
+        st[W_PREV, i] = wrench[i]
     smooth = np.empty(6)
     for i in range(6):
         smooth[i] = q_ff[i] + st[INTEGRAL, i] + integral_step[i]
@@ -249,4 +328,4 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
             out[OUT_QD, i] = 0.0
         st[SMOOTH_PREV, i] = smooth[i]
         out[OUT_KP, i] = kp * comp[i, i]
-    return (SLEWING if slewing else 0) | (STEP if step else 0)
+    return (SLEWING if slewing else 0) | (STEP if step else 0) | (SHAPED if shaped else 0)

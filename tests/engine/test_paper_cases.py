@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from engine import analysis
+from engine import channels as ch
+from engine.machine_config import load_machine
 from server.outputs import run_figures
 from server.simulate import simulate
 
@@ -52,16 +54,26 @@ def test_case_5_1_triangle_adaptive_tracks_and_estimates(specimen: str | None) -
         assert kerr < 0.02, f"{name}: stiffness error {kerr:.2%}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: square-wave overshoot Fz 10.8 %, Mx 10.5 %, Mz 11.9 % (target < 5 %): "
-    "the edge needs more than the drives' 0.25 m/s, and the velocity-saturated drive "
-    "overshoots on arrival",
-)
 def test_case_5_1_square_overshoot() -> None:
     _, figs = _run("tension-bending-torsion", "square", "adaptive")
     for name, f in _dofs(figs).items():
         assert f["overshoot"] < 0.05, f"{name}: overshoot {f['overshoot']:.2%}"
+
+
+def test_case_5_1_square_edges_are_shaped() -> None:
+    """The set-point shaping turns each edge into a coordinated move the drives can follow.
+
+    Unshaped, the nuts' set-points jump ~1.7 mm in one tick and every drive slews at its own
+    0.25 m/s; shaped, the fastest set-point moves about half that speed (the feed-forward's cap,
+    plus the feedback's share) and the edge takes ~14 ticks instead of one.
+    """
+    data, _ = _run("tension-bending-torsion", "square", "adaptive")
+    machine = load_machine(None)
+    v_max_step = machine.actuator.velocity_limit_m_s * machine.dt_s
+    steps = np.abs(np.diff(data[:, ch.span("leg_cmd")], axis=0))
+    assert steps.max() < 0.75 * v_max_step, f"{steps.max() * 1e6:.0f} µm per tick"
+    # and the edges are really there: the set-points travel ≥ 1 mm on each of them
+    assert np.ptp(data[:, ch.span("leg_cmd")], axis=0).max() > 1e-3
 
 
 def test_case_5_1_square_overshoot_5x_stiffer() -> None:
@@ -72,8 +84,9 @@ def test_case_5_1_square_overshoot_5x_stiffer() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: 5× softer square-wave overshoot Fz 4.7 %, Mx 3.9 %, Mz 6.6 % (target "
-    "< 5 %): the edges need more than the drives' 0.25 m/s (set-point shaping is not in yet)",
+    reason="measured: 5× softer square-wave overshoot Fz 0.5 %, Mx 3.8 %, Mz 7.6 % (target "
+    "< 5 %): each edge is a 40 ms shaped move on this specimen, and Mz, the softest axis, rings "
+    "on arrival",
 )
 def test_case_5_1_square_overshoot_5x_softer() -> None:
     _, figs = _run("tension-bending-torsion", "square", "adaptive", "paper-steel-5x-softer")
@@ -86,12 +99,7 @@ def test_case_5_1_square_overshoot_5x_softer() -> None:
     "dof",
     [
         "Fx",
-        pytest.param(
-            "Fy",
-            marks=pytest.mark.xfail(
-                strict=True, reason="measured: Fy 1.504× its pre-drop error (target < 1.5×)"
-            ),
-        ),
+        "Fy",
         "Fz",
         "Mx",
         "My",
@@ -133,9 +141,9 @@ def test_case_5_2_triangle_adaptive_stiffness_and_gains() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: triangle after the drop 1.10–1.83× the pre-drop error (Fx, Fy, Mx, My "
-    "> 1.5×): "
-    "the triangle corners excite the platform's inertia on the tenfold softer rotations",
+    reason="measured: triangle after the drop 0.99–1.78× the pre-drop error (Fx 1.55, Fy 1.58, "
+    "Mx 1.78 > 1.5×): the triangle corners excite the platform's inertia on the tenfold softer "
+    "rotations",
 )
 def test_case_5_2_triangle_adaptive_recovers() -> None:
     _, figs = _run("six-component", "triangle", "adaptive")
@@ -145,9 +153,11 @@ def test_case_5_2_triangle_adaptive_recovers() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: rectangular variant after the drop, overshoot Fx 274 %, Fy 559 %, "
-    "Fz 136 %, Mx 12 %, My 22 %, Mz 29 %: each edge now needs ~50 ms of slewing at the drives' "
-    "0.25 m/s, during which the rotations' slew disturbs the shear axes",
+    reason="measured: rectangular variant after the drop, overshoot Fx 1.6 %, Fy 0.0 %, Fz "
+    "1.2 %, Mx 2.8 %, My 5.0 %, Mz 47 % (before the drop 4.7/5.3/2.4/5.3/5.8/2.9 %): the shaped "
+    "edges move the platform along a straight line, but each Mz plateau is knocked ~65 ms after "
+    "its edge, when the Fy/My pair steps, on the tenfold softer torsion (it was 274/559/136/12/"
+    "22/29 % with each drive slewing on its own)",
 )
 def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
     data, figs = _run("six-component", "rectangular", "adaptive")

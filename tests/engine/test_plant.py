@@ -345,7 +345,10 @@ HALVING_XFAIL = pytest.mark.xfail(
         "stiffness, Mx rms difference 1 vs 16 substeps: 6.86 N·m with hold, 0.087 N·m with "
         "actuator.setpoint_interpolation: linear); with interpolation, 4 substeps and the "
         "drive-model acceleration only feed-forward stays stable after the drop: the integral "
-        "feedback through the estimator is what still needs rework"
+        "feedback through the estimator is what still needs rework. With the nut-referenced "
+        "feedback and set-point shaping (PidGains.reference_from_nuts, setpoint_shaping) the "
+        "2-substep run still goes unstable after the softening and trips the machine's Mz "
+        "limit (4.14 kN·m beyond 4 kN·m) before the end"
     ),
 )
 
