@@ -7,7 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out/simulate
 
-.PHONY: setup system-deps run simulate test bench-can lint typecheck layers bench clean
+.PHONY: setup system-deps run simulate test bench-can bench-load lint typecheck layers bench clean
 
 $(BIN)/hexatest: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -50,6 +50,11 @@ bench: setup
 
 bench-can: setup
 	$(BIN)/python benchmarks/bench_can.py
+
+# 50 API clients and 20 live streams for 60 s while a paced run is live; fails on any error or
+# a missed control deadline during the load (benchmarks/README.md)
+bench-load: setup
+	$(BIN)/python benchmarks/bench_load.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

@@ -11,6 +11,7 @@ from engine.build import ControllerSettings
 from engine.limits import RunLimits
 
 Name = Annotated[str, Field(min_length=1, max_length=80)]
+Reason = Annotated[str, Field(max_length=500)]  # required where it is: checked by the service
 
 
 class _In(BaseModel):
@@ -86,6 +87,7 @@ class RunCreate(_In):
     limits: RunLimits | None = Field(
         None, description="the run's (specimen) limits, inside the machine's; off by default"
     )
+    reason: Reason = Field("", description="why these limits (required with ``limits``)")
     operator: Annotated[str, Field(max_length=80)] = ""
     pacing: Literal["realtime", "fast"] | None = Field(
         None, description="follow the wall clock (default) or run as fast as possible (sim)"
@@ -95,6 +97,19 @@ class RunCreate(_In):
         Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9._-]+$")] | None
     ) = Field(None, description="the station to run on (default: this console's)")
     start: bool = Field(False, description="start at once")
+
+
+class LimitsChange(_In):
+    """New limits for a run that has not started (null: none beyond the machine's)."""
+
+    limits: RunLimits | None
+    reason: Reason = Field("", description="required: the audit trail keeps it")
+
+
+class Override(_In):
+    """Reset of a latched limit trip: the operator's reason is required and audited."""
+
+    reason: Reason = Field("", description="required: why it is safe to go on")
 
 
 class Progress(BaseModel):
@@ -197,6 +212,10 @@ class MachinePublic(BaseModel):
     limits: list[dict[str, Any]] = Field(
         default_factory=list,
         description="machine limits: name, kind, enabled, action, tripped (latched in the run)",
+    )
+    tripped: list[str] = Field(
+        default_factory=list,
+        description="limits latched in the live run, both layers (machine.*, run.*), until reset",
     )
 
 

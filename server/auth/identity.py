@@ -16,6 +16,7 @@ class Identity:
     via: Literal["token", "key"]
     key_prefix: str = ""
     expires_at: int | None = None  # Unix seconds (tokens; keys: their expiry if any)
+    token_id: str = ""  # a login token's jti (what logout revokes)
 
     @property
     def actor(self) -> str:

@@ -1,7 +1,9 @@
 """Login tokens: HS256 JWTs (PyJWT) with a short life, and where their key comes from.
 
-A token names the user (``sub``, ``uid``) and expires (``exp``); the role is read from the
-database on every request, so a demoted or disabled user loses access at once, not at expiry.
+A token names the user (``sub``, ``uid``), expires (``exp``) and has an id (``jti``) that
+logout revokes (the revoked_tokens table, until the token would have expired anyway). The role
+is read from the database on every request, so a demoted or disabled user loses access at once,
+not at expiry.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import jwt
 ISSUER = "hexatest"
 ALGORITHM = "HS256"
 SECRET_FILE = "auth-secret"
+JTI_MAX = 64  # the revoked_tokens key's length
 
 
 class InvalidToken(Exception):
@@ -33,7 +36,14 @@ class TokenIssuer:
         """A token for the user and its expiry (Unix seconds)."""
         iat = int(time.time() if now is None else now)
         exp = iat + self.ttl_s
-        claims = {"iss": ISSUER, "sub": username, "uid": user_id, "iat": iat, "exp": exp}
+        claims = {
+            "iss": ISSUER,
+            "sub": username,
+            "uid": user_id,
+            "iat": iat,
+            "exp": exp,
+            "jti": secrets.token_urlsafe(16),
+        }
         return jwt.encode(claims, self.secret, algorithm=ALGORITHM), exp
 
     def verify(self, token: str) -> dict[str, Any]:
@@ -44,12 +54,15 @@ class TokenIssuer:
                 self.secret,
                 algorithms=[ALGORITHM],
                 issuer=ISSUER,
-                options={"require": ["exp", "iat", "sub", "uid"]},
+                options={"require": ["exp", "iat", "sub", "uid", "jti"]},
             )
         except jwt.PyJWTError as err:
             raise InvalidToken(str(err)) from None
         if not isinstance(claims.get("uid"), int):
             raise InvalidToken("uid is not an integer")
+        jti = claims.get("jti")
+        if not isinstance(jti, str) or not 0 < len(jti) <= JTI_MAX:
+            raise InvalidToken("jti is not a short string")
         return claims
 
 

@@ -9,6 +9,7 @@ Tables:
     events                       state changes, limit trips, faults of a run.
     audit_log                    append-only record of who did what (triggers refuse edits).
     users / api_keys             people who log in (argon2 hashes) and automation keys (SHA-256).
+    revoked_tokens               login tokens ended by logout (by jti) until they would expire.
 """
 
 from __future__ import annotations
@@ -242,3 +243,14 @@ class ApiKey(Base):
     expires_at: Mapped[datetime | None] = mapped_column(Timestamp, nullable=True)
     revoked_at: Mapped[datetime | None] = mapped_column(Timestamp, nullable=True)
     last_used_at: Mapped[datetime | None] = mapped_column(Timestamp, nullable=True)
+
+
+class RevokedToken(Base):
+    """A login token ended by logout, by its ``jti``; the row is pruned once the token expires."""
+
+    __tablename__ = "revoked_tokens"
+
+    jti: Mapped[str] = mapped_column(String(64), primary_key=True)
+    user_id: Mapped[int] = mapped_column(Integer)
+    expires_at: Mapped[datetime] = mapped_column(Timestamp, index=True)
+    revoked_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)

@@ -224,8 +224,9 @@ class RunManager:
                 self._observer.done(a.run_id, message)
 
     # -- operator commands -----------------------------------------------------------------
-    def command(self, run_id: int, command: str, actor: str) -> None:
-        """Pause, resume, stop or abort the live run. Stop and abort are never refused for it.
+    def command(self, run_id: int, command: str, actor: str, *, reason: str = "") -> None:
+        """Pause, resume, stop or abort the live run, or reset its latched trip (audited with
+        the latched limits and the reason). Stop and abort are never refused for it.
 
         Raises:
             Conflict: the run is not the live one.
@@ -237,9 +238,10 @@ class RunManager:
                 if run is None:
                     raise NotFound(f"run {run_id} not found")
                 raise Conflict(f"run {run_id} is not live on this console (state {run.state})")
+        detail = {"tripped": sorted(a.status.get("tripped", ()))} if command == "reset" else None
         a.host.send(command)
         with self._sessions() as s:
-            audit.record(s, actor, f"run.{command}", f"run:{run_id}")
+            audit.record(s, actor, f"run.{command}", f"run:{run_id}", reason=reason, detail=detail)
             s.commit()
 
     def stop_all(self, actor: str = "console") -> None:

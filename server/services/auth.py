@@ -24,7 +24,7 @@ from ..auth import (
 )
 from ..db.models import User
 from ..errors import RateLimited, Unauthorized
-from ..store import audit
+from ..store import audit, tokens
 from ..store import users as store
 
 KEY_TOUCH_S = 60.0  # last_used_at is written at most once a minute per key
@@ -81,10 +81,32 @@ def identify(s: Session, gate: Gate, credential: str) -> Identity:
         claims = gate.issuer.verify(credential)
     except InvalidToken:
         raise Unauthorized("the token is invalid or expired: log in again") from None
+    if tokens.is_revoked(s, claims["jti"]):
+        raise Unauthorized("the token was revoked (logged out): log in again")
     user = store.get(s, claims["uid"])
     if user is None or not user.active or user.username != claims["sub"]:
         raise Unauthorized("the token's user is unknown or disabled")
-    return Identity(user.id, user.username, Role(user.role), "token", expires_at=claims["exp"])
+    return Identity(
+        user.id,
+        user.username,
+        Role(user.role),
+        "token",
+        expires_at=claims["exp"],
+        token_id=claims["jti"],
+    )
+
+
+def logout(s: Session, who: Identity) -> None:
+    """Revoke the login token at once (an API key stays: DELETE /api/keys revokes keys); audited.
+
+    Revocations of tokens that have expired since are pruned here (no scheduler needed).
+    """
+    now = datetime.now(UTC)
+    if who.via == "token" and who.token_id:
+        exp = datetime.fromtimestamp(who.expires_at or now.timestamp(), UTC)
+        tokens.revoke(s, who.token_id, user_id=who.user_id, expires_at=exp)
+    tokens.prune(s, now)
+    audit.record(s, who.actor, "logout", f"user:{who.username}", detail={"via": who.via})
 
 
 def _by_key(s: Session, key: str) -> Identity:

@@ -20,6 +20,7 @@ from ..errors import Invalid, NotFound
 from ..store import audit
 from ..store import profiles as profile_store
 from ..store import specimens as specimen_store
+from . import limits as limit_service
 from . import profiles as profile_service
 
 
@@ -41,7 +42,17 @@ def create_run(
     hexapod: Hexapod,
     specimen_dirs: list[Path],
     limits: RunLimits | None = None,
+    reason: str = "",
+    actor: str = "",
 ) -> Run:
+    """A new run (state ``created``); audited as ``actor`` (default: the operator).
+
+    Run limits need a ``reason`` (Invalid naming it otherwise); they are audited as a change
+    from none.
+    """
+    who = actor or operator
+    if limits is not None:
+        reason = limit_service.require_reason(reason, "a run's limits")
     row = profile_store.get(s, profile_name)
     if row is None:
         raise NotFound(f"profile {profile_name!r} not found", field="profile")
@@ -86,7 +97,7 @@ def create_run(
         controller=settings_for_rate(controller, machine.rates.control_rate_hz).model_dump(
             mode="json"
         ),
-        limits=limits.model_dump(mode="json", by_alias=True) if limits is not None else None,
+        limits=limit_service.as_document(limits),
         pacing=pacing,
         seed=seed,
         operator=operator,
@@ -98,5 +109,7 @@ def create_run(
     s.add(run)
     s.flush()
     detail: dict[str, Any] = {"profile": profile_name, "version": pv.version, "variant": vname}
-    audit.record(s, operator, "run.create", f"run:{run.id}", detail=detail)
+    audit.record(s, who, "run.create", f"run:{run.id}", detail=detail)
+    if run.limits is not None:
+        limit_service.record(s, run.id, actor=who, reason=reason, old=None, new=run.limits)
     return run

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import time
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,7 @@ from starlette.websockets import WebSocketDisconnect
 from server.api import create_app
 from server.auth import TokenIssuer
 from server.cli import main
+from server.db.models import RevokedToken
 from server.settings import Settings
 
 from .conftest import PASSWORD, add_user, log_in
@@ -232,6 +234,40 @@ def test_sse_needs_a_viewer(client: TestClient, as_role) -> None:
     with anon.stream("GET", "/api/live", params={"run_id": 424242, "token": token}) as r:
         assert r.status_code == 200
         assert any("done" in line for line in r.iter_lines())
+
+
+def test_logout_revokes_the_token_on_rest_sse_and_websocket(client: TestClient) -> None:
+    add_user(client.app, "lou", "operator")
+    anon = TestClient(client.app)
+    token = log_in(TestClient(client.app), "lou").headers["Authorization"].removeprefix("Bearer ")
+    other = log_in(TestClient(client.app), "lou")  # a second login of the same user
+    bearer = {"Authorization": f"Bearer {token}"}
+    assert anon.get("/api/auth/me", headers=bearer).status_code == 200
+    assert anon.post("/api/auth/logout", headers=bearer).status_code == 204
+    r = anon.get("/api/auth/me", headers=bearer)
+    assert r.status_code == 401 and "revoked" in r.json()["detail"]["message"]
+    assert anon.post("/api/auth/logout", headers=bearer).status_code == 401
+    assert anon.get("/api/live", params={"run_id": 424242, "token": token}).status_code == 401
+    with (
+        pytest.raises(WebSocketDisconnect) as err,
+        anon.websocket_connect(f"/ws/live?run_id=424242&token={token}") as ws,
+    ):
+        ws.receive_json()
+    assert err.value.code == 1008
+    assert other.get("/api/auth/me").status_code == 200  # only that token ended
+    logouts = _audit(client, action="logout")
+    assert [(e["actor"], e["detail"]["via"]) for e in logouts] == [("lou", "token")]
+
+
+def test_logout_prunes_revocations_of_expired_tokens(client: TestClient) -> None:
+    gone = datetime.now(UTC) - timedelta(hours=1)
+    with client.app.state.console.sessions() as s:
+        s.add(RevokedToken(jti="old", user_id=1, expires_at=gone))
+        s.commit()
+    assert client.post("/api/auth/logout").status_code == 204
+    with client.app.state.console.sessions() as s:
+        assert s.get(RevokedToken, "old") is None
+        assert s.query(RevokedToken).count() == 1  # the admin's token, just revoked
 
 
 def test_cors_lists_origins_exactly(settings: Settings) -> None:

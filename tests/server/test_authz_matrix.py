@@ -48,12 +48,14 @@ POLICY: dict[tuple[str, str], str] = {
     # operator: runs and specimens; stop and abort are never rate-limited
     ("POST", "/api/runs"): OPERATOR,
     ("POST", "/api/runs/{run_id}/start"): OPERATOR,
+    ("POST", "/api/runs/{run_id}/reset"): OPERATOR,  # a limit override: needs a reason
     ("POST", "/api/runs/{run_id}/{command}"): OPERATOR,
     ("POST", "/api/specimens"): OPERATOR,
-    # engineer: profiles, API keys, the audit trail
+    # engineer: profiles, run limits, API keys, the audit trail
     ("POST", "/api/profiles"): ENGINEER,
     ("PUT", "/api/profiles/{name}"): ENGINEER,
     ("DELETE", "/api/profiles/{name}"): ENGINEER,
+    ("PUT", "/api/runs/{run_id}/limits"): ENGINEER,  # before the run starts; needs a reason
     ("POST", "/api/keys"): ENGINEER,
     ("GET", "/api/keys"): ENGINEER,
     ("DELETE", "/api/keys/{key_id}"): ENGINEER,
@@ -70,8 +72,10 @@ METHODS = ("get", "post", "put", "patch", "delete")
 
 
 def _operations(client: TestClient) -> list[tuple[str, str]]:
+    """Every operation, logout last (it revokes the token the walk uses)."""
     spec = client.app.openapi()
-    return [(m.upper(), p) for p, item in spec["paths"].items() for m in item if m in METHODS]
+    ops = [(m.upper(), p) for p, item in spec["paths"].items() for m in item if m in METHODS]
+    return sorted(ops, key=lambda op: op == ("POST", "/api/auth/logout"))
 
 
 def _url(path: str) -> str:

@@ -19,6 +19,7 @@ from schemathesis.checks import not_a_server_error
 
 from server.api import create_app
 from server.settings import Settings
+from server.store import users as user_store
 
 from .conftest import admin_client
 
@@ -54,10 +55,21 @@ def fuzzed(
         yield c
 
 
+def _fresh_token(client: TestClient) -> str:
+    """Another login token of the admin (issued directly: logins are rate-limited)."""
+    with client.app.state.console.sessions() as s:
+        admin = user_store.by_name(s, "admin")
+        assert admin is not None
+        uid = admin.id
+    return client.app.state.gate.issuer.issue(user_id=uid, username="admin")[0]
+
+
 def _send(client: TestClient, case: Any) -> Any:
     kw = case.as_transport_kwargs(base_url="http://testserver")
     headers = {k: v for k, v in kw.pop("headers").items() if k.lower() != "x-api-key"}
     headers["Authorization"] = client.headers["Authorization"]  # admin: past the role checks
+    if kw["url"].endswith("/api/auth/logout"):  # logout revokes its token: spend a fresh one
+        headers["Authorization"] = f"Bearer {_fresh_token(client)}"
     body = {}
     if "json" in kw:
         body["json"] = kw.pop("json")

@@ -106,6 +106,9 @@ def test_run_live_view_stop_and_report(
     time.sleep(0.7)
     assert _text(page, "val-meas-2") != first
     assert float(_text(page, "live-percent").split()[0]) > 0
+    # the run's limits and their state: the machine layer, none latched
+    expect(page.get_by_test_id("limit-machine.wrench")).to_contain_text("ok")
+    expect(page.get_by_test_id("limits-reset")).to_be_hidden()  # offered once a trip latches
 
     # the viser scene: pose updates at >= ~30 Hz server-side, and the client has live plot data
     viz = live_server.api("/api/viz")

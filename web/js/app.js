@@ -8,6 +8,9 @@ import * as setup from "./pages/setup.js";
 import * as live from "./pages/live.js";
 import * as history from "./pages/history.js";
 import * as detail from "./pages/detail.js";
+import * as users from "./pages/users.js";
+import * as keys from "./pages/keys.js";
+import * as audit from "./pages/audit.js";
 
 const routes = [
   [/^#\/profiles\/new$/, (m, el) => profiles.edit(el, null)],
@@ -21,6 +24,9 @@ const routes = [
   [/^#\/live$/, (m, el) => live.page(el, null)],
   [/^#\/runs\/(\d+)$/, (m, el) => detail.page(el, Number(m[1]))],
   [/^#\/runs$/, (m, el) => history.page(el)],
+  [/^#\/users$/, (m, el) => users.page(el)],
+  [/^#\/keys$/, (m, el) => keys.page(el)],
+  [/^#\/audit$/, (m, el) => audit.page(el)],
 ];
 
 let cleanup = null;

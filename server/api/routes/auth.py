@@ -13,7 +13,6 @@ from pydantic import ValidationError
 
 from ...errors import ServiceError, TooLarge
 from ...services import auth as service
-from ...store import audit
 from ..deps import ConsoleDep, GateDep, ViewerDep
 from ..schemas import LoginBody, Me, TokenPublic, UserPublic
 
@@ -98,7 +97,7 @@ def me(who: ViewerDep) -> Me:
 
 @router.post("/logout", status_code=status.HTTP_204_NO_CONTENT)
 def logout(who: ViewerDep, console: ConsoleDep) -> None:
-    """Records the logout; the client forgets its token (tokens expire on their own)."""
+    """Revokes the token at once (REST, SSE and WebSocket refuse it from now on); audited."""
     with console.sessions() as s:
-        audit.record(s, who.actor, "logout", f"user:{who.username}")
+        service.logout(s, who)
         s.commit()

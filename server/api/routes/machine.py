@@ -21,6 +21,7 @@ def machine(console: ConsoleDep) -> MachinePublic:
     limits = [{**lim, "tripped": lim["name"] in tripped} for lim in console.limits]
     return MachinePublic(
         limits=limits,
+        tripped=sorted(tripped),
         station=console.settings.station,
         kind=console.settings.machine,
         name=console.machine.name,

@@ -9,15 +9,18 @@ from fastapi import APIRouter, Path, Query, status
 
 from ...db.models import Run
 from ...errors import NotFound
+from ...services import limits as limit_service
 from ...services.runs import create_run
 from ...store import audit
 from ...store import profiles as profile_store
 from ...store import runs as store
-from ..deps import READ, ConsoleDep, OperatorDep, SessionDep
+from ..deps import READ, ConsoleDep, EngineerDep, OperatorDep, SessionDep
 from ..schemas import (
     AuditPublic,
     CyclePublic,
     EventPublic,
+    LimitsChange,
+    Override,
     Progress,
     RunCreate,
     RunDetail,
@@ -27,7 +30,7 @@ from ..schemas import (
 
 router = APIRouter(prefix="/api/runs", tags=["runs"], dependencies=READ)
 RunId = Annotated[int, Path(ge=1, le=2**31 - 1, description="run id")]  # an INTEGER key
-Command = Literal["pause", "resume", "stop", "abort", "reset"]
+Command = Literal["pause", "resume", "stop", "abort"]
 
 
 def public(s: SessionDep, console: ConsoleDep, run: Run, *, detail: bool = False) -> RunPublic:
@@ -72,6 +75,8 @@ def create(body: RunCreate, s: SessionDep, console: ConsoleDep, who: OperatorDep
         specimen_model=body.specimen_model,
         controller=body.controller,
         limits=body.limits,
+        reason=body.reason,
+        actor=who.actor,
         operator=body.operator or who.username,
         pacing=body.pacing or console.settings.default_pacing,
         seed=body.seed,
@@ -130,14 +135,36 @@ def start(run_id: RunId, s: SessionDep, console: ConsoleDep, who: OperatorDep) -
     return public(s, console, get_run(s, run_id), detail=True)
 
 
+@router.put("/{run_id}/limits", response_model=RunDetail, responses={409: {}})
+def change_limits(
+    run_id: RunId, body: LimitsChange, s: SessionDep, console: ConsoleDep, who: EngineerDep
+) -> RunPublic:
+    """Replace the limits of a run that has not started; the reason and the old and new
+    values go to the audit trail (409 once the run has started)."""
+    limit_service.change(s, get_run(s, run_id), body.limits, reason=body.reason, actor=who.actor)
+    s.commit()
+    return public(s, console, get_run(s, run_id), detail=True)
+
+
+@router.post("/{run_id}/reset", response_model=RunPublic)
+def reset(
+    run_id: RunId, body: Override, s: SessionDep, console: ConsoleDep, who: OperatorDep
+) -> RunPublic:
+    """Clear a latched limit trip (held → cleared; then resume or stop): an override of the
+    limits, so it needs a reason; audited with the limits that were latched."""
+    why = limit_service.require_reason(body.reason, "a reset of a limit trip")
+    get_run(s, run_id)
+    console.runs.command(run_id, "reset", who.actor, reason=why)
+    return public(s, console, get_run(s, run_id))
+
+
 @router.post("/{run_id}/{command}", response_model=RunPublic)
 def command(
     run_id: RunId, command: Command, s: SessionDep, console: ConsoleDep, who: OperatorDep
 ) -> RunPublic:
-    """Pause, resume, stop (controlled unload) or abort (drives off at once) the live run;
-    reset clears a latched limit trip (held → cleared; then resume or stop).
+    """Pause, resume, stop (controlled unload) or abort (drives off at once) the live run.
 
-    Operator and above; never rate-limited.
+    Operator and above; never rate-limited. A latched limit trip is cleared by ``reset``.
     """
     get_run(s, run_id)
     console.runs.command(run_id, command, who.actor)

@@ -5,6 +5,7 @@ import { get, post, token } from "../api.js";
 import { h } from "../dom.js";
 import { Rolling, chart } from "../plot.js";
 import { alarm, toast } from "../status.js";
+import { limitsCard } from "../limits.js";
 import * as u from "../units.js";
 
 const FAULTS = ["fault", "trip", "limit"];
@@ -87,6 +88,7 @@ export async function page(el, runId) {
   const dof = h("select", {}, u.WRENCH.map((w) => h("option", { value: w, selected: w === "Fz" }, w)));
   const plotEl = h("div", { class: "plot" });
   const values = valuesTable();
+  const limits = limitsCard(run);
   const cmd = (c) => () => post(`/api/runs/${runId}/${c}`).then(() => toast(`${c} sent`, "info"), (e) => toast(e.message, "error"));
 
   el.append(
@@ -99,7 +101,7 @@ export async function page(el, runId) {
         h("span", {}, "ETA ", eta), h("span", {}, "program ", ptime))),
     h("div", { class: "columns live" },
       h("section", {}, values, h("div", { class: "plot-head" }, "Command vs response: ", dof), plotEl,
-        h("h2", { text: "Events" }), events),
+        h("h2", { text: "Events" }), events, limits.card),
       h("section", {}, await viserFrame())),
   );
   const plot = chart(plotEl, { title: "", series: [{ label: "command", stroke: "#888", dash: [6, 4] }, { label: "measured", stroke: "#d62728" }], width: 620, height: 230 });
@@ -130,10 +132,12 @@ export async function page(el, runId) {
     }
   }
   for (const ev of (await get(`/api/runs/${runId}/events?limit=200`)).slice(-50)) addEvent(ev);
+  await limits.refresh();
   if (TERMINAL.includes(run.state)) {
     finish(run.state, run.end_reason);
     return null;
   }
+  const limitTimer = setInterval(limits.refresh, 1000);
   alarm(null);
 
   const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/live?run_id=${runId}&token=${encodeURIComponent(token() || "")}`);
@@ -183,5 +187,8 @@ export async function page(el, runId) {
     }
   };
   ws.onclose = () => get(`/api/runs/${runId}`).then((r) => TERMINAL.includes(r.state) && finish(r.state, r.end_reason)).catch(() => {});
-  return () => ws.close();
+  return () => {
+    clearInterval(limitTimer);
+    ws.close();
+  };
 }
