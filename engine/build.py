@@ -163,10 +163,13 @@ def build_run(
 
 
 def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> ControllerSettings:
-    """The controller settings carried to ``rate_hz``: λ keeps its memory *time*.
+    """The controller settings carried to ``rate_hz`` from the 1 kHz they were tuned at.
 
-    λ is per sample (see :mod:`engine.can.rates`); every other setting is in time units already.
-    Unchanged at the 1 kHz the defaults were tuned at.
+    λ keeps its memory *time* (it is per sample, see :mod:`engine.can.rates`). Below the tuned
+    rate K_i keeps its step per tick, K_i Δt: the loop's margin is set by the integral against
+    the one-tick delays, which grow with the period (at the CAN machine's 510 Hz the 1 kHz
+    K_i = 120 /s goes unstable after the case-5.2 softening; 61 /s is stable). Unchanged at
+    the tuned rate.
     """
     from .can.rates import TUNED_AT_HZ, forgetting_for_rate
 
@@ -174,4 +177,8 @@ def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> Controlle
         return settings
     lam = forgetting_for_rate(settings.estimator.forgetting, rate_hz)
     estimator = settings.estimator.model_copy(update={"forgetting": lam})
-    return settings.model_copy(update={"estimator": estimator})
+    update: dict[str, object] = {"estimator": estimator}
+    if rate_hz < TUNED_AT_HZ:
+        ki = settings.gains.ki * rate_hz / TUNED_AT_HZ
+        update["gains"] = settings.gains.model_copy(update={"ki": ki})
+    return settings.model_copy(update=update)

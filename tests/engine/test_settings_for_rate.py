@@ -1,0 +1,29 @@
+"""engine.build.settings_for_rate: the 1 kHz controller settings carried to another rate."""
+
+from __future__ import annotations
+
+import pytest
+
+from engine.build import ControllerSettings, settings_for_rate
+
+
+def test_unchanged_at_the_tuned_rate() -> None:
+    s = ControllerSettings()
+    assert settings_for_rate(s, 1000.0) == s
+
+
+def test_at_the_can_rate_lambda_keeps_its_memory_time_and_ki_its_step_per_tick() -> None:
+    s = ControllerSettings()
+    at = settings_for_rate(s, 510.2)
+    # λ^(samples per second) is the same: (1 − λ) per sample, twice the share per sample
+    assert at.estimator.forgetting**510.2 == pytest.approx(s.estimator.forgetting**1000.0)
+    assert at.gains.ki / 510.2 == pytest.approx(s.gains.ki / 1000.0)
+    # everything else in the gains is in time units and stays
+    assert at.gains.model_copy(update={"ki": s.gains.ki}) == s.gains
+
+
+def test_above_the_tuned_rate_ki_is_not_raised() -> None:
+    s = ControllerSettings()
+    at = settings_for_rate(s, 2000.0)
+    assert at.gains.ki == s.gains.ki
+    assert at.estimator.forgetting > s.estimator.forgetting
