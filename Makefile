@@ -51,6 +51,9 @@ bench: setup
 bench-can: setup
 	$(BIN)/python benchmarks/bench_can.py
 
+bench-fatigue: setup
+	$(BIN)/python benchmarks/bench_fatigue.py
+
 # 50 API clients and 20 live streams for 60 s while a paced run is live; fails on any error or
 # a missed control deadline during the load (benchmarks/README.md)
 bench-load: setup

@@ -24,7 +24,7 @@ from .observer import StiffnessObserver
 from .pacing import Pacer
 from .plant import Plant
 from .recorder import SampleRecorder
-from .runloop import RunLoop
+from .runloop import Compensation, EndOfTestMonitor, RunLoop
 from .specimens import SpecimenConfig, build_specimen
 from .states import RunState
 from .stiffness import DiagonalStiffnessEstimator
@@ -121,12 +121,15 @@ def build_run(
     on_tick: Callable[[int, RunState], None] | None = None,
     machine_limits: MachineLimits | None = None,
     limits: RunLimits | None = None,
+    compensation: Compensation | None = None,
+    end_of_test: EndOfTestMonitor | None = None,
 ) -> RunLoop:
     """Assemble estimator, stiffness estimator, controller, limits and loop around a machine.
 
     ``machine_limits`` is the machine's (outer) layer with the watchdog (default: the packaged
     ``engine/data/limits-default.yaml``; ``engine.limits.MACHINE_OFF`` for none); ``limits`` the
-    run's (inner, specimen) layer.
+    run's (inner, specimen) layer. ``compensation`` and ``end_of_test`` are the profile's
+    (:meth:`engine.profile.Profile.compensation`, :meth:`~engine.profile.Profile.end_of_test`).
     """
     cfg = machine.config
     hexapod, dynamics = build_hexapod(cfg)
@@ -159,6 +162,8 @@ def build_run(
         on_tick=on_tick,
         limits=monitor,
         watchdog=Watchdog(outer.watchdog, cfg.dt_s),
+        compensation=compensation,
+        end_of_test=end_of_test,
     )
 
 

@@ -140,6 +140,10 @@ class _Channel:
         self._end_s = end_s
         self._end_value = prev_end
 
+    @property
+    def starts(self) -> tuple[float, ...]:
+        return self._starts
+
     def value(self, t: float) -> float:
         if self._end_s is not None and t >= self._end_s:
             return self._end_value
@@ -259,3 +263,8 @@ class Program:
         """The segments of a channel as given (empty for an unlisted channel)."""
         ch = self._channels.get(_dof_index(channel))
         return () if ch is None else ch.given
+
+    def segment_starts(self, channel: str | int) -> tuple[float, ...]:
+        """The program time (s) at which each segment of a channel starts (as ``segments``)."""
+        ch = self._channels.get(_dof_index(channel))
+        return () if ch is None else ch.starts

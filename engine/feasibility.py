@@ -25,6 +25,7 @@ from .units import WRENCH_NAMES
 Array = NDArray[np.float64]
 MAX_SAMPLES = 40_000
 SAMPLES_PER_CYCLE = 64
+WINDOW_S = 2.0  # dense sampling at each segment start (see _sample_times)
 
 
 @dataclass(frozen=True, slots=True)
@@ -36,10 +37,26 @@ class Violation:
 
 
 def _sample_times(program: Program) -> Array:
+    """Times at which to check the command: spread over the program, and dense at each segment.
+
+    A long program (an HCF test of 10^7 cycles) spread over MAX_SAMPLES points is sampled every
+    so many whole cycles, always at the same phase, and would never see a peak. So each segment
+    is also sampled at SAMPLES_PER_CYCLE per cycle for its first WINDOW_S (and the program's
+    last WINDOW_S): a periodic segment repeats itself, so its first cycles show its extremes.
+    """
     freqs = [i.frequency_hz for i in program.channel_info() if i.frequency_hz]
     rate = SAMPLES_PER_CYCLE * max(freqs) if freqs else 100.0
-    n = int(min(MAX_SAMPLES, max(200, program.duration_s * rate)))
-    return np.linspace(0.0, program.duration_s, n)
+    duration = program.duration_s
+    n = int(min(MAX_SAMPLES, max(200, duration * rate)))
+    parts = [np.linspace(0.0, duration, n)]
+    window = min(WINDOW_S, duration)
+    starts = {0.0, max(0.0, duration - window)}
+    for info in program.channel_info():
+        starts.update(program.segment_starts(info.dof_index))
+    m = int(min(MAX_SAMPLES, max(2, window * rate)))
+    for t0 in sorted(starts):
+        parts.append(np.linspace(t0, min(t0 + window, duration), m))
+    return np.concatenate(parts)
 
 
 def _blame(contrib: Array) -> str:

@@ -5,6 +5,15 @@ A profile names the paper case it reproduces, its duration, the specimen and one
 loaded channels (``Fx .. Mz``, SI: N and N·m); each channel is one segment or a list of segments
 (see :mod:`engine.commands` for the waveform conventions). ``Profile.program`` turns a variant into
 the :class:`~engine.commands.Program` the run loop samples.
+
+Two options serve fatigue tests. A periodic segment may say ``compensation: peak_valley``: the
+run then corrects its command amplitude and mean cycle by cycle so that the measured peaks and
+valleys reach the programmed ones (:mod:`engine.fatigue.compensation`; ``none``, the default,
+switches it off). An optional ``fatigue:`` section names the cycled channel and the end-of-test
+criteria (:class:`engine.fatigue.EndCriteria`: stable cycle, stiffness drop or displacement
+growth, cycles target, runout — 10^7 cycles unless given); ``Profile.end_of_test`` builds the
+monitor that ends the run with the criterion as the end reason. ``duration_s`` must leave room
+for the runout: the program clock is only the backstop.
 """
 
 from __future__ import annotations
@@ -26,6 +35,14 @@ from pydantic import (
 from . import commands
 from .config_files import format_validation_error, read_yaml_mapping
 from .errors import ConfigError
+from .fatigue.compensation import (
+    CompensationMode,
+    CompensationSettings,
+    PeakValleyCompensation,
+)
+from .fatigue.endoftest import EndCriteria
+from .fatigue.monitor import FatigueMonitor
+from .fatigue.windows import periodic_spans
 
 MAX_FREQUENCY_HZ = 100.0  # well above what a ball-screw hexapod follows at full load; typo guard
 PROFILE_SUFFIX = ".yaml"
@@ -51,15 +68,20 @@ class _PeriodicSpec(_Model):
     phase_deg: float = 0.0
     duration_s: Positive | None = None
     cycles: Positive | None = None
+    # peak_valley: correct the command cycle by cycle so the measured peaks and valleys reach
+    # mean ± amplitude. Left out of dumps when off, so existing documents keep their form.
+    compensation: CompensationMode = Field("none", exclude_if=lambda v: v == "none")
 
     @model_validator(mode="after")
     def _one_length(self) -> _PeriodicSpec:
         if self.duration_s is not None and self.cycles is not None:
             raise ValueError("give duration_s or cycles, not both")
+        if self.compensation == "peak_valley" and self.amplitude == 0.0:
+            raise ValueError("compensation: peak_valley needs an amplitude > 0")
         return self
 
     def _kwargs(self) -> dict[str, Any]:
-        return self.model_dump(exclude={"waveform"})
+        return self.model_dump(exclude={"waveform", "compensation"})
 
 
 class SineSpec(_PeriodicSpec):
@@ -127,6 +149,27 @@ SegmentSpec = Annotated[
 ]
 
 
+# --- the fatigue section ------------------------------------------------------------------------
+
+
+class FatigueSpec(EndCriteria):
+    """``fatigue:``: the cycled channel and the end-of-test criteria (force control only)."""
+
+    channel: WrenchName = "Fz"
+
+    @model_validator(mode="after")
+    def _force_control_only(self) -> FatigueSpec:
+        if self.control != "force":
+            raise ValueError(
+                "control: strain control is not available yet (no displacement/strain control "
+                "mode in the engine); use control: force"
+            )
+        return self
+
+    def criteria(self) -> EndCriteria:
+        return EndCriteria(**self.model_dump(exclude={"channel"}))
+
+
 # --- variants and the profile ------------------------------------------------------------------
 
 
@@ -148,6 +191,15 @@ class VariantSpec(_Model):
     def segments(self) -> dict[str, list[commands.Segment]]:
         return {name: [s.to_segment() for s in segs] for name, segs in self.channels.items()}
 
+    def compensated_segments(self) -> dict[str, list[int]]:
+        """Channel → indices of its segments with ``compensation: peak_valley``."""
+        out: dict[str, list[int]] = {}
+        for name, segs in self.channels.items():
+            idx = [i for i, s in enumerate(segs) if getattr(s, "compensation", "none") != "none"]
+            if idx:
+                out[name] = idx
+        return out
+
 
 class Profile(_Model):
     """A whole profile file (see ``profiles/*.yaml``)."""
@@ -160,6 +212,7 @@ class Profile(_Model):
     specimen: Annotated[str, Field(min_length=1)] | None = None
     default_variant: str
     variants: Annotated[dict[Slug, VariantSpec], Field(min_length=1)]
+    fatigue: FatigueSpec | None = Field(None, exclude_if=lambda v: v is None)
 
     @model_validator(mode="after")
     def _consistent(self) -> Profile:
@@ -173,9 +226,35 @@ class Profile(_Model):
             for ch, segs in variant.segments().items():
                 for i, msg in commands.timing_problems(segs, self.duration_s):
                     problems.append(f"variants.{vname}.channels.{ch}.{i}: {msg}")
+        if not problems and self.fatigue is not None:
+            problems.extend(self._fatigue_problems(self.fatigue))
         if problems:
             raise ValueError("\n".join(problems))
         return self
+
+    def _fatigue_problems(self, fatigue: FatigueSpec) -> list[str]:
+        """The cycled channel must cycle in every variant, long enough for the runout."""
+        out: list[str] = []
+        ch, runout = fatigue.channel, fatigue.runout_cycles
+        for vname in self.variants:
+            spans = periodic_spans(self.program(vname), ch)
+            if not spans:
+                out.append(
+                    f"variants.{vname}.channels: fatigue.channel {ch} needs a periodic segment "
+                    "(sine, triangle or square) in every variant"
+                )
+                continue
+            n = 0
+            for p in spans:
+                end = self.duration_s if p.end_s is None else min(p.end_s, self.duration_s)
+                n += max(0, int((end - p.first_window_s()) * p.frequency_hz + 1e-9))
+            if n < runout:
+                out.append(
+                    f"duration_s: {self.duration_s:g} s holds {n} cycles of {ch} in variant "
+                    f"{vname}, fewer than fatigue.runout_cycles ({runout}): the program would "
+                    "end before the runout"
+                )
+        return out
 
     @property
     def variant_names(self) -> tuple[str, ...]:
@@ -203,6 +282,21 @@ class Profile(_Model):
     def program(self, variant: str | None = None) -> commands.Program:
         """The command program of a variant (the default one when ``variant`` is None)."""
         return commands.Program(self.variant(variant).segments(), duration_s=self.duration_s)
+
+    def compensation(
+        self, variant: str | None = None, settings: CompensationSettings | None = None
+    ) -> PeakValleyCompensation | None:
+        """The peak/valley compensation of a variant (None when no segment asks for it)."""
+        segments = self.variant(variant).compensated_segments()
+        if not segments:
+            return None
+        return PeakValleyCompensation(self.program(variant), segments, settings)
+
+    def end_of_test(self, variant: str | None = None) -> FatigueMonitor | None:
+        """The fatigue end-of-test monitor of a variant (None without a ``fatigue`` section)."""
+        if self.fatigue is None:
+            return None
+        return FatigueMonitor(self.program(variant), self.fatigue.channel, self.fatigue.criteria())
 
     @classmethod
     def json_schema(cls) -> dict[str, Any]:

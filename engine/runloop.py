@@ -10,6 +10,14 @@ Crossing the thread boundary happens in three named places only: operator comman
 ``commands`` (a queue polled without blocking once per tick), sample blocks go out through the
 recorder's bounded queue, events through ``events``. Any exception inside the loop moves the run
 to FAULT and disables the drives before the thread ends.
+
+Two optional collaborators watch the cycles of the running program (tick by tick, pure, in
+program time): a *compensation* turns the program's target into the command the controller
+follows (peak/valley compensation, :mod:`engine.fatigue.compensation`; the recorded ``cmd``
+columns stay the target, the limits and a program hold see the drive, the correction is logged
+as ``compensation`` events) and an *end of test* ends the program with its own end reason
+(:mod:`engine.fatigue.monitor`: stiffness drop, runout, …). Both see the measured state after
+the limits and before the setpoint.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ from __future__ import annotations
 import queue
 import threading
 from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,7 +33,7 @@ from numpy.typing import NDArray
 from .commands import Program
 from .control import ControlOutput, ForceController
 from .errors import EngineError
-from .estimator import StateEstimator
+from .estimator import MachineState, StateEstimator
 from .events import OPERATOR_COMMANDS, Event, RunSummary
 from .limits import MACHINE_OFF, LimitMonitor, Trip, Watchdog
 from .limits.kernel import all_finite
@@ -54,6 +63,30 @@ _ZERO6 = np.zeros(6)
 _ZERO6.setflags(write=False)
 
 
+class Compensation(Protocol):
+    """Turns the program's target into the controller's command (e.g. peak/valley)."""
+
+    def drive(self, t: float, target: Array) -> Array:
+        """The (6,) command at program time t for the (6,) target (a new array)."""
+        ...
+
+    def observe(
+        self, t: float, wrench: Array, deformation: Array
+    ) -> list[tuple[str, dict[str, Any]]]:
+        """The measured state at program time t; log lines (message, data) for events."""
+        ...
+
+
+class EndOfTestMonitor(Protocol):
+    """Ends the program when a test criterion is met (e.g. fatigue: stiffness drop, runout)."""
+
+    def observe(
+        self, t: float, wrench: Array, deformation: Array
+    ) -> tuple[str, dict[str, Any]] | None:
+        """The measured state at program time t; the end reason (message, data) once met."""
+        ...
+
+
 class RunLoop:
     """One test run on one machine.
 
@@ -69,6 +102,9 @@ class RunLoop:
         on_tick: an optional hook called after each tick with (tick, state) — progress bars.
         limits: the limit monitor (default: none; the non-finite guard is always on).
         watchdog: the reading and deadline watchdog (default: the non-finite guard only).
+        compensation: turns the target into the controller's command while running (default:
+            none, the controller follows the target).
+        end_of_test: ends the program with its own end reason (default: the program's end).
     """
 
     def __init__(
@@ -85,6 +121,8 @@ class RunLoop:
         on_tick: Callable[[int, RunState], None] | None = None,
         limits: LimitMonitor | None = None,
         watchdog: Watchdog | None = None,
+        compensation: Compensation | None = None,
+        end_of_test: EndOfTestMonitor | None = None,
     ) -> None:
         self.machine = machine
         self.estimator = estimator
@@ -98,6 +136,8 @@ class RunLoop:
         self.dt_s = machine.config.dt_s
         self.limits = limits or LimitMonitor(MACHINE_OFF, None, home_nut_m=_ZERO6, stroke_m=1.0)
         self.watchdog = watchdog or Watchdog(MACHINE_OFF.watchdog, self.dt_s)
+        self.compensation = compensation
+        self.end_of_test = end_of_test
         self.commands: queue.SimpleQueue[str] = queue.SimpleQueue()
         self.events: queue.SimpleQueue[Event] = queue.SimpleQueue()
         self.state = RunState.IDLE
@@ -228,14 +268,22 @@ class RunLoop:
         self._tick(tick, late_s)
         return True
 
-    def _setpoint(self) -> Array:
+    def _setpoint(self) -> tuple[Array, Array]:
+        """(the command to record, the command the controller follows): they differ only
+        while running with a compensation (the target, and the compensated drive)."""
         s = self.state
         if s is RunState.RUNNING:
-            cmd = self.program.sample(self.program_time_s)
+            t = self.program_time_s
+            cmd = self.program.sample(t)
+            drive = cmd if self.compensation is None else self.compensation.drive(t, cmd)
             self.program_time_s += self.dt_s
             if self.program_time_s > self.program.duration_s - 0.5 * self.dt_s:
                 self._transition("complete", "program completed")
-            return cmd
+            return cmd, drive
+        cmd = self._hold_setpoint(s)
+        return cmd, cmd
+
+    def _hold_setpoint(self, s: RunState) -> Array:
         if s is RunState.STOPPING or s is RunState.UNLOADING:
             frac = max(0.0, 1.0 - self._unload_t / self.unload_s)
             self._unload_t += self.dt_s
@@ -245,6 +293,19 @@ class RunLoop:
         if s is RunState.PAUSED:
             return self._wrench_cmd  # program hold: keep the load where it is
         return np.zeros(6)  # ARMED: hold zero load
+
+    def _watch_cycles(self, state: MachineState) -> None:
+        """Compensation and end of test see the measured state of a running program."""
+        t = self.program_time_s
+        if self.compensation is not None:
+            for msg, data in self.compensation.observe(t, state.wrench, state.deformation):
+                self.events.put(Event(self._t, "compensation", msg, data))
+        if self.end_of_test is not None:
+            end = self.end_of_test.observe(t, state.wrench, state.deformation)
+            if end is not None:
+                msg, data = end
+                self.events.put(Event(self._t, "end_of_test", msg, data))
+                self._transition("complete", msg)
 
     def _tick(self, tick: int, late_s: float = 0.0) -> None:
         self._frozen = False
@@ -266,14 +327,17 @@ class RunLoop:
         trips = self.limits.check(self.state, self._wrench_cmd, state)  # limit: measured state
         if trips is not None:
             self._trip(trips)
+        watched = self.compensation is not None or self.end_of_test is not None
+        if watched and self.state is RunState.RUNNING and not self._frozen and self.limits.finite:
+            self._watch_cycles(state)
         rec_state = self.state
         if self._frozen or not self.limits.finite or rec_state in POSITION_HOLD:
             out = self._hold_output()  # no new command: the frozen leg set-points
             wrench_cmd = self._wrench_cmd
         else:
-            wrench_cmd = self._setpoint()
-            self._wrench_cmd = wrench_cmd
-            out = self.controller.update(wrench_cmd, state)  # control
+            wrench_cmd, drive = self._setpoint()
+            self._wrench_cmd = drive
+            out = self.controller.update(drive, state)  # control
             cmd = out.command
             if all_finite(cmd.position_m, cmd.velocity_m_s, out.desired_leg_force_n):  # limit
                 self._last_out, self._held = out, None

@@ -85,7 +85,13 @@ def simulate(
     total = round(program.duration_s * rate_hz)
     task = progress.add_task("simulating", total=total) if progress is not None else None
     try:
-        loop = build_run(machine, program, settings)
+        loop = build_run(
+            machine,
+            program,
+            settings,
+            compensation=profile.compensation(variant),
+            end_of_test=profile.end_of_test(variant),
+        )
         blocks: list[np.ndarray] = []
         loop.submit("start")
         thread = loop.start_thread()

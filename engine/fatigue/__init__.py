@@ -1,5 +1,6 @@
 """Fatigue: cyclic material laws, life curves, cycle counting, damage, the fatigue specimen,
-and the pure helpers a fatigue test needs (cycle-logging schedule, stable cycle, end of test).
+and the pure helpers a fatigue test needs (cycle-logging schedule, stable cycle, end of test,
+the per-tick end-of-test monitor and peak/valley compensation of the command).
 
 Public names live here so the modules behind them can move. Import order matters: ``config``
 (plain pydantic, imported by :mod:`engine.specimens.config`) comes before ``specimen`` (which
@@ -8,6 +9,7 @@ imports :mod:`engine.specimens.base`).
 
 from __future__ import annotations
 
+from .compensation import CompensationSettings, CycleCorrection, PeakValleyCompensation
 from .config import FatigueConfig, FatigueMaterialConfig, SofteningConfig
 from .counting import CountedCycle, OnlineRainflow, Reversal, ReversalDetector, count_block
 from .damage import CycleDamage, MinerDamage, Softening
@@ -16,18 +18,24 @@ from .life import LifeModel, LifeModelKind, MeanStressCorrection
 from .logplan import CycleLogPlan, LogSchedule
 from .masing import MasingMaterial
 from .material import FatigueMaterial, RambergOsgood
+from .monitor import FatigueMonitor, MonitoredCycle
 from .specimen import FatigueSpecimen
+from .windows import CycleWindows, PeriodicSpan, Window, periodic_spans
 
 __all__ = [
+    "CompensationSettings",
     "CountedCycle",
+    "CycleCorrection",
     "CycleDamage",
     "CycleLogPlan",
+    "CycleWindows",
     "EndCriteria",
     "EndOfTest",
     "EndReason",
     "FatigueConfig",
     "FatigueMaterial",
     "FatigueMaterialConfig",
+    "FatigueMonitor",
     "FatigueSpecimen",
     "LifeModel",
     "LifeModelKind",
@@ -35,12 +43,17 @@ __all__ = [
     "MasingMaterial",
     "MeanStressCorrection",
     "MinerDamage",
+    "MonitoredCycle",
     "OnlineRainflow",
+    "PeakValleyCompensation",
+    "PeriodicSpan",
     "RambergOsgood",
     "Reversal",
     "ReversalDetector",
     "Softening",
     "SofteningConfig",
     "StableCycleDetector",
+    "Window",
     "count_block",
+    "periodic_spans",
 ]

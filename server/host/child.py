@@ -134,13 +134,20 @@ def _build(spec: RunSpec) -> tuple[RunLoop, Pacer]:
     machine = build_machine(
         spec.machine_kind, spec.machine, specimen=spec.specimen, seed=spec.seed, can=spec.can
     )
-    program = profile_from_dict(spec.profile, "run profile").program(spec.variant)
+    profile = profile_from_dict(spec.profile, "run profile")
     pacer: Pacer = (
         MeasuredWallClock(spec.machine.dt_s) if spec.pacing == "realtime" else SimulatedTime()
     )
     recorder = SampleRecorder(block_rows=spec.block_rows, max_blocks=100_000)
     loop = build_run(
-        machine, program, spec.controller, pacer=pacer, recorder=recorder, limits=spec.limits
+        machine,
+        profile.program(spec.variant),
+        spec.controller,
+        pacer=pacer,
+        recorder=recorder,
+        limits=spec.limits,
+        compensation=profile.compensation(spec.variant),
+        end_of_test=profile.end_of_test(spec.variant),
     )
     loop.unload_s = spec.unload_s
     return loop, pacer

@@ -271,7 +271,7 @@ def test_json_schema_describes_variants() -> None:
 
 
 def test_built_in_profiles_are_listed() -> None:
-    assert available_profiles([PROFILES_DIR]) == ["six-component", "tension-bending-torsion"]
+    assert available_profiles([PROFILES_DIR]) == ["hcf", "six-component", "tension-bending-torsion"]
 
 
 @pytest.mark.parametrize("name", ["six-component", "tension-bending-torsion"])
@@ -364,7 +364,7 @@ def test_find_profile_unknown_name_lists_available(tmp_path: Path) -> None:
         find_profile("six-componnet", [PROFILES_DIR, tmp_path / "missing"])
     msg = str(info.value)
     assert "unknown profile 'six-componnet'" in msg
-    assert "available: six-component, tension-bending-torsion" in msg
+    assert "available: hcf, six-component, tension-bending-torsion" in msg
 
 
 def test_find_profile_missing_path(tmp_path: Path) -> None:
@@ -408,3 +408,23 @@ def test_yaml_exponent_without_dot_is_a_number(tmp_path: Path) -> None:
     )
     assert load_profile(path).program().channel_info()[0].amplitude == 20e3
     assert load_profile(path).program().segments("Fz") == (Sine(amplitude=20e3, frequency_hz=2.5),)
+
+
+def test_feasibility_sees_the_peaks_of_a_long_fatigue_program() -> None:
+    """A ~10^6 s program spread over 40,000 samples is sampled every 25 s or so; when that is a
+    whole number of cycles (here exactly 500 at 20 Hz) every sample has the same phase. The
+    check samples each segment's first cycles densely as well."""
+    from engine.build import build_hexapod
+    from engine.commands import Program, Sine
+    from engine.feasibility import check_program
+    from engine.machine_config import load_machine
+    from engine.specimens import load_specimen
+
+    machine = load_machine(None)
+    hexapod, _ = build_hexapod(machine)
+    specimen = load_specimen(PROFILES_DIR / "specimens" / "paper-steel.yaml")
+    # 200 kN: far beyond the 30 kN legs; the long program's spread samples all land near zero
+    duration = 39_999 * 25.0  # linspace(0, duration, 40_000): a sample every 25 s
+    program = Program({"Fz": [Sine(amplitude=200e3, frequency_hz=20.0)]}, duration_s=duration)
+    violations = check_program(machine, hexapod, program, specimen)
+    assert any(v.field == "channels.Fz" and "force" in v.message for v in violations), violations

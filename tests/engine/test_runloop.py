@@ -488,3 +488,66 @@ def test_wall_clock_pacing_keeps_to_the_clock(
     assert len(pacer.lateness) == summary.ticks
     assert min(pacer.lateness) >= 0.0
     assert 0 <= summary.missed_deadlines <= summary.ticks
+
+
+# -- cycle hooks: compensation and end of test ----------------------------------------------------
+class ScaleFz:
+    """A stand-in compensation: the controller gets 0.5 × the target on Fz; logs every 100 ms."""
+
+    def __init__(self) -> None:
+        self.seen: list[float] = []
+
+    def drive(self, t: float, target: Array) -> Array:
+        out = target.copy()
+        out[2] *= 0.5
+        return out
+
+    def observe(self, t: float, wrench: Array, deformation: Array) -> list[tuple[str, dict]]:
+        self.seen.append(t)
+        return [("tick", {"t": t})] if round(t * 1000) % 100 == 0 else []
+
+
+class EndAt:
+    """A stand-in end of test: ends the program at program time ``t_end``."""
+
+    def __init__(self, t_end: float) -> None:
+        self.t_end = t_end
+
+    def observe(self, t: float, wrench: Array, deformation: Array) -> tuple[str, dict] | None:
+        return ("criterion met", {"t": t}) if t >= self.t_end else None
+
+
+def test_compensation_drives_the_controller_and_the_record_keeps_the_target(
+    sim_machine: SimMachine, program: Program
+) -> None:
+    comp = ScaleFz()
+    loop = make_loop(sim_machine, program)
+    loop.compensation = comp
+    loop.submit("start")
+    summary = loop.run()
+    assert summary.end_reason == "program completed"
+    rows = samples(loop)
+    running = rows[:, _STATE] == STATE_CODES[RunState.RUNNING]
+    t = rows[running, 0]
+    # the record's command is the program's target ...
+    np.testing.assert_allclose(rows[running, _CMD][:, 2], program.sample_many(t)[:, 2], atol=1e-9)
+    # ... and the load follows the halved drive (10 kN → ~5 kN at the crest)
+    assert 4.0e3 < np.abs(rows[running, _MEAS][:, 2]).max() < 6.0e3
+    assert len(comp.seen) == running.sum()  # observed every running tick, in program time
+    assert comp.seen[:3] == pytest.approx([0.0, 0.001, 0.002])
+    kinds = [e.kind for e in events(loop)]
+    assert kinds.count("compensation") == 3  # at 0.0, 0.1 and 0.2 s of the 0.3 s program
+
+
+def test_end_of_test_ends_the_program_with_its_reason(
+    sim_machine: SimMachine, program: Program
+) -> None:
+    loop = make_loop(sim_machine, program)
+    loop.end_of_test = EndAt(0.1)
+    loop.submit("start")
+    summary = loop.run()
+    assert summary.end_state is RunState.FINISHED
+    assert summary.end_reason == "criterion met"
+    assert summary.duration_s == pytest.approx(0.1, abs=1.5e-3)  # not the program's 0.3 s
+    ends = [e for e in events(loop) if e.kind == "end_of_test"]
+    assert len(ends) == 1 and ends[0].message == "criterion met"
