@@ -171,10 +171,12 @@ def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> Controlle
     """The controller settings carried to ``rate_hz`` from the 1 kHz they were tuned at.
 
     λ keeps its memory *time* (it is per sample, see :mod:`engine.can.rates`). Below the tuned
-    rate K_i keeps its step per tick, K_i Δt: the loop's margin is set by the integral against
-    the one-tick delays, which grow with the period (at the CAN machine's 510 Hz the 1 kHz
-    K_i = 120 /s goes unstable after the case-5.2 softening; 61 /s is stable). Unchanged at
-    the tuned rate.
+    rate the feedback keeps its shape per tick: K_i keeps its step per tick, K_i Δt, and the
+    wrench-error low-pass its cutoff per tick. The loop's margin is set by the integral and the
+    filter against the one-tick delays, which grow with the period: at the CAN machine's 510 Hz
+    the 1 kHz K_i = 120 /s and 80 Hz filter go unstable after the case-5.2 softening (error
+    9–92× its pre-drop level), 61 /s and 41 Hz are stable (1.04–1.5× over the emulated bus).
+    Unchanged at the tuned rate.
     """
     from .can.rates import TUNED_AT_HZ, forgetting_for_rate
 
@@ -184,6 +186,9 @@ def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> Controlle
     estimator = settings.estimator.model_copy(update={"forgetting": lam})
     update: dict[str, object] = {"estimator": estimator}
     if rate_hz < TUNED_AT_HZ:
-        ki = settings.gains.ki * rate_hz / TUNED_AT_HZ
-        update["gains"] = settings.gains.model_copy(update={"ki": ki})
+        scale = rate_hz / TUNED_AT_HZ
+        g = settings.gains
+        update["gains"] = g.model_copy(
+            update={"ki": g.ki * scale, "feedback_filter_hz": g.feedback_filter_hz * scale}
+        )
     return settings.model_copy(update=update)

@@ -7,10 +7,10 @@ Holding the memory *time* constant, λ^(samples per second) is fixed, so
 
     λ(f) = λ_ref ^ (f_ref / f)        (0.98 at 1 kHz → 0.9604 at 500 Hz, 0.9612 at 510.2 Hz)
 
-The filters take the rate and K_d is in s. K_i is in 1/s too, but the loop's margin is set by
-its step per tick against the one-tick delays, so below the tuned rate
-:func:`engine.build.settings_for_rate` scales it with the rate (120 /s at 1 kHz, 61 /s at
-510 Hz).
+K_d is in s. K_i (1/s) and the wrench-error low-pass (Hz) are in time units too, but the loop's
+margin is set by their shape per tick against the one-tick delays, so below the tuned rate
+:func:`engine.build.settings_for_rate` scales both with the rate (120 /s and 80 Hz at 1 kHz,
+61 /s and 41 Hz at 510 Hz).
 """
 
 from __future__ import annotations

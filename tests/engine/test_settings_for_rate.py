@@ -18,8 +18,10 @@ def test_at_the_can_rate_lambda_keeps_its_memory_time_and_ki_its_step_per_tick()
     # λ^(samples per second) is the same: (1 − λ) per sample, twice the share per sample
     assert at.estimator.forgetting**510.2 == pytest.approx(s.estimator.forgetting**1000.0)
     assert at.gains.ki / 510.2 == pytest.approx(s.gains.ki / 1000.0)
-    # everything else in the gains is in time units and stays
-    assert at.gains.model_copy(update={"ki": s.gains.ki}) == s.gains
+    assert at.gains.feedback_filter_hz / 510.2 == pytest.approx(s.gains.feedback_filter_hz / 1e3)
+    # everything else in the gains stays
+    same = {"ki": s.gains.ki, "feedback_filter_hz": s.gains.feedback_filter_hz}
+    assert at.gains.model_copy(update=same) == s.gains
 
 
 def test_above_the_tuned_rate_ki_is_not_raised() -> None:

@@ -1,4 +1,4 @@
-"""Paper case 5.1 over the emulated CAN path at the CAN rate, against the simulator at that rate."""
+"""The paper's cases over the emulated CAN path at the CAN rate (5.1 against the simulator)."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from server.simulate import simulate
 pytestmark = pytest.mark.slow
 
 
-def _figures(kind: str, rate_hz: float | None) -> tuple[dict[str, dict], float]:
+def _run(kind: str, rate_hz: float | None, profile: str, variant: str) -> tuple[dict, float]:
     data, summary, ctx = simulate(
-        "tension-bending-torsion",
-        variant="triangle",
+        profile,
+        variant=variant,
         specimen_ref=None,
         controller="adaptive",
         machine_file=None,
@@ -22,8 +22,12 @@ def _figures(kind: str, rate_hz: float | None) -> tuple[dict[str, dict], float]:
         control_rate_hz=rate_hz,
     )
     assert summary.end_reason == "program completed"
-    figs = run_figures(data, ctx["program"], ctx["specimen_schedule"])
-    return {f["dof"]: f for f in figs["dofs"]}, ctx["control_rate_hz"]
+    return run_figures(data, ctx["program"], ctx["specimen_schedule"]), ctx["control_rate_hz"]
+
+
+def _figures(kind: str, rate_hz: float | None) -> tuple[dict[str, dict], float]:
+    figs, rate = _run(kind, rate_hz, "tension-bending-torsion", "triangle")
+    return {f["dof"]: f for f in figs["dofs"]}, rate
 
 
 def test_case_5_1_triangle_over_can_matches_the_simulator() -> None:
@@ -34,7 +38,30 @@ def test_case_5_1_triangle_over_can_matches_the_simulator() -> None:
         # the engine issue's acceptance figures, at the CAN rate
         assert f["error_p95"] < 0.04, f"{dof}: p95 {f['error_p95']:.2%}"
         assert f["stiffness_error_max"] < 0.02, f"{dof}: stiffness {f['stiffness_error_max']:.2%}"
-        # agreement with the simulator: measured 2.05/2.21/2.03 % vs 1.97/1.98/1.88 % (Fz/Mx/Mz);
+        # agreement with the simulator: measured 1.66/1.96/1.87 % vs 1.95/1.91/1.84 % (Fz/Mx/Mz);
         # the rest is the drive's velocity feed-forward from the set-point difference, 16-bit
         # force counts and another noise sequence (an exact mapping agrees to 0.002 points)
         assert abs(f["error_p95"] - sim_figs[dof]["error_p95"]) < 0.005, dof
+
+
+def test_case_5_2_sine_over_can_stays_stable_after_the_drop() -> None:
+    """At 510 Hz the 1 kHz gains went unstable after the softening (error 9–98× its pre-drop
+    level); settings_for_rate keeps the feedback's shape per tick. Measured over the bus:
+    1.54/1.18/1.12/1.40/1.28/1.05× (Fx..Mz), gains ×9.9."""
+    figs, _ = _run("can-emulated", None, "six-component", "sine")
+    drop = {d["dof"]: d for d in figs["drop"]}
+    assert len(drop) == 6
+    for dof, d in drop.items():
+        assert d["ratio"] < 2.0, f"{dof}: {d['ratio']:.2f}× its pre-drop error"
+        assert 8.0 < d["gain_ratio"] < 12.0, (dof, d["gain_ratio"])
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured over the emulated bus at 510 Hz: Fx 1.54× its pre-drop error (Fy 1.18, Fz "
+    "1.12, Mx 1.40, My 1.28, Mz 1.05; target < 1.5×)",
+)
+def test_case_5_2_sine_over_can_recovers_like_the_simulator() -> None:
+    figs, _ = _run("can-emulated", None, "six-component", "sine")
+    for d in figs["drop"]:
+        assert d["ratio"] < 1.5, d["dof"]
