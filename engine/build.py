@@ -20,6 +20,7 @@ from .kinematics import Hexapod
 from .limits import LimitMonitor, MachineLimits, RunLimits, Watchdog, load_limits
 from .machine import Machine, SimMachine
 from .machine_config import MachineConfig
+from .modes import ControlModes
 from .observer import StiffnessObserver
 from .pacing import Pacer
 from .plant import Plant
@@ -93,13 +94,21 @@ def build_controller(
     stiffness: StiffnessObserver,
     hexapod: Hexapod,
     dynamics: PlatformDynamics,
+    *,
+    modes: ControlModes | None = None,
 ) -> ForceController:
     """Classic PID (fixed nominal compliance) or adaptive PID (estimated compliance)."""
     inertia = np.diag(dynamics.mass_matrix(hexapod.home)).copy()
     if settings.kind == "pid":
         fixed = nominal_compliance(np.array(settings.nominal_stiffness))
         return ForceController(
-            machine, settings.gains, lambda: fixed, hexapod, name="pid", inertia_diag=inertia
+            machine,
+            settings.gains,
+            lambda: fixed,
+            hexapod,
+            name="pid",
+            inertia_diag=inertia,
+            modes=modes,
         )
     return ForceController(
         machine,
@@ -108,6 +117,7 @@ def build_controller(
         hexapod,
         name="adaptive",
         inertia_diag=inertia,
+        modes=modes,
     )
 
 
@@ -123,6 +133,7 @@ def build_run(
     limits: RunLimits | None = None,
     compensation: Compensation | None = None,
     end_of_test: EndOfTestMonitor | None = None,
+    gauge_length_m: float | None = None,
 ) -> RunLoop:
     """Assemble estimator, stiffness estimator, controller, limits and loop around a machine.
 
@@ -130,7 +141,13 @@ def build_run(
     ``engine/data/limits-default.yaml``; ``engine.limits.MACHINE_OFF`` for none); ``limits`` the
     run's (inner, specimen) layer. ``compensation`` and ``end_of_test`` are the profile's
     (:meth:`engine.profile.Profile.compensation`, :meth:`~engine.profile.Profile.end_of_test`).
+    The program's control modes (``Program.control``) go to the controller and the limits;
+    ``gauge_length_m`` (the specimen file's ``geometry.gauge_length_m``) is needed for strain.
+
+    Raises:
+        ConfigError: a strain-controlled program without ``gauge_length_m``.
     """
+    modes = ControlModes(program.control, gauge_length_m)
     cfg = machine.config
     hexapod, dynamics = build_hexapod(cfg)
     estimator = StateEstimator(cfg, hexapod, dynamics)
@@ -140,7 +157,7 @@ def build_run(
         affine=settings.estimator.affine,
     )
     stiffness = StiffnessObserver(rls, rate_hz=cfg.rates.control_rate_hz)
-    controller = build_controller(cfg, settings, stiffness, hexapod, dynamics)
+    controller = build_controller(cfg, settings, stiffness, hexapod, dynamics, modes=modes)
     half = cfg.actuator.stroke_m / 2
     controller.set_stroke(hexapod.home_lengths - half, hexapod.home_lengths + half)
     outer = load_limits(None) if machine_limits is None else machine_limits
@@ -150,6 +167,7 @@ def build_run(
         home_nut_m=hexapod.home_lengths,
         stroke_m=cfg.actuator.stroke_m,
         non_finite_action=outer.watchdog.non_finite.action,
+        force_controlled=modes.force_controlled,
     )
     return RunLoop(
         machine,

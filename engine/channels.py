@@ -2,12 +2,21 @@
 
 One row per tick; the column order here is the order of ``timeseries.csv`` and of the binary
 sample blocks. docs/timeseries.md documents every column.
+
+The ``cmd_*`` columns hold what is commanded, in the unit of the DOF's control mode
+(:mod:`engine.modes`, ``Program.control``; the units below are those of force control):
+N or N·m (force), m or rad of the platform pose from its unloaded pose (displacement), m/m
+(strain, ε = δ/L). The mode is a property of the run, not of a row (no column: the recorded
+layout is the same in every mode); :func:`command_units` gives the columns' units for a run.
+The measured counterpart of a displacement/strain command is ``disp_*`` (over L for strain).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Final
 
+from .modes import ControlMode, command_unit
 from .units import DOF_NAMES, WRENCH_NAMES
 
 _LEGS = range(1, 7)
@@ -26,7 +35,7 @@ def _legs(prefix: str, unit: str) -> list[tuple[str, str]]:
 
 CHANNELS: Final[list[tuple[str, str]]] = [
     ("t", "s"),
-    *_group("cmd", WRENCH_NAMES, _WRENCH_UNITS),  # commanded wrench on the specimen
+    *_group("cmd", WRENCH_NAMES, _WRENCH_UNITS),  # the command (force control: the wrench)
     *_group("meas", WRENCH_NAMES, _WRENCH_UNITS),  # wrench estimated from the load cells, eq. (4)
     *_group("disp", DOF_NAMES, _DOF_UNITS),  # platform displacement from its unloaded pose
     *_group("kest", DOF_NAMES, _STIFF_UNITS),  # estimated specimen stiffness
@@ -51,3 +60,11 @@ def span(prefix: str) -> slice:
     """Column slice of a six-wide group, e.g. ``span('cmd')`` → the cmd_Fx … cmd_Mz columns."""
     first = next(i for i, n in enumerate(NAMES) if n.startswith(prefix + "_"))
     return slice(first, first + 6)
+
+
+def command_units(modes: Sequence[ControlMode]) -> dict[str, str]:
+    """The unit of each ``cmd_*`` column of a run whose DOFs are in ``modes``."""
+    return {
+        f"cmd_{n}": command_unit(m, i)
+        for i, (n, m) in enumerate(zip(WRENCH_NAMES, modes, strict=True))
+    }

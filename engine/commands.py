@@ -21,7 +21,8 @@ from typing import overload
 import numpy as np
 from numpy.typing import NDArray
 
-from .units import N_DOF, WRENCH_NAMES, is_rotational
+from .modes import ALL_FORCE, ControlMode, command_unit, normalise_modes
+from .units import N_DOF, WRENCH_NAMES
 from .waveforms import (
     EDGE_TOLERANCE,
     ChannelSegments,
@@ -161,12 +162,12 @@ class _Channel:
             out[t >= self._end_s] = self._end_value
         return out
 
-    def info(self, dof_index: int) -> ChannelInfo:
+    def info(self, dof_index: int, mode: ControlMode = "force") -> ChannelInfo:
         periodic = [s for s in self._segments if isinstance(s, PeriodicSegment)]
         kinds = tuple(dict.fromkeys(s.kind for s in self._segments))
         peak = max(s.peak_abs for s in self._segments)
         name = WRENCH_NAMES[dof_index]
-        unit = "N·m" if is_rotational(dof_index) else "N"
+        unit = command_unit(mode, dof_index)
         if not periodic:
             return ChannelInfo(dof_index, name, unit, kinds, 0.0, self._end_value, None, None, peak)
         nominal = max(periodic, key=lambda s: s.amplitude)
@@ -194,31 +195,48 @@ def _dof_index(key: str | int) -> int:
 
 
 class Program:
-    """Six-component wrench command: one segment sequence per listed channel, zero elsewhere.
+    """Six-component command: one segment sequence per listed channel, zero elsewhere.
 
     Args:
         channels: wrench name (``"Fz"``) or DOF index → one segment or a sequence of segments.
         duration_s: program length; each channel must cover it exactly (see ``timing_problems``).
+        control: channel → control mode (:mod:`engine.modes`; default ``force`` on every DOF).
+            A channel's values are in its mode's unit: N or N·m (force), m or rad from the
+            unloaded pose (displacement), m/m (strain); an unlisted displacement DOF holds 0.
 
     Raises:
         ValueError: a channel name, a segment or the timing is invalid.
     """
 
-    __slots__ = ("_active", "_channels", "duration_s")
+    __slots__ = ("_active", "_channels", "control", "duration_s")
 
     @overload
-    def __init__(self, channels: Mapping[str, ChannelSegments], *, duration_s: float) -> None: ...
+    def __init__(
+        self,
+        channels: Mapping[str, ChannelSegments],
+        *,
+        duration_s: float,
+        control: Mapping[str, ControlMode] | None = None,
+    ) -> None: ...
     @overload
-    def __init__(self, channels: Mapping[int, ChannelSegments], *, duration_s: float) -> None: ...
+    def __init__(
+        self,
+        channels: Mapping[int, ChannelSegments],
+        *,
+        duration_s: float,
+        control: Mapping[int, ControlMode] | None = None,
+    ) -> None: ...
     def __init__(
         self,
         channels: Mapping[str, ChannelSegments] | Mapping[int, ChannelSegments],
         *,
         duration_s: float,
+        control: Mapping[str, ControlMode] | Mapping[int, ControlMode] | None = None,
     ) -> None:
         if not (duration_s > 0.0 and math.isfinite(duration_s)):
             raise ValueError(f"duration_s must be a finite number > 0, got {duration_s}")
         self.duration_s = float(duration_s)
+        self.control: tuple[ControlMode, ...] = normalise_modes(control) if control else ALL_FORCE
         built: dict[int, _Channel] = {}
         for key, segs in channels.items():
             i = _dof_index(key)
@@ -251,7 +269,7 @@ class Program:
 
     def channel_info(self) -> list[ChannelInfo]:
         """One :class:`ChannelInfo` per active channel, in DOF order."""
-        return [ch.info(i) for i, ch in self._active]
+        return [ch.info(i, self.control[i]) for i, ch in self._active]
 
     def active_mask(self) -> NDArray[np.bool_]:
         """(6,) True where a channel is listed."""

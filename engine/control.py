@@ -1,4 +1,5 @@
-"""Joint-space force controllers: the classic PID (eq. 17–18) and the adaptive PID (eq. 19–20).
+"""Joint-space force controllers: the classic PID (eq. 17–18) and the adaptive PID (eq. 19–20),
+with displacement/strain control per DOF (see *Control modes* below).
 
 Both controllers compute the desired leg forces from the commanded wrench (eq. 17),
 
@@ -40,6 +41,19 @@ Refinements over the paper (each switchable in :class:`PidGains`):
 - derivative on the filtered measurement (no kick at square-wave edges);
 - anti-windup by conditional integration when a set-point hits the stroke;
 - bumpless start: the set-point starts at the present nut position.
+
+Control modes (:mod:`engine.modes`). Each DOF is force- or displacement-controlled (strain is
+displacement with the command scaled by the gauge length). The drives are position-controlled,
+so holding a pose needs no force loop: the feed-forward's pose target δ* is the commanded pose
+on the displacement DOFs and the model deflection on the force DOFs (partitioned, see
+:func:`engine.kernels_control.task_target`), its nut positions the exact IK of that pose (eq. 1)
+plus the legs' compression C_legs f, where f carries the *measured* wrench on the held DOFs.
+Pure displacement control is thus IK + C_legs·f. In task-space coordinates the DOFs separate:
+the force loop feeds back only the force DOFs' wrench error, through the force DOFs' compliance
+(J_l S_f K̂_e⁻¹ S_f J_lᵀ + C_legs), and the held DOFs get an integral correction on their
+measured deformation (``displacement_ki``; against the pose the model expects where the nuts
+are, so the drives' lag is not integrated). The derivative term (``kd``, off by default) acts
+on the leg forces as before.
 """
 
 from __future__ import annotations
@@ -59,6 +73,7 @@ from .kinematics import Hexapod
 from .linalg import solve
 from .machine import LegCommand
 from .machine_config import MachineConfig
+from .modes import ControlModes
 from .observer import Biquad
 
 Array = NDArray[np.float64]
@@ -100,6 +115,13 @@ class PidGains(BaseModel):
         description="take the modelled response from the measured nut positions rather than "
         "from a model of the drives (needs feedforward)",
     )
+    displacement_ki: float = Field(
+        20.0,
+        ge=0,
+        le=1000,
+        description="integral gain of the displacement-controlled DOFs' correction on the "
+        "measured deformation, 1/s (0 = off: IK and leg compression only)",
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,7 +133,11 @@ class ControlOutput:
 
 
 class ForceController:
-    """The joint-space PID force controller; classic or adaptive by its compliance source."""
+    """The joint-space PID force controller; classic or adaptive by its compliance source.
+
+    ``modes`` makes some DOFs displacement- or strain-controlled (default: all force); the
+    command a DOF takes is then in its mode's unit (:mod:`engine.modes`).
+    """
 
     def __init__(
         self,
@@ -122,8 +148,12 @@ class ForceController:
         *,
         name: str,
         inertia_diag: Array | None = None,
+        modes: ControlModes | None = None,
     ) -> None:
         self.name = name
+        self.modes = modes or ControlModes()
+        self._mode = np.ascontiguousarray(self.modes.codes, dtype=np.int64)
+        self._scale = np.ascontiguousarray(self.modes.scale, dtype=np.float64)
         self.hexapod = hexapod
         self.inertia_diag = np.ones(6) if inertia_diag is None else np.asarray(inertia_diag)
         self.gains = gains
@@ -151,6 +181,7 @@ class ForceController:
         par[kc.A_D], par[kc.KP], par[kc.KI], par[kc.KD] = self._a_d, gains.kp, gains.ki, gains.kd
         par[kc.BW_RATIO] = gains.bandwidth_ratio
         par[kc.SHAPE_RATIO] = gains.setpoint_shaping
+        par[kc.KX] = gains.displacement_ki
         par[kc.PHI : kc.PHI + 4] = self._phi_f
         par[kc.GAMMA : kc.GAMMA + 4] = self._gamma_f
         self._par = par
@@ -262,7 +293,10 @@ class ForceController:
             state.wrench,
             state.leg_force_n,
             state.nut_position_m,
+            state.deformation,
             c_e,
+            self._mode,
+            self._scale,
             self.q_min,
             self.q_max,
             self._A,
@@ -288,26 +322,36 @@ class ForceController:
             kp_effective_m_n=out[kc.OUT_KP],
         )
 
-    def _feedforward(self, wrench_cmd: Array, state: MachineState, c_e: Array) -> Array:
-        """Nut positions that put ``wrench_cmd`` on the specimen if the model were exact.
+    def measured(self, state: MachineState) -> Array:
+        """The measured value of each DOF in its command's unit (the wrench when all force)."""
+        return self.modes.measured(state.wrench, state.deformation)
 
-        The specimen deflects by δ_d = K̂_e⁻¹ F_d (eq. 6 inverted) from its unloaded pose; the
-        leg lengths for that pose come from the exact IK (eq. 1), not from J_l δ: after a
-        stiffness drop the rotations reach ~0.05 rad, where the linear J_l δ is wrong by
-        ~0.4 mm of leg length — 8 kN on a 2e7 N/m shear axis. The nuts add the legs' own
-        compression C_legs f_d. (The compiled step calls the same kernel.)
+    def _feedforward(self, command: Array, state: MachineState, c_e: Array) -> Array:
+        """Nut positions that put ``command`` on the specimen if the model were exact.
+
+        The specimen deflects by δ_d = K̂_e⁻¹ F_d (eq. 6 inverted) from its unloaded pose (a
+        displacement DOF: by its commanded pose); the leg lengths for that pose come from the
+        exact IK (eq. 1), not from J_l δ: after a stiffness drop the rotations reach ~0.05 rad,
+        where the linear J_l δ is wrong by ~0.4 mm of leg length — 8 kN on a 2e7 N/m shear
+        axis. The nuts add the legs' own compression C_legs f_d. (The compiled step calls the
+        same kernels.)
         """
-        q_ff = np.empty(6)
-        ok = kc.feedforward(
-            np.asarray(wrench_cmd, dtype=np.float64),
-            state.bias,
+        q_ff, delta, force = np.empty(6), np.empty(6), np.empty(6)
+        ok = kc.command_feedforward(
+            np.asarray(command, dtype=np.float64),
+            self._mode,
+            self._scale,
             np.ascontiguousarray(c_e, dtype=np.float64),
+            state.wrench,
+            state.bias,
             self._A,
             self._B,
             self._pose0.p,
             self._pose0.R,
             self.c_legs,
             self._st[kc.FF_OFFSET],
+            delta,
+            force,
             q_ff,
         )
         if not ok:

@@ -66,6 +66,8 @@ class _Channel:
         self.peak = self.cmd_peak = self.disp_peak = -np.inf
         self.valley = self.cmd_valley = self.disp_valley = np.inf
         self.energy = 0.0
+        self.x_start: float | None = None
+        self.f_start = 0.0
 
     def _accumulate(self, t: Array, c: Array, f: Array, x: Array) -> None:
         if t.size == 0:
@@ -78,12 +80,20 @@ class _Channel:
         self.disp_valley = min(self.disp_valley, x.min())
         fs = np.concatenate(([self.prev_f], f)) if self.prev_cmd is not None else f
         xs = np.concatenate(([self.prev_x], x)) if self.prev_cmd is not None else x
+        if self.x_start is None:
+            self.x_start, self.f_start = float(xs[0]), float(fs[0])
         self.energy += float(np.sum(0.5 * (fs[1:] + fs[:-1]) * np.diff(xs)))  # trapezoid ∮F dx
         self.prev_f, self.prev_x = float(f[-1]), float(x[-1])
 
     def _close(self, t_end: float) -> CycleRecord:
         self.count += 1
         dx = self.disp_peak - self.disp_valley
+        # The measured loop does not close exactly (drift, noise, a cycle a sample longer or
+        # shorter): ∫F dx then carries the force times the gap, which on an HCF mean load of
+        # 34 kN and 10 nm of noise outweighs a near-elastic loop's area. Close the polygon with
+        # the straight segment from the last point back to the first:
+        if self.x_start is not None:
+            self.energy += 0.5 * (self.prev_f + self.f_start) * (self.x_start - self.prev_x)
         rec = CycleRecord(
             self.name,
             self.count,

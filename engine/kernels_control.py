@@ -1,9 +1,11 @@
-"""Compiled kernel of the force controller's tick (:class:`engine.control.ForceController`).
+"""Compiled kernel of the controller's tick (:class:`engine.control.ForceController`).
 
-One call: the model feed-forward (exact IK of the deflected pose, eq. 1) and the set-point
-shaping of command jumps, eq. (17), the reference response (from the measured nuts, or a model
-of the drives), the filtered wrench error, the compliance matrix of eq. (19)–(20), the PID with
-anti-windup and the stroke clip. The 6×6 products and solves are plain loops. Conventions as in
+One call: the task-space target of the (mixed force/displacement) command, the model
+feed-forward (exact IK of the target pose, eq. 1) and the set-point shaping of command jumps,
+eq. (17), the reference response (from the measured nuts, or a model of the drives), the
+filtered wrench error of the force DOFs, the compliance matrix of eq. (19)–(20), the PID with
+anti-windup, the outer correction of the displacement DOFs on the measured deformation and the
+stroke clip. The 6×6 products and solves are plain loops. Conventions as in
 :mod:`engine.kernels`."""
 
 from __future__ import annotations
@@ -42,7 +44,10 @@ DT, C_LEGS, V_MAX, A_D, KP, KI, KD, BW_RATIO = range(8)
 PHI = 8  # Φ00, Φ01, Φ10, Φ11 of the drive model (reference model), then Γ00 … Γ11
 GAMMA = 12
 SHAPE_RATIO = 16  # set-point shaping: the feed-forward nut speed cap, a fraction of V_MAX
-N_PAR = 17
+KX = 17  # integral gain of the displacement DOFs' correction on the measured deformation, 1/s
+N_PAR = 18
+# Per-DOF mode codes (engine.modes.KERNEL_CODE): strain is displacement with the command × L.
+FORCE, DISPLACEMENT = 0, 1
 # Entries of the integer ``flags`` (HAS_PREV and PRIMED are state, set by the kernel).
 (
     HAS_PREV,
@@ -63,10 +68,78 @@ SLEWING, STEP, SINGULAR, SHAPED = 1, 2, 4, 8
 
 
 @njit(cache=True)
-def feedforward(  # noqa: PLR0917 - numba kernels take positional arguments
+def task_target(  # noqa: PLR0917 - numba kernels take positional arguments
     cmd: Array,
-    bias: Array,
+    mode: IntArray,
+    scale: Array,
     c_e: Array,
+    wrench: Array,
+    delta: Array,
+    force: Array,
+) -> bool:
+    """The task-space target of a command: the pose δ* and the wrench F* the legs will carry.
+
+    Force DOFs command F_f, displacement DOFs the pose x_d = scale·cmd. From the specimen model
+    δ = K̂_e⁻¹ F (eq. 6 inverted), partitioned: the wrench the held DOFs need is
+    F_h = C_hh⁻¹ (x_d − C_hf F_f), and δ* = K̂_e⁻¹ [F_f, F_h] — δ*_h = x_d exactly, δ*_f the
+    force DOFs' deflection with the held DOFs where they are commanded (for a diagonal K̂_e,
+    simply K̂_e⁻¹ F_f). F* is F_f on the force DOFs and the *measured* wrench on the
+    displacement DOFs: the legs' compression C_legs f of a held DOF is then what the load cells
+    see, whatever the specimen does (plastic flow, cracking), not what the model expects.
+    All force (the paper's case): δ* = K̂_e⁻¹ F_d, F* = F_d. Returns False if C_hh is singular.
+    """
+    held = 0
+    for i in range(6):
+        if mode[i] != FORCE:
+            held += 1
+    if held == 0:
+        for i in range(6):
+            s = 0.0
+            for j in range(6):
+                s += c_e[i, j] * cmd[j]
+            delta[i] = s
+            force[i] = cmd[i]
+        return True
+    f_model = np.zeros(6)
+    for i in range(6):
+        if mode[i] == FORCE:
+            f_model[i] = cmd[i]
+    m, rhs = np.zeros((6, 6)), np.zeros(6)
+    for i in range(6):
+        if mode[i] == FORCE:
+            m[i, i] = 1.0  # F_h has no force-DOF entries
+            continue
+        s = scale[i] * cmd[i]
+        for j in range(6):
+            s -= c_e[i, j] * f_model[j]
+            if mode[j] != FORCE:
+                m[i, j] = c_e[i, j]
+        rhs[i] = s
+    lu, piv, f_h = np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6)
+    if not lu_factor(m, False, lu, piv):
+        return False
+    lu_solve(lu, piv, rhs, f_h)
+    for i in range(6):
+        if mode[i] != FORCE:
+            f_model[i] = f_h[i]
+    for i in range(6):
+        if mode[i] == FORCE:
+            s = 0.0
+            for j in range(6):
+                s += c_e[i, j] * f_model[j]
+            delta[i] = s
+            force[i] = cmd[i]
+        else:
+            delta[i] = scale[i] * cmd[i]
+            force[i] = wrench[i]
+    return True
+
+
+@njit(cache=True)
+def feedforward(  # noqa: PLR0917 - numba kernels take positional arguments
+    delta: Array,
+    force: Array,
+    bias: Array,
     A: Array,
     B: Array,
     p0: Array,
@@ -75,20 +148,16 @@ def feedforward(  # noqa: PLR0917 - numba kernels take positional arguments
     offset: Array,
     q_ff: Array,
 ) -> bool:
-    """Nut positions that put ``cmd`` on the specimen if the model were exact.
+    """Nut positions that put the platform at the pose δ* (``delta``) under the wrench F*
+    (``force``), from :func:`task_target`.
 
-    δ_d = K̂_e⁻¹ F_d (eq. 6 inverted) from the unloaded pose (p0, R0); exact IK there (eq. 1);
-    plus the legs' compression C_legs f_d with f_d = J_l⁻ᵀ (F_d + Ĉθ̇ + Ĝ) at that pose (eq. 17).
-    Returns False if that J_l is singular.
+    Exact IK at the pose δ* from the unloaded pose (p0, R0) (eq. 1), plus the legs' compression
+    C_legs f with f = J_l⁻ᵀ (F* + Ĉθ̇ + Ĝ) at that pose (eq. 17). Returns False if that J_l is
+    singular.
     """
-    delta = np.empty(6)
     rhs = np.empty(6)
     for i in range(6):
-        s = 0.0
-        for j in range(6):
-            s += c_e[i, j] * cmd[j]
-        delta[i] = s
-        rhs[i] = cmd[i] + bias[i]
+        rhs[i] = force[i] + bias[i]
     p, R = np.empty(3), np.empty((3, 3))
     displaced(p0, R0, delta, p, R)
     lengths, units, arms, jac = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
@@ -100,6 +169,30 @@ def feedforward(  # noqa: PLR0917 - numba kernels take positional arguments
     for i in range(6):
         q_ff[i] = lengths[i] + c_legs * f_d[i] + offset[i]
     return True
+
+
+@njit(cache=True)
+def command_feedforward(  # noqa: PLR0917 - numba kernels take positional arguments
+    cmd: Array,
+    mode: IntArray,
+    scale: Array,
+    c_e: Array,
+    wrench: Array,
+    bias: Array,
+    A: Array,
+    B: Array,
+    p0: Array,
+    R0: Array,
+    c_legs: float,
+    offset: Array,
+    delta: Array,
+    force: Array,
+    q_ff: Array,
+) -> bool:
+    """:func:`task_target` then :func:`feedforward`; False if either matrix is singular."""
+    if not task_target(cmd, mode, scale, c_e, wrench, delta, force):
+        return False
+    return feedforward(delta, force, bias, A, B, p0, R0, c_legs, offset, q_ff)
 
 
 @njit(cache=True)
@@ -138,7 +231,10 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     wrench: Array,
     f_a: Array,
     nut: Array,
+    deformation: Array,
     c_e: Array,
+    mode: IntArray,
+    scale: Array,
     q_min: Array,
     q_max: Array,
     A: Array,
@@ -152,10 +248,14 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     flags: IntArray,
     out: Array,
 ) -> int:
-    """One step of the PID force controller, eq. (17) then eq. (18)–(20); see engine.control.
+    """One step of the controller, eq. (17) then eq. (18)–(20); see engine.control.
 
-    Reads and updates the controller state ``st`` and the error filter's ``filter_z``; writes
-    the set-point, its rate, f_d, e and diag(K̂_av⁻¹) K_p into the rows of ``out``. Returns the
+    Force DOFs (``mode`` FORCE) follow the force law on their wrench error; displacement DOFs
+    are held at their commanded pose (``scale``·cmd from the unloaded pose) by the feed-forward
+    (:func:`task_target`) and an integral correction (gain KX) on their measured
+    ``deformation``. Reads and updates the controller state ``st`` and the error filter's
+    ``filter_z``; writes the set-point, its rate, f_d, e and diag(K̂_av⁻¹) K_p into the rows of
+    ``out``. Returns the
     status bits SLEWING, STEP and SINGULAR (J_l singular: nothing else is valid then).
     """
     dt, c_legs, v_max = par[DT], par[C_LEGS], par[V_MAX]
@@ -165,15 +265,33 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         return SINGULAR
     tmp = np.empty(6)
     q_ff = np.empty(6)  # the model feed-forward of the command (or the start position)
+    delta, force = np.empty(6), np.empty(6)  # the task-space target δ*, F* (task_target)
+    offset = st[FF_OFFSET]
     shaped = False
+    if not task_target(cmd, mode, scale, c_e, wrench, delta, force):
+        return SINGULAR
     if flags[FEEDFORWARD] != 0:
-        if not feedforward(cmd, bias, c_e, A, B, p0, R0, c_legs, st[FF_OFFSET], q_ff):
+        if not feedforward(delta, force, bias, A, B, p0, R0, c_legs, offset, q_ff):
             return SINGULAR
         if flags[SHAPING] != 0:
             cmd = cmd.copy()
             shaped = shape_command(cmd, q_ff, st, par)
-            if shaped and not feedforward(
-                cmd, bias, c_e, A, B, p0, R0, c_legs, st[FF_OFFSET], q_ff
+            if shaped and not command_feedforward(
+                cmd,
+                mode,
+                scale,
+                c_e,
+                wrench,
+                bias,
+                A,
+                B,
+                p0,
+                R0,
+                c_legs,
+                offset,
+                delta,
+                force,
+                q_ff,
             ):
                 return SINGULAR
             for i in range(6):
@@ -182,9 +300,13 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     else:
         for i in range(6):
             q_ff[i] = st[Q0, i]
-    # eq. (17): f_d = J_l⁻ᵀ (F_d + Ĉθ̇ + Ĝ)
+    held = 0
     for i in range(6):
-        tmp[i] = cmd[i] + bias[i]
+        if mode[i] != FORCE:
+            held += 1
+    # eq. (17): f_d = J_l⁻ᵀ (F* + Ĉθ̇ + Ĝ) (F* = F_d on the force DOFs)
+    for i in range(6):
+        tmp[i] = force[i] + bias[i]
     lu_solve(lu, piv, tmp, out[OUT_FD])
 
     # A discontinuity of the command (a square-wave edge: a jump above 20 % of the channel's
@@ -253,21 +375,43 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         for i in range(6):
             ref[i] = cmd[i]
 
-    # e = J_l⁻ᵀ (lowpass(F_ref − F̂_e) · bandwidth scale): the leg-force error, inertia removed.
+    # e = J_l⁻ᵀ (lowpass(F_ref − F̂_e) · bandwidth scale): the leg-force error, inertia removed;
+    # the force DOFs' only (a held DOF's wrench is whatever its pose needs).
     for i in range(6):
-        tmp[i] = ref[i] - wrench[i]
+        tmp[i] = ref[i] - wrench[i] if mode[i] == FORCE else 0.0
     err = np.empty(6)
     biquad(tmp, filter_coef, filter_z, flags[PRIMED] != 0, err)
     flags[PRIMED] = 1
     if flags[BANDWIDTH] != 0:
         for i in range(6):
             k_hat = 1.0 / c_e[i, i]
-            scale = par[BW_RATIO] * math.sqrt(k_hat / st[INERTIA, i]) / ki
-            if scale > 1.0:  # noqa: PLR1730 - a NaN passes, as through np.clip
-                scale = 1.0
-            err[i] = err[i] * scale
+            bw = par[BW_RATIO] * math.sqrt(k_hat / st[INERTIA, i]) / ki
+            if bw > 1.0:  # noqa: PLR1730 - a NaN passes, as through np.clip
+                bw = 1.0
+            err[i] = err[i] * bw
     e = out[OUT_E]
     lu_solve(lu, piv, err, e)
+
+    # With held DOFs the force loop acts through the compliance of the force DOFs alone,
+    # J_l S_f K̂_e⁻¹ S_f J_lᵀ + C_legs: its correction moves no held DOF through the model.
+    fb = comp
+    if held > 0:
+        jcf, fb = np.zeros((6, 6)), np.empty((6, 6))
+        for i in range(6):
+            for j in range(6):
+                if mode[j] == FORCE:
+                    s = 0.0
+                    for k in range(6):
+                        if mode[k] == FORCE:
+                            s += jac[i, k] * c_e[k, j]
+                    jcf[i, j] = s
+        for i in range(6):
+            for j in range(6):
+                s = 0.0
+                for k in range(6):
+                    s += jcf[i, k] * jac[j, k]
+                fb[i, j] = s
+            fb[i, i] += c_legs
 
     # PID terms: derivative on the filtered measurement, −d f_a/dt.
     action = np.empty(6)
@@ -284,12 +428,16 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     for i in range(6):
         s = 0.0
         for k in range(6):
-            s += comp[i, k] * ki_e[k]
+            s += fb[i, k] * ki_e[k]
         integral_step[i] = s
         # Slewing: a set-point more than two ticks of full drive speed from the nuts (a square
         # edge) cannot be followed at the modelled response; the drives run at their limit.
         if abs(q_ff[i] + st[INTEGRAL, i] - nut[i]) > 2.0 * v_max * dt:
             slewing = True
+    if held > 0 and par[KX] > 0.0:
+        held_correction(
+            jac, deformation, delta, q_ff, st[INTEGRAL], nut, mode, par, flags, integral_step
+        )
     if slewing:  # feedback would only wind up: it rests, the model restarts from the measurement
         for i in range(6):
             integral_step[i] = 0.0
@@ -306,7 +454,7 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     for i in range(6):
         s = 0.0
         for k in range(6):
-            s += comp[i, k] * action[k]
+            s += fb[i, k] * action[k]
         q_cmd = smooth[i] + s
         clipped = q_cmd
         if clipped < q_min[i]:  # noqa: PLR1730 - a NaN passes, as through np.clip
@@ -329,3 +477,45 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         st[SMOOTH_PREV, i] = smooth[i]
         out[OUT_KP, i] = kp * comp[i, i]
     return (SLEWING if slewing else 0) | (STEP if step else 0) | (SHAPED if shaped else 0)
+
+
+@njit(cache=True)
+def held_correction(  # noqa: PLR0917 - numba kernels take positional arguments
+    jac: Array,
+    deformation: Array,
+    delta: Array,
+    q_ff: Array,
+    integral: Array,
+    nut: Array,
+    mode: IntArray,
+    par: Array,
+    flags: IntArray,
+    integral_step: Array,
+) -> None:
+    """The outer correction of the displacement DOFs: ∫ K_x (x_ref − x̂) dt, mapped to the nuts
+    by J_l (leg length change of a small pose change, eq. 2), added to ``integral_step``.
+
+    x̂ is the measured deformation (the estimator's platform displacement). With
+    ``reference_from_nuts`` the reference is the pose the model expects where the nuts are,
+    x_ref = δ* − J_l⁻¹ (q_ff + ∫ − q): the drives' lag then is not an error to integrate, only
+    what the model gets wrong (leg compliance, a pose offset) is.
+    """
+    err = np.zeros(6)
+    for i in range(6):
+        if mode[i] != FORCE:
+            err[i] = delta[i] - deformation[i]
+    if flags[REF_NUTS] != 0:
+        lu, piv, lag, dx = np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6), np.empty(6)
+        if lu_factor(jac, False, lu, piv):
+            for i in range(6):
+                lag[i] = q_ff[i] + integral[i] - nut[i]
+            lu_solve(lu, piv, lag, dx)
+            for i in range(6):
+                if mode[i] != FORCE:
+                    err[i] -= dx[i]
+    g = par[KX] * par[DT]
+    for i in range(6):
+        s = 0.0
+        for k in range(6):
+            s += jac[i, k] * err[k]
+        integral_step[i] += g * s

@@ -3,8 +3,13 @@
 A profile names the paper case it reproduces, its duration, the specimen and one or more
 *variants* (e.g. the same test with sine, triangle or rectangular waves). A variant lists the
 loaded channels (``Fx .. Mz``, SI: N and N·m); each channel is one segment or a list of segments
-(see :mod:`engine.commands` for the waveform conventions). ``Profile.program`` turns a variant into
-the :class:`~engine.commands.Program` the run loop samples.
+(see :mod:`engine.commands` for the waveform conventions). A variant's ``control:`` maps a
+channel to its control mode (:mod:`engine.modes`): ``force`` (the default), ``displacement``
+(the channel then commands DOF i of the platform pose from its unloaded pose, m or rad) or
+``strain`` (δ/L over the specimen's ``geometry.gauge_length_m``, translational DOFs only);
+e.g. ``control: {Fz: strain}`` with ``Mz`` left in force is an axial–torsional E2207 test.
+``Profile.program`` turns a variant into the :class:`~engine.commands.Program` the run loop
+samples.
 
 Two options serve fatigue tests. A periodic segment may say ``compensation: peak_valley``: the
 run then corrects its command amplitude and mean cycle by cycle so that the measured peaks and
@@ -12,8 +17,10 @@ valleys reach the programmed ones (:mod:`engine.fatigue.compensation`; ``none``,
 switches it off). An optional ``fatigue:`` section names the cycled channel and the end-of-test
 criteria (:class:`engine.fatigue.EndCriteria`: stable cycle, stiffness drop or displacement
 growth, cycles target, runout — 10^7 cycles unless given); ``Profile.end_of_test`` builds the
-monitor that ends the run with the criterion as the end reason. ``duration_s`` must leave room
-for the runout: the program clock is only the backstop.
+monitor that ends the run with the criterion as the end reason. Its ``log:`` says which cycles
+keep their full waveform (``waveforms: "1-2-5"``, ``final_cycles: 3``); ``Profile.waveform_log``
+builds the filter (:mod:`engine.fatigue.recording`) that a fatigue run's samples go through.
+``duration_s`` must leave room for the runout: the program clock is only the backstop.
 """
 
 from __future__ import annotations
@@ -42,7 +49,9 @@ from .fatigue.compensation import (
 )
 from .fatigue.endoftest import EndCriteria
 from .fatigue.monitor import FatigueMonitor
+from .fatigue.recording import WaveformLog, WaveformLogSpec
 from .fatigue.windows import periodic_spans
+from .modes import ControlMode, normalise_modes
 
 MAX_FREQUENCY_HZ = 100.0  # well above what a ball-screw hexapod follows at full load; typo guard
 PROFILE_SUFFIX = ".yaml"
@@ -153,21 +162,18 @@ SegmentSpec = Annotated[
 
 
 class FatigueSpec(EndCriteria):
-    """``fatigue:``: the cycled channel and the end-of-test criteria (force control only)."""
+    """``fatigue:``: the cycled channel and the end-of-test criteria (``control: strain`` needs
+    the channel in strain or displacement control, ``force`` in force control)."""
 
     channel: WrenchName = "Fz"
-
-    @model_validator(mode="after")
-    def _force_control_only(self) -> FatigueSpec:
-        if self.control != "force":
-            raise ValueError(
-                "control: strain control is not available yet (no displacement/strain control "
-                "mode in the engine); use control: force"
-            )
-        return self
+    # which cycles keep their full waveform (every cycle keeps its summary); left out of dumps
+    # when default, so existing documents keep their form
+    log: WaveformLogSpec = Field(
+        default_factory=WaveformLogSpec, exclude_if=lambda v: v == WaveformLogSpec()
+    )
 
     def criteria(self) -> EndCriteria:
-        return EndCriteria(**self.model_dump(exclude={"channel"}))
+        return EndCriteria(**self.model_dump(exclude={"channel", "log"}))
 
 
 # --- variants and the profile ------------------------------------------------------------------
@@ -179,6 +185,15 @@ class VariantSpec(_Model):
     description: str = ""
     specimen: Annotated[str, Field(min_length=1)] | None = None
     channels: Annotated[dict[WrenchName, list[SegmentSpec]], Field(min_length=1)]
+    # channel → control mode; unlisted channels are force-controlled. Left out of dumps when
+    # empty, so existing documents keep their form.
+    control: dict[WrenchName, ControlMode] = Field(default_factory=dict, exclude_if=lambda v: not v)
+
+    @field_validator("control")
+    @classmethod
+    def _valid_modes(cls, value: dict[str, ControlMode]) -> dict[str, ControlMode]:
+        normalise_modes(value)  # strain on a rotation is refused with the channel named
+        return value
 
     @field_validator("channels", mode="before")
     @classmethod
@@ -226,11 +241,34 @@ class Profile(_Model):
             for ch, segs in variant.segments().items():
                 for i, msg in commands.timing_problems(segs, self.duration_s):
                     problems.append(f"variants.{vname}.channels.{ch}.{i}: {msg}")
+            problems.extend(self._mode_problems(vname, variant))
         if not problems and self.fatigue is not None:
             problems.extend(self._fatigue_problems(self.fatigue))
         if problems:
             raise ValueError("\n".join(problems))
         return self
+
+    def _mode_problems(self, vname: str, variant: VariantSpec) -> list[str]:
+        """Peak/valley compensation is for force channels; the fatigue section's control must
+        be the cycled channel's (strain control: strain or displacement)."""
+        out: list[str] = []
+        control: dict[str, ControlMode] = {str(k): m for k, m in variant.control.items()}
+        for ch, idx in variant.compensated_segments().items():
+            mode = control.get(ch, "force")
+            if mode != "force":
+                out.append(
+                    f"variants.{vname}.channels.{ch}.{idx[0]}.compensation: peak_valley "
+                    f"corrects force peaks; {ch} is in {mode} control"
+                )
+        if self.fatigue is not None:
+            ch = self.fatigue.channel
+            mode = variant.control.get(ch, "force")
+            if (mode == "force") != (self.fatigue.control == "force"):
+                out.append(
+                    f"fatigue.control: {self.fatigue.control} control, but the cycled channel "
+                    f"{ch} is in {mode} control in variant {vname} (variants.{vname}.control)"
+                )
+        return out
 
     def _fatigue_problems(self, fatigue: FatigueSpec) -> list[str]:
         """The cycled channel must cycle in every variant, long enough for the runout."""
@@ -281,7 +319,9 @@ class Profile(_Model):
 
     def program(self, variant: str | None = None) -> commands.Program:
         """The command program of a variant (the default one when ``variant`` is None)."""
-        return commands.Program(self.variant(variant).segments(), duration_s=self.duration_s)
+        v = self.variant(variant)
+        control: dict[str, ControlMode] = {str(k): m for k, m in v.control.items()}
+        return commands.Program(v.segments(), duration_s=self.duration_s, control=control)
 
     def compensation(
         self, variant: str | None = None, settings: CompensationSettings | None = None
@@ -297,6 +337,19 @@ class Profile(_Model):
         if self.fatigue is None:
             return None
         return FatigueMonitor(self.program(variant), self.fatigue.channel, self.fatigue.criteria())
+
+    def waveform_log(self, variant: str | None = None) -> WaveformLog | None:
+        """What a fatigue run of a variant stores (None without a ``fatigue`` section: every
+        recorded row is stored)."""
+        if self.fatigue is None:
+            return None
+        log = self.fatigue.log
+        return WaveformLog(
+            self.program(variant),
+            self.fatigue.channel,
+            log.schedule(),
+            final_cycles=log.final_cycles,
+        )
 
     @classmethod
     def json_schema(cls) -> dict[str, Any]:

@@ -254,7 +254,7 @@ class RunLoop:
         self.estimator.tare(reading)
         state = self.estimator.update(reading)
         self.controller.start(state)
-        self._meas_wrench = state.wrench
+        self._meas_wrench = self.controller.measured(state)
         self._last_out = ControlOutput(
             LegCommand(state.nut_position_m.copy(), _ZERO6), _ZERO6, _ZERO6, _ZERO6
         )
@@ -321,7 +321,7 @@ class RunLoop:
         recording = self.state in _RECORDED
         truth = self._truth.truth() if (recording and self._truth is not None) else None
         state = self.estimator.update(reading)  # estimate
-        self._meas_wrench = state.wrench
+        self._meas_wrench = self.controller.measured(state)  # in the command's units
         if recording:
             self.stiffness.update(state.wrench, state.deformation)
         trips = self.limits.check(self.state, self._wrench_cmd, state)  # limit: measured state

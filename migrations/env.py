@@ -1,4 +1,4 @@
-"""Alembic environment: the models' metadata, batch mode for SQLite, a connection from the caller."""
+"""Alembic environment: the models' metadata, batch mode for SQLite, the caller's connection."""
 
 from __future__ import annotations
 

@@ -52,6 +52,9 @@ fatigue:
   stable_window: 20
   stable_tolerance: 0.01
   runout_cycles: 10000000
+  # Storage: the full samples of cycles 1, 2, 5, 10, 20, 50, … (and the last 3 before the end);
+  # a summary row of every cycle (see README, "Fatigue runs": 63 kB of waveforms per decade).
+  log: {waveforms: "1-2-5", final_cycles: 3}
 variants:
   sine:
     description: 20 Hz, σa = 560 MPa (N_f ≈ 3.4e3 by Basquin), peak/valley compensated.

@@ -67,10 +67,18 @@ class ConsoleCollector(Collector):
         yield g
         k = CounterMetricFamily(
             "hexatest_samples_stored",
-            "control ticks committed to the database since start",
+            "sample rows committed to the database since start (every control tick; for a "
+            "fatigue run only the rows of its logged cycles)",
             labels=["station"],
         )
         k.add_metric([station], float(runs.samples_stored))
+        yield k
+        k = CounterMetricFamily(
+            "hexatest_samples_recorded",
+            "control ticks the engine recorded since start, stored or not",
+            labels=["station"],
+        )
+        k.add_metric([station], float(runs.samples_recorded))
         yield k
 
 

@@ -91,6 +91,7 @@ def simulate(
             settings,
             compensation=profile.compensation(variant),
             end_of_test=profile.end_of_test(variant),
+            gauge_length_m=specimen.geometry.gauge_length_m,
         )
         blocks: list[np.ndarray] = []
         loop.submit("start")

@@ -19,6 +19,7 @@ from .logplan import CycleLogPlan, LogSchedule
 from .masing import MasingMaterial
 from .material import FatigueMaterial, RambergOsgood
 from .monitor import FatigueMonitor, MonitoredCycle
+from .recording import WaveformLog, WaveformLogSpec
 from .specimen import FatigueSpecimen
 from .windows import CycleWindows, PeriodicSpan, Window, periodic_spans
 
@@ -53,6 +54,8 @@ __all__ = [
     "Softening",
     "SofteningConfig",
     "StableCycleDetector",
+    "WaveformLog",
+    "WaveformLogSpec",
     "Window",
     "count_block",
     "periodic_spans",

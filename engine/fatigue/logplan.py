@@ -14,6 +14,12 @@ For the issue's HCF case (10^7 cycles at 20 Hz, 74 float64 channels at 1 kHz, a 
 one cycled channel with the 10 values of :class:`engine.cycles.CycleRecord` plus an 8-byte
 cycle index): W = 50·74·8 = 29 600 B, 88 800 B of waveforms per decade, 22 logged cycles
 (651 200 B) and 880 000 000 B of summaries: 880.65 MB in all, the summaries dominating.
+
+That is the payload. Stored (SQLite, tests/server/test_fatigue_runs.py): a logged cycle's
+waveform compresses to ~20.9 kB (zlib; measured noise barely compresses), and a summary row
+of the console's cycle table takes ~115 B with its unique index (12 float64 values, the keys and
+SQLite's record overhead) — ~1.15 GB of summaries for 10^7 cycles of one channel.
+:class:`.recording.WaveformLog` is the filter that applies the schedule to a run's rows.
 """
 
 from __future__ import annotations

@@ -87,6 +87,11 @@ class LimitMonitor:
         home_nut_m: nut positions at the home pose (the leg-stroke reference).
         stroke_m: the actuator stroke.
         non_finite_action: what a non-finite estimate does (the watchdog's ``non_finite``).
+        force_controlled: per DOF, whether it is force-controlled (default: all). The
+            following-error and break detectors compare the commanded with the measured wrench,
+            so they watch the force-controlled DOFs only; a displacement- or strain-controlled
+            DOF has no runaway to catch (its pose is held), the wrench, displacement, leg and
+            stroke limits watch it as any other.
     """
 
     def __init__(
@@ -97,7 +102,9 @@ class LimitMonitor:
         home_nut_m: Array,
         stroke_m: float,
         non_finite_action: Action = "hold",
+        force_controlled: tuple[bool, ...] = (True,) * 6,
     ) -> None:
+        self._force_dofs = tuple(force_controlled)
         self.layers: dict[str, LimitSet] = {"machine": machine, "run": run or RunLimits()}
         self._home = np.asarray(home_nut_m, dtype=np.float64)
         self._half = stroke_m / 2
@@ -141,7 +148,7 @@ class LimitMonitor:
         fe = cfg.following_error
         if fe.enabled:
             for d, thr in enumerate(fe.abs_):
-                if thr is not None:
+                if thr is not None and self._force_dofs[d]:
                     row = _Row(f"{layer}.following_error", WRENCH_NAMES[d], 0.0, thr, fe.action)
                     ints = [k.DIFF, k.S_CMD, k.S_WRENCH, d, fe.persistence_ticks, _MASK_FORCE]
                     out.append((row, ints, [0.0, thr, 0.0, 0.0]))
@@ -155,7 +162,7 @@ class LimitMonitor:
         br = cfg.break_detect
         if br.enabled:
             for d, minimum in enumerate(br.min_command):
-                if minimum is not None:
+                if minimum is not None and self._force_dofs[d]:
                     row = _Row(
                         f"{layer}.break_detect", WRENCH_NAMES[d], 0.0, br.collapse, br.action
                     )

@@ -39,7 +39,9 @@ def _per_dof(values: tuple[float | None, ...]) -> Array:
 
 
 class GeometryInfo(BaseModel):
-    """Descriptive geometry (not used by the model; carried into reports). Extra keys allowed."""
+    """Geometry carried into reports. ``gauge_length_m`` is also the L of strain control
+    (ε = δ/L, :mod:`engine.modes`) and, with ``diameter_m``, the fatigue law's; the rest is
+    descriptive. Extra keys allowed."""
 
     model_config = ConfigDict(extra="allow", frozen=True, allow_inf_nan=False)
 

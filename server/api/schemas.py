@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, computed_field
 
 from engine.build import ControllerSettings
 from engine.limits import RunLimits
@@ -112,6 +112,12 @@ class Override(_In):
     reason: Reason = Field("", description="required: why it is safe to go on")
 
 
+class FatigueProgress(BaseModel):
+    channel: str
+    runout_cycles: int
+    cycles_target: int | None = None
+
+
 class Progress(BaseModel):
     state: str
     elapsed_s: float
@@ -123,6 +129,7 @@ class Progress(BaseModel):
     cycles_target: int
     missed_deadlines: int = 0
     lateness: dict[str, float] = Field(default_factory=dict)
+    fatigue: FatigueProgress | None = None  # a fatigue run: cycles are its progress
 
 
 class RunPublic(_Out):
@@ -187,8 +194,19 @@ class CyclePublic(_Out):
     cmd_valley: float
     disp_peak: float
     disp_valley: float
-    stiffness: float | None
-    energy: float
+    stiffness: float | None  # N/m or N·m/rad: range over the displacement range
+    energy: float  # J: the hysteresis loop's area ∮F dx
+    waveform: bool = False  # its full samples are stored (fatigue runs: the logged cycles)
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def mean(self) -> float:
+        return 0.5 * (self.peak + self.valley)
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def range(self) -> float:
+        return self.peak - self.valley
 
 
 class AuditPublic(_Out):

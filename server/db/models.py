@@ -31,6 +31,7 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
+    false,
     text,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
@@ -168,11 +169,18 @@ class SampleBlock(Base):
 
 
 class Cycle(Base):
+    """The summary of one cycle of one channel (mean and range are peak and valley's).
+
+    A fatigue run has one row per cycle up to 10^7 cycles: the (run_id, channel, cycle) unique
+    index is the only index (it serves lookups by run too); ``waveform`` says whether the full
+    samples of the cycle are stored (the log plan's cycles, and the final cycles).
+    """
+
     __tablename__ = "cycles"
     __table_args__ = (UniqueConstraint("run_id", "channel", "cycle"),)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"), index=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"))
     channel: Mapped[str] = mapped_column(String(8))
     cycle: Mapped[int] = mapped_column(BigInteger)
     t_start: Mapped[float] = mapped_column(Float)
@@ -185,6 +193,7 @@ class Cycle(Base):
     disp_valley: Mapped[float] = mapped_column(Float)
     stiffness: Mapped[float | None] = mapped_column(Float, nullable=True)
     energy: Mapped[float] = mapped_column(Float)
+    waveform: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
 
 
 class Event(Base):

@@ -33,6 +33,10 @@ class HostCallbacks:
     on_event: Callable[[dict[str, Any]], None]
     on_status: Callable[[dict[str, Any]], None]
     on_done: Callable[[dict[str, Any]], None]
+    # fatigue runs: the live view's rows and the per-cycle summaries (see protocol.py)
+    on_live: Callable[[np.ndarray], None] | None = None
+    on_cycles: Callable[[list[dict[str, Any]]], None] | None = None
+    on_waveforms: Callable[[list[int]], None] | None = None
 
 
 class EngineHost:
@@ -98,6 +102,15 @@ class EngineHost:
     def _dispatch(self, kind: str, payload: Any) -> bool:
         if kind == "samples":
             self._cb.on_samples(payload)
+        elif kind == "live":
+            if self._cb.on_live is not None:
+                self._cb.on_live(payload)
+        elif kind == "cycles":
+            if self._cb.on_cycles is not None:
+                self._cb.on_cycles(payload)
+        elif kind == "waveforms":
+            if self._cb.on_waveforms is not None:
+                self._cb.on_waveforms(payload)
         elif kind == "event":
             self._cb.on_event(payload)
         elif kind == "status":

@@ -14,10 +14,22 @@ if TYPE_CHECKING:
     from engine.can import CanConfig  # python-can is imported only when a CAN kind runs
 
 Pacing = Literal["realtime", "fast"]
+LIVE_SAMPLE_HZ = 200.0  # the live view's sample rate (server.live.FrameBuilder's default)
+
+
+def live_stride(control_rate_hz: float) -> int:
+    """Every k-th row goes to the live view of a fatigue run (whose stored rows are sparse)."""
+    return max(1, round(control_rate_hz / LIVE_SAMPLE_HZ))
+
 
 # Messages out of the engine process: (kind, payload)
 #   ("ready",   {"rate_hz": ...})
-#   ("samples", ndarray rows × channels)          a few ms of control ticks
+#   ("samples", ndarray rows × channels)          rows to store: a few ms of control ticks, or
+#                                                 for a fatigue run the rows of logged cycles
+#   ("live",    ndarray rows × channels)          fatigue runs: every k-th row, for the live view
+#   ("cycles",  [CycleRecord as dict + "waveform"]) fatigue runs: the cycles completed since
+#                                                 the last message (every cycle: the summary)
+#   ("waveforms", [cycle, ...])                   fatigue runs: cycles kept as the final cycles
 #   ("event",   {"t", "kind", "message", "data"})
 #   ("status",  {"state", "tick", "program_time_s", "lateness": {...}, "missed": n})
 #   ("done",    {summary fields, "lateness": {...}})

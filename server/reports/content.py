@@ -15,6 +15,7 @@ from engine.units import DOF_NAMES, WRENCH_NAMES
 from . import fmt
 from .fatigue import fatigue_rows
 from .layout import ReportContent, Section, Table
+from .life import life_plots, result_fields
 from .model import RunReport
 from .plots import report_plots
 from .results import results_tables
@@ -118,7 +119,14 @@ def _cycles(r: RunReport, limit: int) -> Section:
         return Section("cycles", "Cycles", note="No cycle summaries were recorded for this run.")
     rows = [_cycle_row(c) for c in r.cycles]
     note = f"{len(rows)} cycle rows."
-    if len(rows) > 2 * limit:
+    total = r.cycles_total
+    if total is not None and total > len(rows):  # only the first and last rows were loaded
+        omitted = total - len(rows)
+        half = len(rows) // 2
+        gap = (f"… {omitted} rows omitted …", "", "", "", "", "")
+        rows = [*rows[:half], gap, *rows[half:]]
+        note = f"{total} cycle rows; the first and last {half} are shown."
+    elif len(rows) > 2 * limit:
         omitted = len(rows) - 2 * limit
         gap = (f"… {omitted} rows omitted …", "", "", "", "", "")
         rows = [*rows[:limit], gap, *rows[-limit:]]
@@ -160,6 +168,23 @@ def _audit(r: RunReport) -> Section:
     return Section("audit", "Audit trail", tables=(table,) if rows else (), note=note)
 
 
+def _fatigue_results(r: RunReport, plots: bool) -> Section | None:
+    if r.fatigue is None:
+        return None
+    pictures = tuple(life_plots(r.fatigue)) if plots else ()
+    note = (
+        "Cycles to failure or runout against the specimen preset's life curve; trends of every "
+        "cycle's summary (log-spaced picks) and the loops of cycles whose full samples are stored."
+    )
+    return Section(
+        "fatigue-results",
+        "Fatigue results",
+        fields=(*result_fields(r.fatigue), ("End reason", r.end_reason or fmt.DASH)),
+        plots=pictures,
+        note=note,
+    )
+
+
 def _fatigue(r: RunReport) -> Section:
     table = Table(("Item", "Value", "Standard"), tuple(fatigue_rows(r)))
     note = "Report items of ASTM E466/E468 (and E606 for strain control); — where not applicable."
@@ -171,6 +196,7 @@ def build_content(
 ) -> ReportContent:
     """All sections of a run report, as display strings and PNG plots."""
     subtitle = f"Run {report.run_id} · {report.station.name} · {report.end_state}"
+    life = _fatigue_results(report, plots)
     sections = (
         _summary(report),
         _machine(report),
@@ -178,6 +204,7 @@ def build_content(
         _method(report),
         _controller(report),
         _results(report, plots),
+        *((life,) if life is not None else ()),
         _cycles(report, cycle_rows),
         _events(report),
         _audit(report),

@@ -49,6 +49,14 @@ def _wrench(name: str, value: float) -> str:
 
 def _cycles(report: RunReport, periodic: dict[str, dict[str, Any]]) -> tuple[str, str]:
     """(cycles run, outcome)."""
+    f = report.fatigue
+    if f is not None:  # the end-of-test monitor's count and criterion
+        count = f"{f.cycles}"
+        if f.failed:
+            return f"N_f = {count}", f"failure: {report.end_reason}"
+        if f.end_kind == "runout":
+            return count, f"runout: {report.end_reason}"
+        return count, f"ended without failure: {report.end_reason}"
     if report.cycles:
         count = str(max(int(c["cycle"]) for c in report.cycles))
     elif report.data is not None and periodic:

@@ -62,6 +62,39 @@ class ProfileInfo:
 
 
 @dataclass(frozen=True, eq=False)
+class FatigueResult:
+    """What a fatigue run adds to its report (SI: N, m, Pa).
+
+    Attributes:
+        channel: the cycled channel ("Fz").
+        control: "force" (an S–N point) or "strain" (an ε–N point).
+        cycles: cycles run: the end-of-test monitor's count when it ended the test, else the
+            last summarised cycle.
+        end_kind: the end criterion (runout, stiffness-drop, …), None if the test did not end
+            by one (stopped, tripped).
+        trend: summaries of the channel's cycles, log-spaced over the test (cycle, peak,
+            valley, disp_peak, disp_valley, stiffness, energy).
+        loops: (cycle, displacement, load) of some cycles whose full samples are stored.
+        life: the specimen's :class:`engine.fatigue.LifeModel`, None when it has no fatigue law.
+        area_m2: the stress area; gauge_length_m: the strain gauge length (None: unknown).
+    """
+
+    channel: str
+    control: str
+    cycles: int
+    end_kind: str | None
+    trend: Sequence[Mapping[str, Any]] = ()
+    loops: Sequence[tuple[int, NDArray[np.float64], NDArray[np.float64]]] = ()
+    life: Any = None
+    area_m2: float | None = None
+    gauge_length_m: float | None = None
+
+    @property
+    def failed(self) -> bool:
+        return self.end_kind not in (None, "runout", "cycles-target")
+
+
+@dataclass(frozen=True, eq=False)
 class RunReport:
     """One run, ready to render.
 
@@ -87,6 +120,8 @@ class RunReport:
         control_mode: "force" (this machine's wrench control), or "strain"/"displacement".
         environment: test environment as reported (e.g. temperature, humidity), if given.
         failure_criterion: the criterion that defines failure, if the test has one.
+        fatigue: the fatigue results (a run whose profile has a ``fatigue`` section).
+        cycles_total: cycle rows stored, when ``cycles`` holds only some of them.
     """
 
     run_id: int | str
@@ -109,3 +144,5 @@ class RunReport:
     control_mode: str = "force"
     environment: Mapping[str, str] = field(default_factory=dict)
     failure_criterion: str | None = None
+    fatigue: FatigueResult | None = None
+    cycles_total: int | None = None

@@ -20,6 +20,21 @@ if TYPE_CHECKING:
 MAX_FIGURE_ROWS = 300_000  # longer runs: figures from every k-th row
 
 
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float (a figure over no samples) as None.
+
+    JSON has no NaN: PostgreSQL's json type refuses it, and an API response carrying one is not
+    JSON. A run aborted after a few ticks has figures over empty masks.
+    """
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value
+
+
 def _end_state(done: dict[str, Any]) -> str:
     state = str(done.get("end_state", "fault"))
     return state if state in run_store.ENDED else "fault"
@@ -32,6 +47,9 @@ def finish_run(sessions: sessionmaker[Session], a: ActiveRun, done: dict[str, An
         found = profile_store.by_id(s, run.profile_version_id)
         assert found is not None
         figures: dict[str, Any] = {}
+        cycles_done = a.counter.done
+        if a.fatigue is not None:  # the end-of-test monitor's count, with the end reason's
+            cycles_done = max(cycles_done, int(done.get("cycles_done", 0) or 0))
         rows = sample_store.stored_rows(s, a.run_id)
         if rows:
             stride = max(1, math.ceil(rows / MAX_FIGURE_ROWS))
@@ -48,9 +66,15 @@ def finish_run(sessions: sessionmaker[Session], a: ActiveRun, done: dict[str, An
             "lateness": done.get("lateness", {}),
             "engine_rows": done.get("rows"),
             "stored_rows": rows,
-            "cycles_done": a.counter.done,
+            "cycles_done": cycles_done,
             "cycles_target": a.counter.target,
         }
+        if a.fatigue is not None:  # what the log plan stored (engine.fatigue.recording)
+            summary["fatigue"] = {
+                **a.fatigue,
+                "waveform_cycles": sample_store.waveform_cycles(s, a.run_id),
+                "sample_bytes": sample_store.stored_bytes(s, a.run_id),
+            }
         run_store.set_fields(
             s,
             a.run_id,
@@ -62,7 +86,7 @@ def finish_run(sessions: sessionmaker[Session], a: ActiveRun, done: dict[str, An
             dropped_blocks=int(done.get("dropped_blocks", 0) or 0),
             missed_deadlines=int(done.get("missed_deadlines", 0) or 0),
             duration_s=float(done.get("duration_s", 0.0) or 0.0),
-            cycles_done=a.counter.done,
-            summary=summary,
+            cycles_done=cycles_done,
+            summary=json_safe(summary),
         )
         s.commit()

@@ -18,18 +18,18 @@ from typing import TYPE_CHECKING, Any, Protocol
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
-from engine.cycles import CycleCounter
 from engine.machine_config import MachineConfig
 
 from ..errors import Conflict, NotFound, Unavailable
 from ..host import EngineHost, HostCallbacks
+from ..host.protocol import live_stride
 from ..live import FrameBuilder, Hub
 from ..store import audit
 from ..store import profiles as profile_store
 from ..store import runs as run_store
 from .finish import finish_run
 from .spec import program_of, run_spec
-from .writer import SampleWriter
+from .writer import CycleTally, SampleWriter, counter_for
 
 if TYPE_CHECKING:
     from engine.can import CanConfig  # python-can is imported only when a CAN kind runs
@@ -58,9 +58,12 @@ class ActiveRun:
     host: EngineHost
     writer: SampleWriter
     frames: FrameBuilder
-    counter: CycleCounter
+    counter: CycleTally
     program_duration_s: float
     pacing: str
+    # a fatigue run (channel, runout_cycles, cycles_target): its stored rows are the logged
+    # cycles only (engine.fatigue.recording), its progress is cycles
+    fatigue: dict[str, Any] | None = None
     started_wall: float = field(default_factory=time.monotonic)
     status: dict[str, Any] = field(default_factory=dict)
     finished: threading.Event = field(default_factory=threading.Event)
@@ -92,6 +95,14 @@ class RunManager:
         self._lock = threading.Lock()
         self.active: ActiveRun | None = None
         self._rows_done = 0  # committed by runs that have ended (since this console started)
+        self._ticks_done = 0  # recorded by them (a fatigue run stores only its logged cycles)
+
+    @property
+    def samples_recorded(self) -> int:
+        """Control ticks the engine recorded since this console started (stored or not)."""
+        a = self.active
+        live = int(a.status.get("rows", 0)) if a is not None and not a.finished.is_set() else 0
+        return self._ticks_done + live
 
     @property
     def samples_stored(self) -> int:
@@ -155,8 +166,18 @@ class RunManager:
             self.active = self._launch(run, document)
 
     def _launch(self, run: Any, document: dict[str, Any]) -> ActiveRun:
-        _, program = program_of(document, run.variant)
-        counter = CycleCounter(program)
+        profile, program = program_of(document, run.variant)
+        counter = counter_for(profile, program)
+        f = profile.fatigue
+        fatigue = (
+            None
+            if f is None
+            else {
+                "channel": f.channel,
+                "runout_cycles": f.runout_cycles,
+                "cycles_target": f.cycles_target,
+            }
+        )
         run_id = run.id
         holder: dict[str, ActiveRun] = {}
         obs = self._observer
@@ -164,9 +185,11 @@ class RunManager:
         def emit(frame: dict[str, Any]) -> None:
             self._hub.publish(run_id, frame)
 
-        frames = FrameBuilder(
-            emit, rate_hz=self.machine.rates.control_rate_hz, frame_hz=self._frame_hz
-        )
+        rate_hz = self.machine.rates.control_rate_hz
+        # a fatigue run's live rows come decimated from the engine process (its stored ones are
+        # sparse): the frame builder sees their rate
+        live_hz = rate_hz / live_stride(rate_hz) if fatigue is not None else rate_hz
+        frames = FrameBuilder(emit, rate_hz=live_hz, frame_hz=self._frame_hz)
         writer = SampleWriter(
             run_id,
             self._sessions,
@@ -175,11 +198,15 @@ class RunManager:
             on_finished=lambda done: self._finished(holder["a"], done),
         )
 
-        def on_samples(block: Any) -> None:
-            writer.put("samples", block)
+        def on_live(block: Any) -> None:
             frames.add(block)
             if obs is not None:
                 obs.samples(run_id, block)
+
+        def on_samples(block: Any) -> None:
+            writer.put("samples", block)
+            if fatigue is None:
+                on_live(block)
 
         def on_event(ev: dict[str, Any]) -> None:
             writer.put("event", ev)
@@ -195,10 +222,20 @@ class RunManager:
             if obs is not None:
                 obs.status(run_id, frames.status)
 
-        callbacks = HostCallbacks(on_samples, on_event, on_status, lambda d: writer.put("done", d))
+        callbacks = HostCallbacks(
+            on_samples,
+            on_event,
+            on_status,
+            lambda d: writer.put("done", d),
+            on_live=on_live,
+            on_cycles=lambda cycles: writer.put("cycles", cycles),
+            on_waveforms=lambda numbers: writer.put("waveforms", numbers),
+        )
         spec = run_spec(run, document, self.machine, rt_priority=self._rt_priority, can=self._can)
         host = EngineHost(spec, callbacks)
-        a = ActiveRun(run_id, host, writer, frames, counter, program.duration_s, run.pacing)
+        a = ActiveRun(
+            run_id, host, writer, frames, counter, program.duration_s, run.pacing, fatigue=fatigue
+        )
         holder["a"] = a
         writer.start()
         try:
@@ -212,6 +249,7 @@ class RunManager:
 
     def _finished(self, a: ActiveRun, done: dict[str, Any]) -> None:
         self._rows_done += a.writer.rows
+        self._ticks_done += int(done.get("rows", a.status.get("rows", 0)) or 0)
         try:
             finish_run(self._sessions, a, done)
         except Exception:
@@ -259,17 +297,25 @@ class RunManager:
 
 
 def progress(a: ActiveRun) -> dict[str, Any]:
-    """Elapsed, program time, %, cycles and ETA of a live run."""
+    """Elapsed, program time, %, cycles and ETA of a live run.
+
+    A fatigue run's progress is its cycles against the cycles target or runout (its program is
+    only a backstop, long enough for the runout): the count comes with the engine's status.
+    """
     st = a.status
     elapsed = time.monotonic() - a.started_wall
     t = float(st.get("program_time_s", 0.0))
     dur = a.program_duration_s
     frac = min(1.0, t / dur) if dur > 0 else 0.0
+    done = a.counter.done
+    if a.fatigue is not None:
+        done = max(done, int(st.get("cycles_done", 0)))
+        frac = min(1.0, done / a.counter.target) if a.counter.target else 0.0
     eta: float | None
-    if a.pacing == "realtime":
+    if a.pacing == "realtime" and a.fatigue is None:
         eta = max(0.0, dur - t)
     else:
-        eta = (dur - t) * elapsed / t if t > 0 else None
+        eta = (1.0 - frac) / frac * elapsed if frac > 0 else None
     return {
         "state": st.get("state", "starting"),
         "elapsed_s": elapsed,
@@ -277,8 +323,9 @@ def progress(a: ActiveRun) -> dict[str, Any]:
         "program_duration_s": dur,
         "percent": 100.0 * frac,
         "eta_s": eta,
-        "cycles_done": a.counter.done,
+        "cycles_done": done,
         "cycles_target": a.counter.target,
         "missed_deadlines": st.get("missed", 0),
         "lateness": st.get("lateness", {}),
+        "fatigue": a.fatigue,
     }

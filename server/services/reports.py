@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from engine import channels as ch
+from engine.fatigue import FatigueConfig, LifeModel
+from engine.units import WRENCH_NAMES
+
+from ..db.models import Cycle, Run
 from ..errors import NotFound
 from ..reports import ProfileInfo, RunReport, SpecimenInfo, Station
+from ..reports.model import FatigueResult
 from ..store import audit
 from ..store import profiles as profile_store
 from ..store import runs as run_store
@@ -15,6 +26,97 @@ from ..store import samples as sample_store
 from ..store import specimens as specimen_store
 
 PLOT_ROWS = 100_000  # reports plot a decimated copy of long runs
+TABLE_ROWS = 10  # a fatigue run's cycle table: the first and last this many rows
+TREND_POINTS = 400  # log-spaced cycle summaries for the trend plots
+LOOPS = 6  # hysteresis loops drawn
+
+
+def _cycle_dict(c: Cycle) -> dict[str, Any]:
+    return {
+        "cycle": c.cycle,
+        "channel": c.channel,
+        "peak": c.peak,
+        "valley": c.valley,
+        "mean": 0.5 * (c.peak + c.valley),
+        "range": c.peak - c.valley,
+        "disp_peak": c.disp_peak,
+        "disp_valley": c.disp_valley,
+        "stiffness": c.stiffness,
+        "energy": c.energy,
+        "t_start": c.t_start,
+        "t_end": c.t_end,
+    }
+
+
+def _life_model(specimen_model: Mapping[str, Any]) -> LifeModel | None:
+    raw = specimen_model.get("fatigue")
+    if not isinstance(raw, Mapping):
+        return None
+    try:
+        cfg = FatigueConfig.model_validate(raw)
+    except ValueError:
+        return None
+    return LifeModel(cfg.material.build(), cfg.life_model, cfg.mean_stress)
+
+
+def _loops(
+    data: NDArray[np.float64] | None, logged: list[dict[str, Any]], channel: str
+) -> list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]:
+    """Load and displacement of up to LOOPS logged cycles, spread over the test (the last one
+    always)."""
+    if data is None or not logged:
+        return []
+    pick = sorted({round(i) for i in np.linspace(0, len(logged) - 1, min(LOOPS, len(logged)))})
+    i = WRENCH_NAMES.index(channel)
+    t = data[:, 0]
+    out = []
+    for c in (logged[k] for k in pick):
+        rows = data[(t >= c["t_start"]) & (t <= c["t_end"])]
+        if rows.shape[0] >= 4:
+            x = rows[:, ch.span("disp")][:, i]
+            f = rows[:, ch.span("meas")][:, i]
+            out.append((int(c["cycle"]), x.copy(), f.copy()))
+    return out
+
+
+def _fatigue(
+    s: Session, run: Run, document: Mapping[str, Any], data: NDArray[np.float64] | None
+) -> tuple[FatigueResult | None, list[dict[str, Any]], int | None]:
+    """The fatigue results, the cycle table's rows (first and last) and the number of rows."""
+    section = document.get("fatigue")
+    if not isinstance(section, Mapping):
+        return None, [], None
+    channel = str(section.get("channel", "Fz"))
+    total = int(s.scalar(select(func.count()).where(Cycle.run_id == run.id)) or 0)
+    first = run_store.cycles(s, run.id, limit=TABLE_ROWS)
+    last = run_store.cycles(s, run.id, limit=TABLE_ROWS, offset=max(TABLE_ROWS, total - TABLE_ROWS))
+    top = run_store.last_cycle(s, run.id, channel)
+    trend = (
+        run_store.cycles(
+            s, run.id, channel=channel, numbers=run_store.log_spaced(1, top, TREND_POINTS)
+        )
+        if top
+        else []
+    )
+    logged = run_store.cycles(s, run.id, channel=channel, waveform=True, limit=10_000)
+    end = next((e.data for e in run_store.events(s, run.id, kind="end_of_test") if e.data), {})
+    geometry = (run.specimen_model or {}).get("geometry", {}) or {}
+    area = geometry.get("area_m2")
+    if area is None and geometry.get("diameter_m"):
+        area = math.pi * float(geometry["diameter_m"]) ** 2 / 4
+    result = FatigueResult(
+        channel=channel,
+        control=str(section.get("control", "force")),
+        cycles=int(end.get("cycle") or top),
+        end_kind=end.get("kind"),
+        trend=[_cycle_dict(c) for c in trend],
+        loops=_loops(data, [_cycle_dict(c) for c in logged], channel),
+        life=_life_model(run.specimen_model or {}),
+        area_m2=float(area) if area else None,
+        gauge_length_m=geometry.get("gauge_length_m"),
+    )
+    rows = [_cycle_dict(c) for c in first] + [_cycle_dict(c) for c in last]
+    return result, rows, total
 
 
 def build_report(s: Session, run_id: int) -> RunReport:
@@ -36,17 +138,9 @@ def build_report(s: Session, run_id: int) -> RunReport:
     )
     stride = max(1, math.ceil(run.rows / PLOT_ROWS)) if run.rows else 1
     data = sample_store.load_all(s, run_id, len(run.channels), stride=stride) if run.rows else None
-    cycles = [
-        {
-            "cycle": c.cycle,
-            "channel": c.channel,
-            "peak": c.peak,
-            "valley": c.valley,
-            "mean": 0.5 * (c.peak + c.valley),
-            "range": c.peak - c.valley,
-        }
-        for c in run_store.cycles(s, run_id, limit=100_000)
-    ]
+    fatigue, cycles, cycles_total = _fatigue(s, run, pv.document, data)
+    if fatigue is None:
+        cycles = [_cycle_dict(c) for c in run_store.cycles(s, run_id, limit=100_000)]
     events = [{"t": e.t, "kind": e.kind, "message": e.message} for e in run_store.events(s, run_id)]
     trail = [
         {"at": a.at, "actor": a.actor, "action": a.action, "detail": a.reason or str(a.detail)}
@@ -71,4 +165,7 @@ def build_report(s: Session, run_id: int) -> RunReport:
         cycles=cycles,
         events=events,
         audit=trail,
+        control_mode=fatigue.control if fatigue is not None else "force",
+        fatigue=fatigue,
+        cycles_total=cycles_total,
     )

@@ -83,7 +83,17 @@ def cycles(
     last: int | None = None,
     limit: int = 1000,
     offset: int = 0,
+    every: int = 1,
+    numbers: Sequence[int] | None = None,
+    waveform: bool | None = None,
 ) -> list[Cycle]:
+    """Cycle summaries in cycle order (then channel).
+
+    Args:
+        every: only cycles that are multiples of it (1: all).
+        numbers: only these cycle numbers (a log-spaced pick; at most a few thousand).
+        waveform: only cycles whose full samples are (True) or are not (False) stored.
+    """
     q = select(Cycle).where(Cycle.run_id == run_id)
     if channel:
         q = q.where(Cycle.channel == channel)
@@ -91,7 +101,41 @@ def cycles(
         q = q.where(Cycle.cycle >= first)
     if last is not None:
         q = q.where(Cycle.cycle <= last)
+    if every > 1:
+        q = q.where(Cycle.cycle % every == 0)
+    if numbers is not None:
+        q = q.where(Cycle.cycle.in_(list(numbers)))
+    if waveform is not None:
+        q = q.where(Cycle.waveform.is_(waveform))
     return list(session.scalars(q.order_by(Cycle.cycle, Cycle.channel).limit(limit).offset(offset)))
+
+
+def last_cycle(session: Session, run_id: int, channel: str | None = None) -> int:
+    """The highest cycle number stored for a run (0: none)."""
+    q = select(func.max(Cycle.cycle)).where(Cycle.run_id == run_id)
+    if channel:
+        q = q.where(Cycle.channel == channel)
+    return int(session.scalar(q) or 0)
+
+
+def log_spaced(first: int, last: int, points: int) -> list[int]:
+    """About ``points`` cycle numbers from first to last, evenly spaced on a log axis (each once;
+    every cycle when the range holds fewer)."""
+    if last < first:
+        return []
+    if last - first + 1 <= points:
+        return list(range(first, last + 1))
+    ratio = (last / first) ** (1.0 / (points - 1)) if points > 1 else 1.0
+    out: list[int] = []
+    x = float(first)
+    for _ in range(points):
+        n = min(last, round(x))
+        if not out or n > out[-1]:
+            out.append(n)
+        x *= ratio
+    if out[-1] != last:
+        out.append(last)
+    return out
 
 
 def mark_interrupted(session: Session, station: str) -> list[int]:

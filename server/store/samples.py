@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from ..db.models import SampleBlock
+from ..db.models import Cycle, SampleBlock
 
 Array = NDArray[np.float64]
 CODEC = "zlib-f64le"
@@ -54,6 +54,22 @@ def stored_rows(session: Session, run_id: int) -> int:
         select(func.coalesce(func.sum(SampleBlock.n_rows), 0)).where(SampleBlock.run_id == run_id)
     )
     return int(total or 0)
+
+
+def stored_bytes(session: Session, run_id: int) -> int:
+    """Compressed sample bytes of a run (the blocks' payload)."""
+    total = session.scalar(
+        select(func.coalesce(func.sum(func.length(SampleBlock.data)), 0)).where(
+            SampleBlock.run_id == run_id
+        )
+    )
+    return int(total or 0)
+
+
+def waveform_cycles(session: Session, run_id: int) -> int:
+    """Cycle rows of a run whose full samples are stored."""
+    q = select(func.count()).where(Cycle.run_id == run_id, Cycle.waveform.is_(True))
+    return int(session.scalar(q) or 0)
 
 
 def iter_blocks(

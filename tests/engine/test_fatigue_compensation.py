@@ -258,10 +258,12 @@ def test_compensation_needs_an_amplitude(hcf_doc: dict[str, Any]) -> None:
     assert line.startswith("variants.sine.channels.Fz.1.sine: Value error, compensation")
 
 
-def test_strain_control_is_refused_by_name(hcf_doc: dict[str, Any]) -> None:
+def test_strain_criteria_need_the_channel_in_strain_control(hcf_doc: dict[str, Any]) -> None:
     hcf_doc["fatigue"]["control"] = "strain"
-    (line,) = error_lines(hcf_doc)
-    assert line.startswith("fatigue: Value error, control: strain control is not available")
+    lines = error_lines(hcf_doc)
+    assert len(lines) == len(hcf_doc["variants"])  # one per variant, each named
+    assert lines[0].startswith("fatigue.control: strain control, but the cycled channel Fz is")
+    assert "(variants.sine.control)" in lines[0]
 
 
 def test_the_program_must_outlast_the_runout(hcf_doc: dict[str, Any]) -> None:

@@ -271,7 +271,12 @@ def test_json_schema_describes_variants() -> None:
 
 
 def test_built_in_profiles_are_listed() -> None:
-    assert available_profiles([PROFILES_DIR]) == ["hcf", "six-component", "tension-bending-torsion"]
+    assert available_profiles([PROFILES_DIR]) == [
+        "hcf",
+        "lcf",
+        "six-component",
+        "tension-bending-torsion",
+    ]
 
 
 @pytest.mark.parametrize("name", ["six-component", "tension-bending-torsion"])
@@ -364,7 +369,7 @@ def test_find_profile_unknown_name_lists_available(tmp_path: Path) -> None:
         find_profile("six-componnet", [PROFILES_DIR, tmp_path / "missing"])
     msg = str(info.value)
     assert "unknown profile 'six-componnet'" in msg
-    assert "available: hcf, six-component, tension-bending-torsion" in msg
+    assert "available: hcf, lcf, six-component, tension-bending-torsion" in msg
 
 
 def test_find_profile_missing_path(tmp_path: Path) -> None:
@@ -428,3 +433,57 @@ def test_feasibility_sees_the_peaks_of_a_long_fatigue_program() -> None:
     program = Program({"Fz": [Sine(amplitude=200e3, frequency_hz=20.0)]}, duration_s=duration)
     violations = check_program(machine, hexapod, program, specimen)
     assert any(v.field == "channels.Fz" and "force" in v.message for v in violations), violations
+
+
+# --- control modes ------------------------------------------------------------------------------
+
+
+def test_control_modes_reach_the_program(minimal: dict[str, Any]) -> None:
+    variant = next(iter(minimal["variants"].values()))
+    variant["control"] = {"Fz": "strain", "Mx": "displacement"}
+    prog = profile_from_dict(minimal).program()
+    assert prog.control == ("force", "force", "strain", "displacement", "force", "force")
+    units = {i.name: i.unit for i in prog.channel_info()}
+    assert units.get("Fz", "1") == "1" and units.get("Mx", "rad") == "rad"
+    # left out of dumps when empty, so existing documents keep their form
+    assert (
+        "control"
+        not in profile_from_dict(
+            {
+                **minimal,
+                "variants": {"a": {"channels": variant["channels"]}},
+                "default_variant": "a",
+            }
+        ).model_dump()["variants"]["a"]
+    )
+
+
+@pytest.mark.parametrize(
+    ("control", "match"),
+    [
+        ({"Fz": "stress"}, "variants.{v}.control.Fz: Input should be 'force', 'displacement'"),
+        (
+            {"Mz": "strain"},
+            "variants.{v}.control: Value error, control.Mz: strain control is axial",
+        ),
+        ({"Tz": "force"}, "variants.{v}.control.Tz.[key]: Input should be 'Fx'"),
+    ],
+)
+def test_bad_control_modes_are_named(
+    minimal: dict[str, Any], control: dict[str, str], match: str
+) -> None:
+    vname, variant = next(iter(minimal["variants"].items()))
+    variant["control"] = control
+    with pytest.raises(ConfigError) as err:
+        profile_from_dict(minimal)
+    assert match.format(v=vname) in str(err.value)
+
+
+def test_lcf_profile_is_strain_controlled() -> None:
+    prof = load_profile(PROFILES_DIR / "lcf.yaml")
+    assert prof.fatigue is not None and prof.fatigue.control == "strain"
+    for v in prof.variant_names:
+        prog = prof.program(v)
+        assert prog.control[2] == "strain"
+        (info,) = prog.channel_info()
+        assert info.kinds == ("triangle",) and info.mean == 0.0  # R_ε = −1, sharp reversals

@@ -2,10 +2,10 @@
 
 import uPlot from "/static/vendor/uPlot.esm.js";
 
-export function chart(el, { title, series, width = 640, height = 240, xLabel = "t (s)", yLabel = "" }) {
+export function chart(el, { title, series, width = 640, height = 240, xLabel = "t (s)", yLabel = "", xLog = false }) {
   const opts = {
     title, width, height,
-    scales: { x: { time: false } },
+    scales: { x: xLog ? { time: false, distr: 3 } : { time: false } },
     axes: [{ label: xLabel }, { label: yLabel }],
     series: [{ label: xLabel }, ...series.map((s) => ({ label: s.label, stroke: s.stroke, width: 1.5, dash: s.dash }))],
   };

@@ -8,7 +8,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Path, Query, status
 
 from ...db.models import Run
-from ...errors import NotFound
+from ...errors import Invalid, NotFound
 from ...services import limits as limit_service
 from ...services.runs import create_run
 from ...store import audit
@@ -31,6 +31,9 @@ from ..schemas import (
 router = APIRouter(prefix="/api/runs", tags=["runs"], dependencies=READ)
 RunId = Annotated[int, Path(ge=1, le=2**31 - 1, description="run id")]  # an INTEGER key
 Command = Literal["pause", "resume", "stop", "abort"]
+MAX_CYCLE_ROWS = 10_000  # per page of cycle summaries
+MAX_LOG_POINTS = 2_000  # a log-spaced pick is one IN list
+DEFAULT_LOG_POINTS = 500
 
 
 def public(s: SessionDep, console: ConsoleDep, run: Run, *, detail: bool = False) -> RunPublic:
@@ -190,12 +193,52 @@ def cycles(
     channel: Annotated[str | None, Query(pattern=r"^(Fx|Fy|Fz|Mx|My|Mz)$")] = None,
     first: Annotated[int | None, Query(ge=1, le=2**63 - 1)] = None,
     last: Annotated[int | None, Query(ge=1, le=2**63 - 1)] = None,
-    limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
+    limit: Annotated[int, Query(ge=1, le=MAX_CYCLE_ROWS)] = 1000,
     offset: Annotated[int, Query(ge=0, le=2**31 - 1)] = 0,
+    every: Annotated[
+        int, Query(ge=1, le=10**9, description="only cycles that are multiples of this")
+    ] = 1,
+    spacing: Annotated[
+        Literal["linear", "log"],
+        Query(description="log: about ``points`` cycles evenly spaced on a log cycle axis"),
+    ] = "linear",
+    points: Annotated[
+        int | None, Query(ge=2, le=MAX_LOG_POINTS, description="with spacing=log")
+    ] = None,
+    waveform: Annotated[
+        bool | None, Query(description="only cycles whose full samples are (not) stored")
+    ] = None,
 ) -> list[object]:
+    """Per-cycle summaries (peak, valley, mean, range, stiffness, energy per channel).
+
+    A fatigue run has one per cycle, up to 10^7: page with ``first``/``last``, ``limit`` and
+    ``offset``, thin with ``every``, or take a log-spaced pick for a log cycle axis.
+    """
     get_run(s, run_id)
+    if first is not None and last is not None and last < first:
+        raise Invalid(f"last: {last} is before first ({first})", field="last", limit=first)
+    numbers = None
+    if spacing == "log":
+        for name, value, default in (("every", every, 1), ("offset", offset, 0)):
+            if value != default:
+                raise Invalid(f"{name}: not with spacing=log (it picks the cycles)", field=name)
+        top = last or store.last_cycle(s, run_id, channel)
+        numbers = store.log_spaced(first or 1, top, points or DEFAULT_LOG_POINTS)
+    elif points is not None:
+        raise Invalid("points: only with spacing=log", field="points")
     return list(
-        store.cycles(s, run_id, channel=channel, first=first, last=last, limit=limit, offset=offset)
+        store.cycles(
+            s,
+            run_id,
+            channel=channel,
+            first=first,
+            last=last,
+            limit=limit,
+            offset=offset,
+            every=every,
+            numbers=numbers,
+            waveform=waveform,
+        )
     )
 
 

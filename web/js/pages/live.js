@@ -80,6 +80,13 @@ export async function page(el, runId) {
   const bar = h("div", { class: "bar-fill", style: "width:0%" });
   const pct = h("span", { "data-testid": "live-percent" }, "0 %");
   const cycles = h("span", { "data-testid": "live-cycles" }, `${run.cycles_done} / ${run.cycles_target}`);
+  const cyclesOf = (st) => {
+    const f = st.fatigue;
+    if (!f) return `${st.cycles_done} / ${st.cycles_target}`;
+    const end = f.cycles_target ? `target ${f.cycles_target.toLocaleString()}` : `runout ${f.runout_cycles.toLocaleString()}`;
+    return `${st.cycles_done.toLocaleString()} (${end})`;
+  };
+  const trends = fatigueTrends(runId);
   const elapsed = h("span", { "data-testid": "live-elapsed" }, "—");
   const eta = h("span", { "data-testid": "live-eta" }, "—");
   const ptime = h("span", { "data-testid": "live-program-time" }, "—");
@@ -101,7 +108,7 @@ export async function page(el, runId) {
         h("span", {}, "ETA ", eta), h("span", {}, "program ", ptime))),
     h("div", { class: "columns live" },
       h("section", {}, values, h("div", { class: "plot-head" }, "Command vs response: ", dof), plotEl,
-        h("h2", { text: "Events" }), events, limits.card),
+        trends.card, h("h2", { text: "Events" }), events, limits.card),
       h("section", {}, await viserFrame())),
   );
   const plot = chart(plotEl, { title: "", series: [{ label: "command", stroke: "#888", dash: [6, 4] }, { label: "measured", stroke: "#d62728" }], width: 620, height: 230 });
@@ -157,7 +164,8 @@ export async function page(el, runId) {
     if (st && st.percent !== undefined) {
       bar.style.width = `${st.percent.toFixed(1)}%`;
       pct.textContent = `${st.percent.toFixed(1)} %`;
-      cycles.textContent = `${st.cycles_done} / ${st.cycles_target}`;
+      cycles.textContent = cyclesOf(st);
+      if (st.fatigue) trends.show(st.fatigue.channel);
       elapsed.textContent = u.duration(st.elapsed_s);
       eta.textContent = u.duration(st.eta_s);
       ptime.textContent = `${u.fmt(st.program_time_s, 2)} / ${u.fmt(st.program_duration_s, 2)} s`;
@@ -189,6 +197,43 @@ export async function page(el, runId) {
   ws.onclose = () => get(`/api/runs/${runId}`).then((r) => TERMINAL.includes(r.state) && finish(r.state, r.end_reason)).catch(() => {});
   return () => {
     clearInterval(limitTimer);
+    trends.stop();
     ws.close();
   };
+}
+
+// A fatigue run: peak/valley and stiffness of its cycles on a log cycle axis, from the cycle
+// summaries (a log-spaced pick of every cycle so far), refreshed every 2 s while it runs.
+const TREND_POINTS = 300;
+
+function fatigueTrends(runId) {
+  const card = h("div", { class: "trends", hidden: true, "data-testid": "live-trends" });
+  let plots = null;
+  let timer = null;
+  let channel = null;
+  async function refresh() {
+    const rows = await get(`/api/runs/${runId}/cycles?channel=${channel}&spacing=log&points=${TREND_POINTS}`).catch(() => null);
+    if (!rows || !rows.length) return;
+    const i = u.WRENCH.indexOf(channel);
+    const n = rows.map((c) => c.cycle);
+    plots.load.setData([n, rows.map((c) => u.wrench(c.peak, i)), rows.map((c) => u.wrench(c.valley, i))]);
+    plots.stiffness.setData([n, rows.map((c) => (c.stiffness === null ? null : c.stiffness * 1e-6))]);
+    card.dataset.cycles = String(n[n.length - 1]);
+  }
+  function show(ch) {
+    if (timer !== null) return;
+    channel = ch;
+    card.hidden = false;
+    const loadEl = h("div", { class: "plot" });
+    const stiffEl = h("div", { class: "plot" });
+    const i = u.WRENCH.indexOf(ch);
+    card.append(h("div", { class: "plot-head" }, `Per cycle (${ch}): peak and valley, stiffness`), loadEl, stiffEl);
+    plots = {
+      load: chart(loadEl, { title: "", xLabel: "cycle", xLog: true, yLabel: u.wrenchUnit(i), series: [{ label: "peak", stroke: "#d62728" }, { label: "valley", stroke: "#1f77b4" }], width: 620, height: 180 }),
+      stiffness: chart(stiffEl, { title: "", xLabel: "cycle", xLog: true, yLabel: i < 3 ? "N/µm" : "N·m/µrad", series: [{ label: "stiffness", stroke: "#2ca02c" }], width: 620, height: 160 }),
+    };
+    refresh();
+    timer = setInterval(refresh, 2000);
+  }
+  return { card, show, stop: () => timer !== null && clearInterval(timer) };
 }
