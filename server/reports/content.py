@@ -159,11 +159,12 @@ def _audit(r: RunReport) -> Section:
             fmt.when(a["at"]) if hasattr(a.get("at"), "strftime") else text(a.get("at")),
             text(a.get("actor")),
             text(a.get("action")),
-            text(a.get("detail")),
+            text(a.get("reason") or None),
+            text(a.get("detail") or None),  # e.g. a limit change's old and new values
         )
         for a in r.audit
     )
-    table = Table(("At", "Actor", "Action", "Detail"), rows)
+    table = Table(("At", "Actor", "Action", "Reason", "Detail"), rows)
     note = "" if rows else "No audit entries for this run."
     return Section("audit", "Audit trail", tables=(table,) if rows else (), note=note)
 

@@ -143,7 +143,7 @@ def build_report(s: Session, run_id: int) -> RunReport:
         cycles = [_cycle_dict(c) for c in run_store.cycles(s, run_id, limit=100_000)]
     events = [{"t": e.t, "kind": e.kind, "message": e.message} for e in run_store.events(s, run_id)]
     trail = [
-        {"at": a.at, "actor": a.actor, "action": a.action, "detail": a.reason or str(a.detail)}
+        {"at": a.at, "actor": a.actor, "action": a.action, "reason": a.reason, "detail": a.detail}
         for a in reversed(audit.entries(s, target=f"run:{run_id}"))
     ]
     title = pv.document.get("title") or prow.name

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html as html_lib
 import io
 import re
 import time
@@ -87,7 +88,16 @@ def run_report() -> RunReport:
         data=data,
         cycles=cycles,
         events=[*ctx["events"], trip],
-        audit=[{"at": START, "actor": "alice", "action": "run.create", "detail": {"run": 42}}],
+        audit=[
+            {"at": START, "actor": "alice", "action": "run.create", "detail": {"run": 42}},
+            {
+                "at": START,
+                "actor": "bob",
+                "action": "run.limits",
+                "reason": "thinner bar mounted",
+                "detail": {"old": None, "new": {"wrench_max_n": [1, 2, 3]}},
+            },
+        ],
         environment={"temperature": "23 °C", "humidity": "45 % RH"},
     )
 
@@ -150,6 +160,12 @@ def test_html_cycles_events_and_fatigue_fields(html: str) -> None:
     assert "Fz: -1; Mx: -1; Mz: -1" in html  # fully reversed
     assert "runout" in html and "temperature: 23 °C" in html
     assert "— (not strain-controlled)" in html  # E606 items do not apply
+
+
+def test_html_audit_shows_the_reason_and_the_old_and_new_values(html: str) -> None:
+    audit = html[html.index('<section id="audit">') :]
+    assert "thinner bar mounted" in audit
+    assert html_lib.unescape(audit).count('"new": {"wrench_max_n": [1, 2, 3]}') == 1
 
 
 def test_pdf_pages_and_text(pdf: bytes, run_report: RunReport) -> None:
