@@ -46,7 +46,7 @@ Control modes (:mod:`engine.modes`). Each DOF is force- or displacement-controll
 displacement with the command scaled by the gauge length). The drives are position-controlled,
 so holding a pose needs no force loop: the feed-forward's pose target δ* is the commanded pose
 on the displacement DOFs and the model deflection on the force DOFs (partitioned, see
-:func:`engine.kernels_control.task_target`), its nut positions the exact IK of that pose (eq. 1)
+:func:`engine.kernels_target.task_target`), its nut positions the exact IK of that pose (eq. 1)
 plus the legs' compression C_legs f, where f carries the *measured* wrench on the held DOFs.
 Pure displacement control is thus IK + C_legs·f. In task-space coordinates the DOFs separate:
 the force loop feeds back only the force DOFs' wrench error, through the force DOFs' compliance
@@ -67,6 +67,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from . import kernels_control as kc
+from . import kernels_target as kt
 from .actuators import second_order_discretization
 from .estimator import MachineState
 from .kinematics import Hexapod
@@ -337,7 +338,7 @@ class ForceController:
         same kernels.)
         """
         q_ff, delta, force = np.empty(6), np.empty(6), np.empty(6)
-        ok = kc.command_feedforward(
+        ok = kt.command_feedforward(
             np.asarray(command, dtype=np.float64),
             self._mode,
             self._scale,
