@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import sys
 import time
@@ -36,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from bench_engine import pin_to_one_core  # benchmarks/ is on sys.path as the script's folder
 
 REPO = Path(__file__).resolve().parent.parent
 PROFILE = REPO / "profiles" / "hcf.yaml"
@@ -48,18 +48,6 @@ SEED = 0
 TARGET = 10.0  # the engine's speed-factor target (benchmarks/bench_engine.py)
 CYCLES_PER_S_GOAL = 1e6 / 600.0  # 10^6 cycles in 10 minutes
 GB = 1e9
-
-
-def pin_to_one_core(cpu: int | None) -> str:
-    if not hasattr(os, "sched_setaffinity"):
-        return "not pinned (os.sched_setaffinity is not available on this platform)"
-    allowed = sorted(os.sched_getaffinity(0))
-    chosen = allowed[-1] if cpu is None else cpu
-    try:
-        os.sched_setaffinity(0, {chosen})
-    except OSError as err:
-        return f"not pinned ({err})"
-    return f"pinned to CPU {chosen} of {allowed}"
 
 
 @dataclass
