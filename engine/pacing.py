@@ -1,7 +1,8 @@
 """Pacing policies, kept outside the loop (ros2_control style).
 
 The loop asks its pacer to wait for tick k. :class:`SimulatedTime` returns at once (virtual tests
-run as fast as the CPU allows); :class:`WallClock` sleeps to an absolute schedule
+run as fast as the CPU allows), :class:`Backpressure` as fast as the consumer of its rows keeps
+up; :class:`WallClock` sleeps to an absolute schedule
 t0 + k·period, so lateness never accumulates, and counts the deadlines it missed. Wall-clock
 jitter never enters the simulated dynamics: the plant always advances by exactly one period.
 """
@@ -9,6 +10,7 @@ jitter never enters the simulated dynamics: the plant always advances by exactly
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -29,6 +31,41 @@ class SimulatedTime:
         return None
 
     def wait(self, tick: int) -> float:
+        return 0.0
+
+
+class Backpressure(SimulatedTime):
+    """As fast as possible, but never further ahead of the rows' consumer than ``max_backlog``.
+
+    A loop that never sleeps holds the GIL: a consumer thread in the same process (the engine
+    process's forwarder) gets it back, after each numpy copy or queue call that released it,
+    only when the loop drops it — a fatigue run's forwarder fell seconds behind a fast run.
+    While ``backlog()`` (e.g. blocks queued in the recorder) exceeds the limit, the loop sleeps
+    ``pause_s`` at a time and the consumer runs unhindered. Simulated time is unaffected.
+
+    Args:
+        backlog: the consumer's backlog now.
+        max_backlog: the backlog above which the loop pauses.
+        pause_s: one pause.
+        every: ticks between two looks at the backlog.
+    """
+
+    def __init__(
+        self,
+        backlog: Callable[[], int],
+        max_backlog: int,
+        *,
+        pause_s: float = 0.002,
+        every: int = 50,
+    ) -> None:
+        self._backlog, self._max, self._pause, self._every = backlog, max_backlog, pause_s, every
+        self.paused_s = 0.0  # time spent waiting for the consumer
+
+    def wait(self, tick: int) -> float:
+        if tick % self._every == 0:
+            while self._backlog() > self._max:
+                time.sleep(self._pause)
+                self.paused_s += self._pause
         return 0.0
 
 

@@ -30,6 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from . import checkpoint as ckpt
 from .commands import Program
 from .control import ControlOutput, ForceController
 from .errors import EngineError
@@ -105,6 +106,8 @@ class RunLoop:
         compensation: turns the target into the controller's command while running (default:
             none, the controller follows the target).
         end_of_test: ends the program with its own end reason (default: the program's end).
+        checkpointer: takes snapshots to resume the run after a crash (default: none), see
+            :mod:`engine.checkpoint`.
     """
 
     def __init__(
@@ -123,6 +126,7 @@ class RunLoop:
         watchdog: Watchdog | None = None,
         compensation: Compensation | None = None,
         end_of_test: EndOfTestMonitor | None = None,
+        checkpointer: ckpt.Checkpointer | None = None,
     ) -> None:
         self.machine = machine
         self.estimator = estimator
@@ -138,6 +142,7 @@ class RunLoop:
         self.watchdog = watchdog or Watchdog(MACHINE_OFF.watchdog, self.dt_s)
         self.compensation = compensation
         self.end_of_test = end_of_test
+        self.checkpointer = checkpointer
         self.commands: queue.SimpleQueue[str] = queue.SimpleQueue()
         self.events: queue.SimpleQueue[Event] = queue.SimpleQueue()
         self.state = RunState.IDLE
@@ -155,6 +160,8 @@ class RunLoop:
         self._held: ControlOutput | None = None  # ... frozen (zero velocity), made on demand
         self._frozen = False  # this tick computes no command
         self._drives_off = False
+        self.ticks = 0  # ticks run, over every process that ran this run (see restore)
+        self._resumed = False
 
     # -- the thread boundary -------------------------------------------------------------------
     def submit(self, command: str) -> None:
@@ -170,6 +177,24 @@ class RunLoop:
         if self._thread is not None:
             self._thread.join(timeout)
 
+    @property
+    def record_time_s(self) -> float:
+        """The time of the next recorded row (the ``t`` column; events carry it)."""
+        return self._t
+
+    def restore(self, blob: bytes) -> None:
+        """Continue a checkpointed run on this loop (built afresh from the same description):
+        :meth:`run` then goes on from the snapshot's tick instead of enabling and taring.
+
+        Raises:
+            CheckpointError: the checkpoint cannot be read or does not fit this loop.
+        """
+        fresh = self.machine
+        ckpt.restore(self, blob)
+        if self.machine is not fresh:
+            fresh.close()  # the snapshot brought its own (simulated) machine
+        self._resumed = True
+
     # -- state handling ------------------------------------------------------------------------
     def _transition(self, event: str, reason: str = "") -> None:
         new = next_state(self.state, event)
@@ -182,6 +207,8 @@ class RunLoop:
                 self._unload_from = (self._meas_wrench if held else self._wrench_cmd).copy()
                 self._unload_t = 0.0
             self.state = new
+            if self.checkpointer is not None:
+                self.checkpointer.due = True
         if reason:
             self.end_reason = reason
 
@@ -220,7 +247,12 @@ class RunLoop:
         """Run until a terminal state; returns the summary. Never raises for loop faults."""
         tick = 0
         try:
-            self.begin()
+            if self._resumed:
+                msg = f"resumed from a checkpoint at program time {self.program_time_s:.3f} s"
+                data = {"program_time_s": self.program_time_s, "state": str(self.state)}
+                self.events.put(Event(self._t, "resumed", msg, data))
+            else:
+                self.begin()
             self.pacer.start()
             while self.state in LIVE:
                 late_s = self.pacer.wait(tick)
@@ -239,7 +271,7 @@ class RunLoop:
         self.last_summary = RunSummary(
             end_state=self.state,
             end_reason=self.end_reason,
-            ticks=tick,
+            ticks=self.ticks,
             rows=self.recorder.rows_written,
             dropped_blocks=self.recorder.dropped_blocks,
             missed_deadlines=getattr(self.pacer, "missed", 0),
@@ -266,6 +298,9 @@ class RunLoop:
         if self.state not in LIVE:
             return False
         self._tick(tick, late_s)
+        self.ticks += 1
+        if self.checkpointer is not None:
+            self.checkpointer.after_tick(self)
         return True
 
     def _setpoint(self) -> tuple[Array, Array]:

@@ -126,6 +126,7 @@ class Console:
                 sessions=sessions,
                 hub=hub,
                 commit_interval_s=settings.commit_interval_s,
+                checkpoint_interval_s=settings.checkpoint_interval_s,
                 frame_hz=settings.live_rate_hz,
                 rt_priority=settings.engine_rt_priority,
                 can=can,

@@ -52,6 +52,9 @@ class Settings(BaseSettings):
         "FULL", description="SQLite synchronous pragma (WAL mode); FULL survives power loss"
     )
     commit_interval_s: float = Field(0.1, gt=0, le=5, description="sample writer commit period")
+    checkpoint_interval_s: float = Field(
+        5.0, gt=0, le=60, description="fatigue runs: a resumable checkpoint at least this often"
+    )
     profiles_dirs: tuple[Path, ...] = Field(
         (), description="extra profile folders searched before the built-in profiles/"
     )

@@ -163,10 +163,22 @@ class RunPublic(_Out):
     progress: Progress | None = None
 
 
+class CheckpointPublic(BaseModel):
+    """The checkpoint an interrupted run can be recovered from."""
+
+    taken_at: datetime
+    program_time_s: float
+    state: str
+    cycles_done: int
+    rows: int
+    bytes: int
+
+
 class RunDetail(RunPublic):
     specimen_model: dict[str, Any]
     summary: dict[str, Any]
     channels: list[str]
+    checkpoint: CheckpointPublic | None = None  # a fatigue run's latest (recover from it)
 
 
 class RunPage(BaseModel):

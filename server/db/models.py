@@ -10,6 +10,7 @@ Tables:
     audit_log                    append-only record of who did what (triggers refuse edits).
     users / api_keys             people who log in (argon2 hashes) and automation keys (SHA-256).
     revoked_tokens               login tokens ended by logout (by jti) until they would expire.
+    run_checkpoints              the state to resume a long run from after a crash (one per run).
 """
 
 from __future__ import annotations
@@ -194,6 +195,27 @@ class Cycle(Base):
     stiffness: Mapped[float | None] = mapped_column(Float, nullable=True)
     energy: Mapped[float] = mapped_column(Float)
     waveform: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+
+
+class RunCheckpoint(Base):
+    """The latest checkpoint of a run (engine.checkpoint), replaced by each newer one.
+
+    It is committed in the same transaction as the sample blocks and cycles it covers (the
+    writer holds back what comes after it), so the stored data always end exactly where the
+    checkpoint does: a resumed run continues from there without a repeated or missing cycle.
+    """
+
+    __tablename__ = "run_checkpoints"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"), primary_key=True)
+    taken_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+    program_time_s: Mapped[float] = mapped_column(Float)
+    state: Mapped[str] = mapped_column(String(16))
+    cycles_done: Mapped[int] = mapped_column(BigInteger)
+    rows: Mapped[int] = mapped_column(BigInteger)  # stored sample rows it covers
+    next_seq: Mapped[int] = mapped_column(Integer)  # the next sample block's seq
+    loop_state: Mapped[bytes] = mapped_column(LargeBinary)
+    log_state: Mapped[bytes | None] = mapped_column(LargeBinary, nullable=True)
 
 
 class Event(Base):

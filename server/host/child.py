@@ -10,7 +10,9 @@ from __future__ import annotations
 import multiprocessing
 import multiprocessing.queues
 import os
+import pickle
 import queue
+import sys
 import time
 from dataclasses import asdict
 from typing import Any
@@ -18,8 +20,9 @@ from typing import Any
 import numpy as np
 
 from engine.build import build_machine, build_run
+from engine.checkpoint import Checkpoint, Checkpointer
 from engine.fatigue import WaveformLog
-from engine.pacing import Pacer, SimulatedTime
+from engine.pacing import Backpressure, Pacer
 from engine.profile import profile_from_dict
 from engine.recorder import SampleRecorder
 from engine.runloop import RunLoop
@@ -28,6 +31,9 @@ from .lateness import MeasuredWallClock
 from .protocol import RunSpec, live_stride
 
 FORWARD_S = 0.01
+FAST_SWITCH_INTERVAL_S = 0.0005
+FAST_BLOCK_ROWS = 250
+FAST_MAX_BACKLOG_BLOCKS = 8  # fast pacing: ~2,000 rows ahead of the forwarder at most
 
 Queue = multiprocessing.queues.Queue
 
@@ -58,6 +64,10 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
     """Process entry point (spawned): never raises, reports failures as messages."""
     try:
         loop, pacer, log = _build(spec)
+        if spec.resume is not None:  # a crashed run: its own state, not a fresh start
+            loop.restore(spec.resume.loop)
+            if log is not None and spec.resume.log is not None:
+                log = pickle.loads(spec.resume.log)
     except Exception as err:
         out.put(("error", {"message": f"{type(err).__name__}: {err}"}))
         return
@@ -65,6 +75,10 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
     scheduling = (
         realtime_priority(spec.rt_priority) if spec.pacing == "realtime" else "normal (fast pacing)"
     )
+    if spec.pacing == "fast":
+        # The loop never sleeps: each time this thread releases the GIL (a queue, a lock, a
+        # numpy copy) it waits for the loop to drop it, by default after 5 ms.
+        sys.setswitchinterval(FAST_SWITCH_INTERVAL_S)
     out.put(("ready", {"rate_hz": spec.machine.rates.control_rate_hz}))
     out.put(
         (
@@ -78,8 +92,10 @@ def main(spec: RunSpec, commands: Queue[str], out: Queue[tuple[str, Any]]) -> No
         )
     )
     # The host spawns a process only to run: start is queued before the first tick, so a run
-    # through the console is tick for tick the run `hexatest simulate` makes (same seed).
-    loop.submit("start")
+    # through the console is tick for tick the run `hexatest simulate` makes (same seed). A
+    # resumed run goes on in the state it was saved in.
+    if spec.resume is None:
+        loop.submit("start")
     fwd = Forwarder(loop, out, log, live_stride(spec.machine.rates.control_rate_hz))
     thread = loop.start_thread()
     last_status = 0.0
@@ -141,10 +157,16 @@ def _build(spec: RunSpec) -> tuple[RunLoop, Pacer, WaveformLog | None]:
         spec.machine_kind, spec.machine, specimen=spec.specimen, seed=spec.seed, can=spec.can
     )
     profile = profile_from_dict(spec.profile, "run profile")
+    # Fast pacing makes rows ~10× faster than the wall clock: small blocks would cost the
+    # forwarder a GIL hand-over each (numpy releases it to copy a block of > 500 values, and
+    # gets it back only when the loop drops it), and it fell seconds behind.
+    rows = spec.block_rows if spec.pacing == "realtime" else max(spec.block_rows, FAST_BLOCK_ROWS)
+    recorder = SampleRecorder(block_rows=rows, max_blocks=100_000)
     pacer: Pacer = (
-        MeasuredWallClock(spec.machine.dt_s) if spec.pacing == "realtime" else SimulatedTime()
+        MeasuredWallClock(spec.machine.dt_s)
+        if spec.pacing == "realtime"
+        else Backpressure(recorder.blocks.qsize, FAST_MAX_BACKLOG_BLOCKS)
     )
-    recorder = SampleRecorder(block_rows=spec.block_rows, max_blocks=100_000)
     loop = build_run(
         machine,
         profile.program(spec.variant),
@@ -157,6 +179,8 @@ def _build(spec: RunSpec) -> tuple[RunLoop, Pacer, WaveformLog | None]:
         gauge_length_m=spec.specimen.geometry.gauge_length_m,  # for strain-controlled channels
     )
     loop.unload_s = spec.unload_s
+    if spec.checkpoint_interval_s is not None:
+        loop.checkpointer = Checkpointer(spec.checkpoint_interval_s)
     return loop, pacer, profile.waveform_log(spec.variant)
 
 
@@ -176,22 +200,34 @@ class Forwarder:
     go through its :class:`~engine.fatigue.WaveformLog` here, before the pipe: only the rows of
     the logged cycles are shipped (``samples``, all stored), with the summary of every completed
     cycle (``cycles``) and every ``stride``-th row for the live view (``live``, never stored).
+
+    A checkpoint of the loop (:mod:`engine.checkpoint`) goes out once the rows it covers have:
+    with the waveform log's state at that row, so a resumed run neither repeats nor skips one.
     """
 
     def __init__(
         self, loop: RunLoop, out: Queue[tuple[str, Any]], log: WaveformLog | None, stride: int
     ) -> None:
         self._loop, self._out, self._log, self._stride = loop, out, log, stride
-        self._row = 0  # rows seen, for the live decimation's phase
+        self._row = 0  # rows seen, for the live decimation's phase and the checkpoints
+        self._pending: list[Checkpoint] = []
 
     def forward(self, *, final: bool = False) -> None:
+        ckpts = self._loop.checkpointer
+        while ckpts is not None:  # before the rows: a checkpoint's rows are already handed over
+            try:
+                self._pending.append(ckpts.out.get_nowait())
+            except queue.Empty:
+                break
         blocks = self._loop.recorder.drain()
-        if blocks:
-            block = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
+        for block in _batches(blocks, self._pending, self._row):
             if self._log is None:
                 self._out.put(("samples", block))
             else:
                 self._fatigue(block)
+            self._row += block.shape[0]
+            self._checkpoints()
+        self._checkpoints()
         if final and self._log is not None:
             tail = self._log.finish()
             if tail.shape[0]:
@@ -203,6 +239,22 @@ class Forwarder:
             except queue.Empty:
                 break
             self._out.put(("event", asdict(ev)))
+
+    def _checkpoints(self) -> None:
+        while self._pending and self._pending[0].rows <= self._row:
+            c = self._pending.pop(0)
+            if c.blob is None:
+                self._out.put(("checkpoint", {"error": c.error}))
+                continue
+            log = self._log
+            payload = {
+                "program_time_s": c.program_time_s,
+                "state": c.state,
+                "cycles_done": log.cycles_done if log is not None else 0,
+                "loop": c.blob,
+                "log": pickle.dumps(log, protocol=5) if log is not None else None,
+            }
+            self._out.put(("checkpoint", payload))
 
     def _released(self) -> None:
         assert self._log is not None
@@ -220,10 +272,27 @@ class Forwarder:
             self._out.put(("cycles", rows))
         self._released()
         start = (-self._row) % self._stride
-        self._row += block.shape[0]
         live = block[start :: self._stride]
         if live.shape[0]:
             self._out.put(("live", live))
+
+
+def _batches(blocks: list[np.ndarray], pending: list[Checkpoint], row: int) -> list[np.ndarray]:
+    """The drained blocks joined into batches that end where a pending checkpoint's rows do
+    (the recorder flushes before each snapshot, so those are block boundaries)."""
+    cuts = [c.rows for c in pending]
+    out: list[np.ndarray] = []
+    run: list[np.ndarray] = []
+    for block in blocks:
+        run.append(block)
+        row += block.shape[0]
+        if cuts and row >= cuts[0]:
+            out.append(np.concatenate(run) if len(run) > 1 else run[0])
+            run = []
+            cuts = [r for r in cuts if r > row]
+    if run:
+        out.append(np.concatenate(run) if len(run) > 1 else run[0])
+    return out
 
 
 def _status(loop: RunLoop, pacer: Pacer, log: WaveformLog | None) -> dict[str, Any]:

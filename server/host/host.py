@@ -37,6 +37,7 @@ class HostCallbacks:
     on_live: Callable[[np.ndarray], None] | None = None
     on_cycles: Callable[[list[dict[str, Any]]], None] | None = None
     on_waveforms: Callable[[list[int]], None] | None = None
+    on_checkpoint: Callable[[dict[str, Any]], None] | None = None  # runs with checkpoints
 
 
 class EngineHost:
@@ -111,6 +112,9 @@ class EngineHost:
         elif kind == "waveforms":
             if self._cb.on_waveforms is not None:
                 self._cb.on_waveforms(payload)
+        elif kind == "checkpoint":
+            if self._cb.on_checkpoint is not None:
+                self._cb.on_checkpoint(payload)
         elif kind == "event":
             self._cb.on_event(payload)
         elif kind == "status":
@@ -130,4 +134,5 @@ class EngineHost:
         code = self._process.exitcode
         self.error = self.error or f"engine process exited with code {code}"
         if self.ready.is_set():
-            self._cb.on_done({"end_state": "fault", "end_reason": f"fault: {self.error}"})
+            lost = {"end_state": "fault", "end_reason": f"fault: {self.error}", "engine_lost": True}
+            self._cb.on_done(lost)

@@ -30,6 +30,11 @@ def live_stride(control_rate_hz: float) -> int:
 #   ("cycles",  [CycleRecord as dict + "waveform"]) fatigue runs: the cycles completed since
 #                                                 the last message (every cycle: the summary)
 #   ("waveforms", [cycle, ...])                   fatigue runs: cycles kept as the final cycles
+#   ("checkpoint", {"program_time_s", "state", "cycles_done", "loop": bytes, "log": bytes|None})
+#                                                 runs with checkpoints: the state to resume
+#                                                 from, after the rows and cycles it covers
+#                                                 (or {"error": why} once, if it cannot be
+#                                                 taken: engine.checkpoint)
 #   ("event",   {"t", "kind", "message", "data"})
 #   ("status",  {"state", "tick", "program_time_s", "lateness": {...}, "missed": n})
 #   ("done",    {summary fields, "lateness": {...}})
@@ -54,3 +59,14 @@ class RunSpec:
     rt_priority: int = 50  # SCHED_FIFO priority of the paced engine process; 0: normal
     can: CanConfig | None = None  # the CAN file, for the CAN machine kinds
     limits: RunLimits | None = None  # the run's (inner) limit layer
+    # fatigue runs: snapshots every this many seconds and on every state change (None: none)
+    checkpoint_interval_s: float | None = None
+    resume: Resume | None = None  # continue from this checkpoint instead of starting
+
+
+@dataclass(frozen=True)
+class Resume:
+    """A stored checkpoint to continue a run from (the ``checkpoint`` message's blobs)."""
+
+    loop: bytes
+    log: bytes | None

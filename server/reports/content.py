@@ -148,6 +148,39 @@ def _events(r: RunReport) -> Section:
     return Section("events", "Events and limit trips", tables=(table,) if rows else (), note=note)
 
 
+def _interruptions(r: RunReport) -> Section | None:
+    """Where the console or its engine died and the run was recovered from a checkpoint."""
+    found = [e.get("data") or {} for e in r.events if e.get("kind") == "interruption"]
+    if not found:
+        return None
+
+    def at(value: Any) -> str:
+        return fmt.DASH if not value else str(value).replace("T", " ")[:19] + " UTC"
+
+    rows = tuple(
+        (
+            str(n),
+            at(d.get("interrupted_at")),
+            f"cycle {d.get('checkpoint_cycles')} · "
+            f"t = {float(d.get('checkpoint_program_time_s') or 0.0):.1f} s",
+            at(d.get("checkpoint_at")),
+            at(d.get("resumed_at")),
+            str(d.get("resumed_by", fmt.DASH)),
+            str(d.get("reason") or fmt.DASH),
+        )
+        for n, d in enumerate(found, 1)
+    )
+    table = Table(
+        ("#", "Interrupted", "Resumed from", "Checkpoint taken", "Resumed", "By", "Reason"), rows
+    )
+    note = (
+        f"{len(rows)} interruption(s). The test went on from the checkpoint: the cycle count "
+        "is continuous, the stored data end at the checkpoint and resume after it. Cycles "
+        "applied between the checkpoint and the crash are not in the record."
+    )
+    return Section("interruptions", "Interruptions", tables=(table,), note=note)
+
+
 def _audit(r: RunReport) -> Section:
     def text(value: Any) -> str:
         if isinstance(value, Mapping | list):
@@ -198,6 +231,7 @@ def build_content(
     """All sections of a run report, as display strings and PNG plots."""
     subtitle = f"Run {report.run_id} · {report.station.name} · {report.end_state}"
     life = _fatigue_results(report, plots)
+    stops = _interruptions(report)
     sections = (
         _summary(report),
         _machine(report),
@@ -207,6 +241,7 @@ def build_content(
         _results(report, plots),
         *((life,) if life is not None else ()),
         _cycles(report, cycle_rows),
+        *((stops,) if stops is not None else ()),
         _events(report),
         _audit(report),
         _fatigue(report),

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 from sqlalchemy.orm import Session, sessionmaker
 
 from ..outputs import run_figures
+from ..store import checkpoints as checkpoint_store
 from ..store import profiles as profile_store
 from ..store import runs as run_store
 from ..store import samples as sample_store
@@ -69,6 +70,9 @@ def finish_run(sessions: sessionmaker[Session], a: ActiveRun, done: dict[str, An
             "cycles_done": cycles_done,
             "cycles_target": a.counter.target,
         }
+        interruptions = [e.data for e in run_store.events(s, a.run_id, kind="interruption")]
+        if interruptions:
+            summary["interruptions"] = interruptions
         if a.fatigue is not None:  # what the log plan stored (engine.fatigue.recording)
             summary["fatigue"] = {
                 **a.fatigue,
@@ -89,4 +93,6 @@ def finish_run(sessions: sessionmaker[Session], a: ActiveRun, done: dict[str, An
             cycles_done=cycles_done,
             summary=json_safe(summary),
         )
+        if _end_state(done) != "interrupted":
+            checkpoint_store.discard(s, a.run_id)  # ended: nothing to resume
         s.commit()

@@ -4,6 +4,11 @@ It owns the engine host of the live run, its sample writer and its live frame bu
 the only place where a run changes state in the database outside the writer. Exactly one run may
 hold the machine: a second start is refused (409) naming the holder — checked in this process
 and in the database, so two consoles on one database cannot both start a run on one station.
+
+A fatigue run takes checkpoints (:mod:`engine.checkpoint`, committed with the data they cover);
+a run the console lost while it was live is ``interrupted``, and :meth:`RunManager.recover`
+continues it from its checkpoint on the same station: same run, one continuous cycle count, an
+``interruption`` event with the lost time on the record.
 """
 
 from __future__ import annotations
@@ -22,14 +27,15 @@ from engine.machine_config import MachineConfig
 
 from ..errors import Conflict, NotFound, Unavailable
 from ..host import EngineHost, HostCallbacks
-from ..host.protocol import live_stride
+from ..host.protocol import Resume, live_stride
 from ..live import FrameBuilder, Hub
 from ..store import audit
+from ..store import checkpoints as checkpoint_store
 from ..store import profiles as profile_store
 from ..store import runs as run_store
 from .finish import finish_run
 from .spec import program_of, run_spec
-from .writer import CycleTally, SampleWriter, counter_for
+from .writer import CycleTally, SampleWriter, ShippedCycles, counter_for
 
 if TYPE_CHECKING:
     from engine.can import CanConfig  # python-can is imported only when a CAN kind runs
@@ -78,6 +84,7 @@ class RunManager:
         sessions: sessionmaker[Session],
         hub: Hub,
         commit_interval_s: float = 0.1,
+        checkpoint_interval_s: float = 5.0,
         frame_hz: float = 30.0,
         rt_priority: int = 50,
         observer: RunObserver | None = None,
@@ -88,6 +95,7 @@ class RunManager:
         self._sessions = sessions
         self._hub = hub
         self._commit_interval = commit_interval_s
+        self._checkpoint_interval = checkpoint_interval_s
         self._frame_hz = frame_hz
         self._rt_priority = rt_priority
         self._can = can
@@ -165,9 +173,95 @@ class RunManager:
                     ) from None
             self.active = self._launch(run, document)
 
-    def _launch(self, run: Any, document: dict[str, Any]) -> ActiveRun:
+    def recover(self, run_id: int, actor: str, *, reason: str) -> None:
+        """Continue an interrupted run from its checkpoint on this console's machine.
+
+        Raises:
+            NotFound: no such run.
+            Conflict: the run is not interrupted, has no checkpoint, belongs to another
+                station, another run holds the machine, or the checkpoint does not fit.
+        """
+        with self._lock:
+            with self._sessions() as s:
+                run = run_store.get(s, run_id)
+                if run is None:
+                    raise NotFound(f"run {run_id} not found")
+                if run.state != "interrupted":
+                    raise Conflict(
+                        f"run {run_id} is {run.state}; only an interrupted run can be recovered"
+                    )
+                ck = checkpoint_store.get(s, run_id)
+                if ck is None:
+                    raise Conflict(
+                        f"run {run_id} has no checkpoint to resume from (only fatigue runs "
+                        "take checkpoints)"
+                    )
+                if run.station != self.station:
+                    raise Conflict(
+                        f"run {run_id} belongs to station {run.station!r}; "
+                        f"this console drives {self.station!r}: recover it there"
+                    )
+                a = self.active
+                if a is not None and not a.finished.is_set():
+                    raise Conflict(f"the machine is held by run {a.run_id}; stop it first")
+                found = profile_store.by_id(s, run.profile_version_id)
+                assert found is not None
+                document = found[1].document
+                resume = Resume(ck.loop_state, ck.log_state)
+                first = (ck.next_seq, ck.rows, ck.cycles_done)
+                interruption = {
+                    "checkpoint_cycles": ck.cycles_done,
+                    "checkpoint_program_time_s": ck.program_time_s,
+                    "checkpoint_state": ck.state,
+                    "checkpoint_at": ck.taken_at.isoformat(),
+                    "interrupted_at": run.ended_at.isoformat() if run.ended_at else None,
+                    "resumed_at": datetime.now(UTC).isoformat(),
+                    "resumed_by": actor,
+                    "reason": reason,
+                    "lost_s": _seconds_between(ck.taken_at, datetime.now(UTC)),
+                }
+                message = (
+                    f"interrupted; resumed from the checkpoint at cycle {ck.cycles_done} "
+                    f"(program time {ck.program_time_s:.1f} s) by {actor}"
+                )
+                try:
+                    run_store.set_fields(s, run_id, state="starting", ended_at=None, end_reason="")
+                    run_store.add_event(
+                        s,
+                        run_id,
+                        ck.program_time_s,
+                        "interruption",
+                        message=message,
+                        data=interruption,
+                    )
+                    audit.record(s, actor, "run.recover", f"run:{run_id}", reason=reason)
+                    s.commit()
+                except IntegrityError:
+                    s.rollback()
+                    held = run_store.holder(s, self.station, exclude=run_id)
+                    name = f"run {held.id} ({held.state})" if held is not None else "another run"
+                    raise Conflict(
+                        f"the machine of station {self.station!r} is held by {name}"
+                    ) from None
+            try:
+                self.active = self._launch(run, document, resume=resume, first=first)
+            except Unavailable as err:
+                raise Conflict(str(err)) from err
+
+    def _launch(
+        self,
+        run: Any,
+        document: dict[str, Any],
+        *,
+        resume: Resume | None = None,
+        first: tuple[int, int, int] = (0, 0, 0),
+    ) -> ActiveRun:
+        """Spawn the engine for ``run``; ``resume``: from a checkpoint, whose (next block seq,
+        stored rows, cycles) are ``first``."""
         profile, program = program_of(document, run.variant)
         counter = counter_for(profile, program)
+        if isinstance(counter, ShippedCycles):
+            counter.done = first[2]
         f = profile.fatigue
         fatigue = (
             None
@@ -196,6 +290,9 @@ class RunManager:
             counter,
             commit_interval_s=self._commit_interval,
             on_finished=lambda done: self._finished(holder["a"], done),
+            gated=fatigue is not None,
+            first_seq=first[0],
+            first_row=first[1],
         )
 
         def on_live(block: Any) -> None:
@@ -230,8 +327,17 @@ class RunManager:
             on_live=on_live,
             on_cycles=lambda cycles: writer.put("cycles", cycles),
             on_waveforms=lambda numbers: writer.put("waveforms", numbers),
+            on_checkpoint=lambda payload: writer.put("checkpoint", payload),
         )
-        spec = run_spec(run, document, self.machine, rt_priority=self._rt_priority, can=self._can)
+        spec = run_spec(
+            run,
+            document,
+            self.machine,
+            rt_priority=self._rt_priority,
+            can=self._can,
+            checkpoint_interval_s=self._checkpoint_interval if fatigue is not None else None,
+            resume=resume,
+        )
         host = EngineHost(spec, callbacks)
         a = ActiveRun(
             run_id, host, writer, frames, counter, program.duration_s, run.pacing, fatigue=fatigue
@@ -294,6 +400,12 @@ class RunManager:
                 a.host.kill()
                 a.finished.wait(STOP_WAIT_S)
         log.info("run %s stopped at shutdown by %s", a.run_id, actor)
+
+
+def _seconds_between(earlier: datetime, later: datetime) -> float:
+    if earlier.tzinfo is None:  # SQLite hands back naive UTC
+        earlier = earlier.replace(tzinfo=UTC)
+    return max(0.0, (later - earlier).total_seconds())
 
 
 def progress(a: ActiveRun) -> dict[str, Any]:

@@ -12,7 +12,7 @@ from engine.profile import Profile, profile_from_dict
 from engine.specimens import SpecimenConfig
 
 from ..db.models import Run
-from ..host.protocol import RunSpec
+from ..host.protocol import Resume, RunSpec
 
 if TYPE_CHECKING:
     from engine.can import CanConfig  # python-can is imported only when a CAN kind runs
@@ -30,6 +30,8 @@ def run_spec(
     *,
     rt_priority: int = 50,
     can: CanConfig | None = None,
+    checkpoint_interval_s: float | None = None,
+    resume: Resume | None = None,
 ) -> RunSpec:
     return RunSpec(
         machine_kind=run.machine_kind,
@@ -43,4 +45,6 @@ def run_spec(
         rt_priority=rt_priority,
         can=can,
         limits=RunLimits.model_validate(run.limits) if run.limits else None,
+        checkpoint_interval_s=checkpoint_interval_s,
+        resume=resume,
     )

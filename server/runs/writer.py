@@ -6,6 +6,14 @@ cycles here (:class:`engine.cycles.CycleCounter`); a fatigue run's engine proces
 rows of its logged cycles, with the summary of every cycle (:class:`ShippedCycles` tallies them).
 Everything committed is durable (WAL, synchronous=FULL): a crash loses at
 most the last commit interval, never a committed block.
+
+A run with checkpoints (a fatigue run, :mod:`engine.checkpoint`) is *gated*: its sample blocks,
+cycles and waveform flags are held back until the checkpoint that covers them arrives, and all
+go into one transaction with it. The stored data then always end where the stored checkpoint
+does, and a run resumed from it after a crash repeats no cycle and skips none (a crash loses at
+most the checkpoint interval, uncommitted). Events are never held (a trip must be on record at
+once). Should checkpoints stop coming (``max_hold_s``), the held data are committed anyway and
+the checkpoint is discarded: data before resumability.
 """
 
 from __future__ import annotations
@@ -14,7 +22,7 @@ import logging
 import queue
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from datetime import UTC, datetime
 from typing import Any, Protocol
@@ -28,6 +36,7 @@ from engine.cycles import CycleCounter, CycleRecord
 from engine.profile import Profile
 
 from ..db.models import Cycle, Event
+from ..store import checkpoints as checkpoint_store
 from ..store import runs as run_store
 from ..store import samples as sample_store
 
@@ -54,9 +63,9 @@ class ShippedCycles:
         target: the cycles target, else the runout.
     """
 
-    def __init__(self, channel: str, target: int) -> None:
+    def __init__(self, channel: str, target: int, done: int = 0) -> None:
         self.channel, self.target = channel, target
-        self.done = 0
+        self.done = done
 
     def feed(self, block: np.ndarray) -> list[CycleRecord]:
         return []
@@ -86,6 +95,10 @@ class SampleWriter:
         *,
         commit_interval_s: float,
         on_finished: Callable[[dict[str, Any]], None],
+        gated: bool = False,
+        max_hold_s: float = 60.0,
+        first_seq: int = 0,
+        first_row: int = 0,
     ) -> None:
         self.run_id = run_id
         self._sessions = sessions
@@ -93,8 +106,12 @@ class SampleWriter:
         self._interval = commit_interval_s
         self._on_finished = on_finished
         self._q: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
-        self._seq = 0
-        self.rows = 0
+        self._seq = first_seq  # a resumed run appends after what its checkpoint covers
+        self.rows = first_row
+        self._gated = gated
+        self._max_hold_s = max_hold_s
+        self._held = _Held()
+        self.checkpoints = 0  # committed
         self.state = "armed"
         self.status: dict[str, Any] = {}
         self._committed: dict[str, Any] | None = None  # the status the last commit wrote
@@ -119,6 +136,10 @@ class SampleWriter:
             events: list[dict[str, Any]] = []
             cycles: list[dict[str, Any]] = []
             waveforms: list[int] = []
+            checkpoint: dict[str, Any] | None = None
+            lapsed = False
+            # a gated run's data wait in self._held for their checkpoint
+            data = self._held if self._gated else _Held(blocks, cycles, waveforms)
             while done is None:
                 timeout = deadline - time.monotonic()
                 if timeout <= 0:
@@ -128,24 +149,53 @@ class SampleWriter:
                 except queue.Empty:
                     break
                 if kind == "samples":
-                    blocks.append(payload)
+                    data.add(blocks=[payload])
                 elif kind == "event":
                     events.append(payload)
                 elif kind == "cycles":
-                    cycles.extend(payload)
+                    data.add(cycles=payload)
                 elif kind == "waveforms":
-                    waveforms.extend(payload)
+                    data.add(waveforms=payload)
+                elif kind == "checkpoint":
+                    if "error" in payload:  # cannot be taken: commit as an ungated run
+                        self._gated = False
+                    else:
+                        checkpoint = payload
+                    self._held.move_to(blocks, cycles, waveforms)
+                    data = self._held if self._gated else _Held(blocks, cycles, waveforms)
                 elif kind == "status":
                     self.status = payload
                     self.state = payload.get("state", self.state)
                 elif kind == "done":
-                    done = payload
+                    done = self._lost(payload)
+            if done is not None or self._held.age() > self._max_hold_s:
+                lapsed = done is None and bool(self._held)
+                self._held.move_to(blocks, cycles, waveforms)
+            if lapsed:
+                msg = (
+                    f"no checkpoint for {self._max_hold_s:.0f} s: data committed without one, "
+                    "the stored checkpoint is discarded (no resume until the next)"
+                )
+                events.append({"t": 0.0, "kind": "checkpoint", "message": msg, "data": {}})
             try:
-                self._commit(blocks, events, cycles, waveforms)
+                self._commit(blocks, events, cycles, waveforms, checkpoint, discard=lapsed)
             except Exception:
                 log.exception("run %s: sample commit failed", self.run_id)
                 done = {"end_state": "fault", "end_reason": "console: storing samples failed"}
         self._on_finished(done)
+
+    def _lost(self, done: dict[str, Any]) -> dict[str, Any]:
+        """The engine process died: a gated run with a committed checkpoint is interrupted,
+        not ended — what came after its checkpoint is dropped (it was never committed), so a
+        recovery continues exactly where the stored data end."""
+        if not (done.get("engine_lost") and self._gated and self.checkpoints):
+            return done
+        self._held = _Held()
+        reason = (
+            f"interrupted: {done.get('end_reason', 'the engine process died')}; "
+            "resumable from its last checkpoint"
+        )
+        return {**done, "end_state": "interrupted", "end_reason": reason}
 
     def _commit(
         self,
@@ -153,10 +203,13 @@ class SampleWriter:
         events: list[dict[str, Any]],
         cycles: list[dict[str, Any]] | None = None,
         waveforms: list[int] | None = None,
+        checkpoint: dict[str, Any] | None = None,
+        *,
+        discard: bool = False,
     ) -> None:
         cycles, waveforms = cycles or [], waveforms or []
-        quiet = not blocks and not events and not cycles and not waveforms
-        if quiet and self.commits and self.status is self._committed:
+        quiet = not blocks and not events and not cycles and not waveforms and not checkpoint
+        if quiet and not discard and self.commits and self.status is self._committed:
             return  # nothing new since the last commit
         with self._sessions() as s:
             if blocks:
@@ -191,6 +244,12 @@ class SampleWriter:
                         data=e.get("data") or {},
                     )
                 )
+            if checkpoint is not None:
+                checkpoint_store.save(
+                    s, self.run_id, checkpoint, rows=self.rows, next_seq=self._seq
+                )
+            elif discard:
+                checkpoint_store.discard(s, self.run_id)
             live: dict[str, Any] = {}
             if self.state in run_store.HOLDING:
                 # the end state is written once, with the summary, by finish_run: a reader never
@@ -207,4 +266,49 @@ class SampleWriter:
             )
             s.commit()
         self.commits += 1
+        self.checkpoints += checkpoint is not None
         self._committed = self.status
+
+
+class _Held:
+    """Sample blocks, cycles and waveform flags not yet committed (in arrival order)."""
+
+    def __init__(
+        self,
+        blocks: list[np.ndarray] | None = None,
+        cycles: list[dict[str, Any]] | None = None,
+        waveforms: list[int] | None = None,
+    ) -> None:
+        self.blocks = [] if blocks is None else blocks
+        self.cycles = [] if cycles is None else cycles
+        self.waveforms = [] if waveforms is None else waveforms
+        self._since: float | None = None
+
+    def __bool__(self) -> bool:
+        return bool(self.blocks or self.cycles or self.waveforms)
+
+    def add(
+        self,
+        *,
+        blocks: Sequence[np.ndarray] = (),
+        cycles: Sequence[dict[str, Any]] = (),
+        waveforms: Sequence[int] = (),
+    ) -> None:
+        if self._since is None:
+            self._since = time.monotonic()
+        self.blocks.extend(blocks)
+        self.cycles.extend(cycles)
+        self.waveforms.extend(waveforms)
+
+    def age(self) -> float:
+        return 0.0 if self._since is None else time.monotonic() - self._since
+
+    def move_to(
+        self, blocks: list[np.ndarray], cycles: list[dict[str, Any]], waveforms: list[int]
+    ) -> None:
+        """Append everything held to the given lists and empty the hold."""
+        if self.blocks is not blocks:
+            blocks.extend(self.blocks)
+            cycles.extend(self.cycles)
+            waveforms.extend(self.waveforms)
+        self.blocks, self.cycles, self.waveforms, self._since = [], [], [], None

@@ -141,7 +141,10 @@ def build_report(s: Session, run_id: int) -> RunReport:
     fatigue, cycles, cycles_total = _fatigue(s, run, pv.document, data)
     if fatigue is None:
         cycles = [_cycle_dict(c) for c in run_store.cycles(s, run_id, limit=100_000)]
-    events = [{"t": e.t, "kind": e.kind, "message": e.message} for e in run_store.events(s, run_id)]
+    events = [
+        {"t": e.t, "kind": e.kind, "message": e.message, "data": e.data}
+        for e in run_store.events(s, run_id)
+    ]
     trail = [
         {"at": a.at, "actor": a.actor, "action": a.action, "reason": a.reason, "detail": a.detail}
         for a in reversed(audit.entries(s, target=f"run:{run_id}"))

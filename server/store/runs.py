@@ -9,7 +9,7 @@ from typing import Any
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from ..db.models import HOLDING_STATES, Cycle, Event, Profile, ProfileVersion, Run
+from ..db.models import HOLDING_STATES, Cycle, Event, Profile, ProfileVersion, Run, RunCheckpoint
 
 # States in which a run holds its machine (the database is the arbiter between consoles).
 HOLDING = HOLDING_STATES
@@ -139,21 +139,37 @@ def log_spaced(first: int, last: int, points: int) -> list[int]:
 
 
 def mark_interrupted(session: Session, station: str) -> list[int]:
-    """At start after a crash: live runs of this station did not end; say so, keep their data."""
+    """At start after a crash: live runs of this station did not end; say so, keep their data.
+
+    A run with a checkpoint (a fatigue run) can be recovered from it; its end reason says so.
+    """
     ids = list(
         session.scalars(select(Run.id).where(Run.station == station, Run.state.in_(HOLDING)))
     )
-    if ids:
-        session.execute(
-            update(Run)
-            .where(Run.id.in_(ids))
-            .values(
-                state="interrupted",
-                ended_at=datetime.now(UTC),
-                end_reason="interrupted: the console stopped while the run was live",
+    reason = "interrupted: the console stopped while the run was live"
+    for run_id in ids:
+        ck = session.get(RunCheckpoint, run_id)
+        resumable = (
+            ""
+            if ck is None
+            else (
+                f"; resumable from its checkpoint at cycle {ck.cycles_done} "
+                f"(program time {ck.program_time_s:.1f} s)"
             )
         )
+        session.execute(
+            update(Run)
+            .where(Run.id == run_id)
+            .values(state="interrupted", ended_at=datetime.now(UTC), end_reason=reason + resumable)
+        )
     return ids
+
+
+def add_event(
+    session: Session, run_id: int, t: float, kind: str, *, message: str, data: dict[str, Any]
+) -> None:
+    """An event the console itself records on a run (the engine's come through the writer)."""
+    session.add(Event(run_id=run_id, t=t, kind=kind, message=message, data=data))
 
 
 def set_fields(session: Session, run_id: int, **values: Any) -> None:

@@ -12,11 +12,13 @@ from ...errors import Invalid, NotFound
 from ...services import limits as limit_service
 from ...services.runs import create_run
 from ...store import audit
+from ...store import checkpoints as checkpoint_store
 from ...store import profiles as profile_store
 from ...store import runs as store
 from ..deps import READ, ConsoleDep, EngineerDep, OperatorDep, SessionDep
 from ..schemas import (
     AuditPublic,
+    CheckpointPublic,
     CyclePublic,
     EventPublic,
     LimitsChange,
@@ -53,8 +55,24 @@ def public(s: SessionDep, console: ConsoleDep, run: Run, *, detail: bool = False
         data["cycles_target"] = live["cycles_target"]
         data["cycles_done"] = live["cycles_done"]
     if detail:
+        ck = checkpoint_store.get(s, run.id)
+        checkpoint = None
+        if ck is not None:
+            size = len(ck.loop_state) + len(ck.log_state or b"")
+            checkpoint = CheckpointPublic(
+                taken_at=ck.taken_at,
+                program_time_s=ck.program_time_s,
+                state=ck.state,
+                cycles_done=ck.cycles_done,
+                rows=ck.rows,
+                bytes=size,
+            )
         return RunDetail(
-            **data, specimen_model=run.specimen_model, summary=run.summary, channels=run.channels
+            **data,
+            specimen_model=run.specimen_model,
+            summary=run.summary,
+            channels=run.channels,
+            checkpoint=checkpoint,
         )
     return RunPublic(**data)
 
@@ -159,6 +177,20 @@ def reset(
     get_run(s, run_id)
     console.runs.command(run_id, "reset", who.actor, reason=why)
     return public(s, console, get_run(s, run_id))
+
+
+@router.post("/{run_id}/recover", response_model=RunDetail, responses={409: {}})
+def recover(
+    run_id: RunId, body: Override, s: SessionDep, console: ConsoleDep, who: OperatorDep
+) -> RunPublic:
+    """Continue an interrupted fatigue run from its last checkpoint (the console or its
+    engine died while it was live): same run, one continuous cycle count, the interruption on
+    the record. Needs a reason (audited); 409 if there is nothing to resume from."""
+    why = limit_service.require_reason(body.reason, "recovering an interrupted run")
+    get_run(s, run_id)
+    console.runs.recover(run_id, who.actor, reason=why)
+    s.expire_all()
+    return public(s, console, get_run(s, run_id), detail=True)
 
 
 @router.post("/{run_id}/{command}", response_model=RunPublic)

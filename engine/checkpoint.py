@@ -1,0 +1,256 @@
+"""Checkpoints of a run: the loop's whole state at a tick boundary, to resume it after a crash.
+
+A long fatigue test must survive the console: :meth:`engine.runloop.RunLoop.checkpoint` takes a
+snapshot between two ticks (on every state change and every ``checkpoint_interval_s``), and a
+fresh loop built from the same run description continues from it
+(:meth:`~engine.runloop.RunLoop.restore`) tick for tick as if nothing had happened: counters,
+program time and segment, controller and estimator state (integrators, filters, RLS covariance),
+limit latches, the end-of-test monitor's stable cycle, the compensation's corrections, and — on
+the simulated machine — the plant and the specimen (Masing memory, rainflow stack, Miner damage),
+even the sensors' noise stream.
+
+What is pickled is the loop's state attributes (the objects they reach, shared references kept).
+A numpy view stays a view of the same array: the state arrays of the compiled kernels are rows of
+one buffer each (``self._theta = self._state[THETA]``), which plain pickling would copy apart.
+Two kinds of objects are left out and taken from the fresh loop instead:
+
+* the queues, thread, pacer, recorder and tick hook: they belong to the process, not the run;
+* :class:`~engine.dynamics.PlatformDynamics` (Pinocchio's model and work data): constant for a
+  machine file, and 95 % of a naive snapshot's bytes and time. They are stored as the
+  attribute path where they sit ("machine.plant.dynamics"), and resolved on the fresh loop.
+
+A machine that cannot be pickled (the CAN machine holds a bus and its threads) raises
+:class:`CheckpointError`; its runs cannot be resumed (the loop says so in an event once).
+
+A checkpoint is only as trustworthy as the database it comes from: unpickling runs code named in
+the data, so checkpoints must come from this console's own storage, never from a user upload.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import pickle
+import queue
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .dynamics import PlatformDynamics
+from .errors import EngineError
+from .events import Event
+from .states import LIVE
+
+if TYPE_CHECKING:
+    from .runloop import RunLoop
+
+FORMAT = 1  # bump when the snapshot's layout changes: an old checkpoint is refused, not misread
+# Not part of a run's state: the process's plumbing around the loop.
+_PLUMBING = frozenset(
+    {"commands", "events", "checkpointer", "pacer", "recorder", "on_tick", "_thread"}
+)
+_SHARED = (PlatformDynamics,)  # constant per machine file: referenced by path, not pickled
+_MAX_DEPTH = 4
+
+
+class CheckpointError(EngineError):
+    """A snapshot could not be taken, or a checkpoint cannot be restored on this loop."""
+
+
+@dataclass(frozen=True, slots=True)
+class Checkpoint:
+    """One snapshot of a loop, as it leaves the worker thread.
+
+    Attributes:
+        rows: rows the recorder had handed over when it was taken (the rows it covers).
+        program_time_s: the program's time then.
+        state: the run state then.
+        blob: the pickled state (:func:`snapshot`); None if it could not be taken.
+        error: why it could not (then ``blob`` is None).
+    """
+
+    rows: int
+    program_time_s: float
+    state: str
+    blob: bytes | None
+    error: str = ""
+
+
+def shared_paths(loop: RunLoop) -> dict[int, str]:
+    """id → attribute path of every shared (constant) object the loop's state reaches, for
+    :func:`snapshot` (the objects never change: walk once per loop)."""
+    found: dict[int, str] = {}
+    seen: set[int] = set()
+
+    def walk(obj: Any, path: str, depth: int) -> None:
+        if id(obj) in seen or depth > _MAX_DEPTH:
+            return
+        seen.add(id(obj))
+        if isinstance(obj, _SHARED):
+            found.setdefault(id(obj), path)
+            return
+        for name, value in _attributes(obj):
+            if type(value).__module__.startswith("engine"):
+                walk(value, f"{path}.{name}" if path else name, depth + 1)
+
+    for name, value in _state(loop).items():
+        walk(value, name, 0)
+    return found
+
+
+def _attributes(obj: Any) -> list[tuple[str, Any]]:
+    names: list[str] = list(getattr(obj, "__dict__", {}))
+    for cls in type(obj).__mro__:
+        names.extend(s for s in getattr(cls, "__slots__", ()) if s not in names)
+    return [(n, getattr(obj, n)) for n in names if hasattr(obj, n)]
+
+
+def _resolve(loop: RunLoop, path: str) -> Any:
+    obj: Any = _state(loop)
+    head, *rest = path.split(".")
+    try:
+        obj = obj[head]
+        for name in rest:
+            obj = getattr(obj, name)
+    except (KeyError, AttributeError):
+        msg = f"checkpoint refers to '{path}', which this run does not have"
+        raise CheckpointError(msg) from None
+    if not isinstance(obj, _SHARED):
+        raise CheckpointError(f"checkpoint refers to '{path}', which is not shared model data")
+    return obj
+
+
+def _state(loop: RunLoop) -> dict[str, Any]:
+    return {k: v for k, v in vars(loop).items() if k not in _PLUMBING}
+
+
+def _view(root: np.ndarray, layout: tuple[Any, ...], writeable: bool) -> np.ndarray:
+    """A view into ``root`` with layout (shape, dtype, byte offset, strides)."""
+    shape, dtype, offset, strides = layout
+    out: np.ndarray = np.ndarray(shape, dtype, buffer=root, offset=offset, strides=strides)
+    out.flags.writeable = writeable
+    return out
+
+
+def _root(arr: np.ndarray) -> np.ndarray:
+    while isinstance(arr.base, np.ndarray):
+        arr = arr.base
+    return arr
+
+
+class _Pickler(pickle.Pickler):
+    def __init__(self, file: io.BytesIO, shared: dict[int, str]) -> None:
+        super().__init__(file, protocol=5)
+        self._shared = shared
+
+    def persistent_id(self, obj: Any) -> str | None:
+        return self._shared.get(id(obj)) if isinstance(obj, _SHARED) else None
+
+    def reducer_override(self, obj: Any) -> Any:
+        if type(obj) is not np.ndarray or not isinstance(obj.base, np.ndarray):
+            return NotImplemented  # not a view: pickled as usual (once, by identity)
+        root = _root(obj)
+        if not root.flags.c_contiguous:
+            return NotImplemented  # cannot be a buffer: a copy (none in the engine's state)
+        offset = obj.__array_interface__["data"][0] - root.__array_interface__["data"][0]
+        layout = (obj.shape, obj.dtype, offset, obj.strides)
+        return _view, (root, layout, bool(obj.flags.writeable))
+
+
+class _Unpickler(pickle.Unpickler):
+    def __init__(self, file: io.BytesIO, loop: RunLoop) -> None:
+        super().__init__(file)
+        self._loop = loop
+
+    def persistent_load(self, pid: Any) -> Any:
+        return _resolve(self._loop, str(pid))
+
+
+def snapshot(loop: RunLoop, shared: dict[int, str] | None = None) -> bytes:
+    """The loop's state as bytes (call between ticks, from the loop's thread).
+
+    ``shared`` is :func:`shared_paths` of this loop, computed once (the objects never change).
+
+    Raises:
+        CheckpointError: something in the state cannot be pickled (e.g. a CAN bus).
+    """
+    buf = io.BytesIO()
+    try:
+        _Pickler(buf, shared_paths(loop) if shared is None else shared).dump((FORMAT, _state(loop)))
+    except (pickle.PicklingError, TypeError, AttributeError) as err:
+        raise CheckpointError(f"the run's state cannot be saved: {err}") from err
+    return buf.getvalue()
+
+
+def restore(loop: RunLoop, blob: bytes) -> None:
+    """Put a snapshot's state into ``loop`` (freshly built from the same run description).
+
+    Raises:
+        CheckpointError: the bytes are not a checkpoint of this format, or do not fit the loop.
+    """
+    try:
+        fmt, state = _Unpickler(io.BytesIO(blob), loop).load()
+    except CheckpointError:
+        raise
+    except Exception as err:  # a corrupt or foreign blob: refuse it, never half-restore
+        msg = f"the checkpoint cannot be read: {type(err).__name__}: {err}"
+        raise CheckpointError(msg) from err
+    if fmt != FORMAT:
+        raise CheckpointError(f"checkpoint format {fmt}; this version reads format {FORMAT}")
+    missing = sorted(set(_state(loop)) - set(state))
+    if missing:
+        raise CheckpointError(f"the checkpoint lacks {', '.join(missing)}: another version's")
+    vars(loop).update(state)
+
+
+class Checkpointer:
+    """When a loop takes its snapshots, and where they go (the loop's thread calls it).
+
+    A snapshot is due after every state change and ``interval_s`` (wall clock) after the last;
+    it is taken at the end of a tick, after the recorder has handed over its rows, so the rows
+    up to :attr:`Checkpoint.rows` are exactly what the snapshot has seen. The first failure
+    (a machine that cannot be saved) stops checkpointing for the run, with one event.
+
+    Args:
+        interval_s: the longest time between two snapshots.
+        clock: the wall clock (seconds, monotonic).
+    """
+
+    def __init__(self, interval_s: float, clock: Callable[[], float] = time.monotonic) -> None:
+        if not interval_s > 0:
+            raise ValueError(f"checkpoint interval must be > 0 s, got {interval_s}")
+        self.interval_s = interval_s
+        self.clock = clock
+        self.out: queue.SimpleQueue[Checkpoint] = queue.SimpleQueue()
+        self.due = True
+        self.taken = 0
+        self.seconds = 0.0  # time spent taking snapshots (the loop's thread)
+        self._last = -math.inf
+        self._shared: dict[int, str] | None = None
+        self._broken = False
+
+    def after_tick(self, loop: RunLoop) -> None:
+        if self._broken or loop.state not in LIVE:
+            return
+        now = self.clock()
+        if not self.due and now - self._last < self.interval_s:
+            return
+        loop.recorder.flush()
+        rows, t, state = loop.recorder.rows_written, loop.program_time_s, str(loop.state)
+        try:
+            if self._shared is None:
+                self._shared = shared_paths(loop)
+            blob = snapshot(loop, self._shared)
+        except CheckpointError as err:
+            self._broken = True
+            self.out.put(Checkpoint(rows, t, state, None, str(err)))
+            msg = f"checkpoints unavailable, this run cannot be resumed after a crash: {err}"
+            loop.events.put(Event(loop.record_time_s, "checkpoint", msg, {"error": str(err)}))
+            return
+        self.out.put(Checkpoint(rows, t, state, blob))
+        self.due, self._last = False, now
+        self.taken += 1
+        self.seconds += self.clock() - now
