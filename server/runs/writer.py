@@ -167,7 +167,7 @@ class SampleWriter:
                     self.status = payload
                     self.state = payload.get("state", self.state)
                 elif kind == "done":
-                    done = self._lost(payload)
+                    done = self._lost(payload, pending=checkpoint is not None)
             if done is not None or self._held.age() > self._max_hold_s:
                 lapsed = done is None and bool(self._held)
                 self._held.move_to(blocks, cycles, waveforms)
@@ -184,11 +184,11 @@ class SampleWriter:
                 done = {"end_state": "fault", "end_reason": "console: storing samples failed"}
         self._on_finished(done)
 
-    def _lost(self, done: dict[str, Any]) -> dict[str, Any]:
+    def _lost(self, done: dict[str, Any], *, pending: bool) -> dict[str, Any]:
         """The engine process died: a gated run with a committed checkpoint is interrupted,
         not ended — what came after its checkpoint is dropped (it was never committed), so a
         recovery continues exactly where the stored data end."""
-        if not (done.get("engine_lost") and self._gated and self.checkpoints):
+        if not (done.get("engine_lost") and self._gated and (self.checkpoints or pending)):
             return done
         self._held = _Held()
         reason = (

@@ -1,9 +1,31 @@
-// Run detail: facts, figures, plots from the recorded data, events, cycles, downloads.
+// Run detail: facts, figures, plots from the recorded data, events, cycles, downloads; an
+// interrupted fatigue run offers Recover (from its last checkpoint, with the operator's reason).
 
-import { get } from "../api.js";
+import { get, post } from "../api.js";
 import { h, when } from "../dom.js";
 import { chart } from "../plot.js";
+import { toast } from "../status.js";
 import * as u from "../units.js";
+
+function recoverButton(run) {
+  const ck = run.checkpoint;
+  if (run.state !== "interrupted" || !ck) return null;
+  const b = h("button", { class: "primary", "data-min-role": "operator", "data-testid": "recover" },
+    `Recover from cycle ${ck.cycles_done}…`);
+  b.addEventListener("click", async () => {
+    const reason = prompt(`Continue run #${run.id} from its checkpoint at cycle ${ck.cycles_done} ` +
+      `(t = ${u.fmt(ck.program_time_s)} s)? Why is it safe to go on? (kept in the audit trail)`);
+    if (!reason || !reason.trim()) return;
+    try {
+      await post(`/api/runs/${run.id}/recover`, { reason });
+      toast(`run #${run.id} resumed from cycle ${ck.cycles_done}`, "info");
+      location.hash = `#/live/${run.id}`;
+    } catch (err) {
+      toast(`Not recovered: ${err.message}`, "error");
+    }
+  });
+  return b;
+}
 
 async function plots(el, run) {
   if (!run.rows) return;
@@ -39,7 +61,8 @@ export async function page(el, id) {
   el.append(
     h("div", { class: "page-head" }, h("h1", { text: `Run #${run.id} · ${run.profile} v${run.profile_version} · ${run.variant}` }),
       h("span", { class: `pill state-${run.state}`, "data-testid": "detail-state" }, run.state),
-      run.progress ? h("a", { class: "button", href: `#/live/${run.id}` }, "Live view") : null),
+      run.progress ? h("a", { class: "button", href: `#/live/${run.id}` }, "Live view") : null,
+      recoverButton(run)),
     h("div", { class: "downloads", "data-testid": "downloads" },
       h("a", { class: "button", href: `/api/runs/${id}/report?format=pdf`, target: "_blank", "data-testid": "report-pdf", "data-authed": true }, "Report (PDF)"),
       h("a", { class: "button", href: `/api/runs/${id}/report?format=html`, target: "_blank", "data-testid": "report-html", "data-authed": true }, "Report (HTML)"),
@@ -51,7 +74,9 @@ export async function page(el, id) {
         fact("Controller", run.controller.kind || JSON.stringify(run.controller)), fact("Pacing", run.pacing),
         fact("Created", when(run.created_at)), fact("Started", when(run.started_at)), fact("Ended", when(run.ended_at)),
         fact("Duration", u.duration(run.duration_s)), fact("Cycles", `${run.cycles_done} / ${run.cycles_target}`),
-        fact("Rows", run.rows), fact("Missed deadlines", run.missed_deadlines)),
+        fact("Rows", run.rows), fact("Missed deadlines", run.missed_deadlines),
+        run.checkpoint ? fact("Checkpoint", `cycle ${run.checkpoint.cycles_done} · t = ${u.fmt(run.checkpoint.program_time_s)} s · ` +
+          `${when(run.checkpoint.taken_at)} · ${Math.round(run.checkpoint.bytes / 1024)} kB`) : null),
       h("pre", { class: "figures", "data-testid": "figures" }, JSON.stringify(figures, null, 1).slice(0, 3000))),
     h("h2", { text: "Plots" }), plotBox,
     h("h2", { text: "Events" }),
