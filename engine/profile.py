@@ -21,6 +21,11 @@ monitor that ends the run with the criterion as the end reason. Its ``log:`` say
 keep their full waveform (``waveforms: "1-2-5"``, ``final_cycles: 3``); ``Profile.waveform_log``
 builds the filter (:mod:`engine.fatigue.recording`) that a fatigue run's samples go through.
 ``duration_s`` must leave room for the runout: the program clock is only the backstop.
+
+Block loading and load spectra (:mod:`engine.blockspec`, :mod:`engine.fatigue.blocks`): a
+channel's last item may be ``waveform: blocks`` (constant-amplitude blocks in the order given)
+or ``waveform: spectrum`` (a table of levels ordered low-high-low, …); it becomes one pass of
+block segments that the channel repeats (``repeat`` passes, or until the run ends).
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ from pydantic import (
 )
 
 from . import commands
+from .blockspec import BlocksSpec, SpectrumSpec
 from .config_files import format_validation_error, read_yaml_mapping
 from .errors import ConfigError
 from .fatigue.compensation import (
@@ -50,10 +56,10 @@ from .fatigue.compensation import (
 from .fatigue.endoftest import EndCriteria
 from .fatigue.monitor import FatigueMonitor
 from .fatigue.recording import WaveformLog, WaveformLogSpec
-from .fatigue.windows import periodic_spans
+from .fatigue.windows import span_index
 from .modes import ControlMode, normalise_modes
+from .waveforms import MAX_FREQUENCY_HZ
 
-MAX_FREQUENCY_HZ = 100.0  # well above what a ball-screw hexapod follows at full load; typo guard
 PROFILE_SUFFIX = ".yaml"
 
 Positive = Annotated[float, Field(gt=0)]
@@ -154,8 +160,10 @@ class HoldSpec(_Model):
 
 
 SegmentSpec = Annotated[
-    SineSpec | TriangleSpec | SquareSpec | RampSpec | HoldSpec, Field(discriminator="waveform")
+    SineSpec | TriangleSpec | SquareSpec | RampSpec | HoldSpec | BlocksSpec | SpectrumSpec,
+    Field(discriminator="waveform"),
 ]
+BLOCK_SPECS = (BlocksSpec, SpectrumSpec)
 
 
 # --- the fatigue section ------------------------------------------------------------------------
@@ -203,14 +211,50 @@ class VariantSpec(_Model):
             return {k: [v] if isinstance(v, dict) else v for k, v in value.items()}
         return value
 
+    @model_validator(mode="after")
+    def _blocks_last(self) -> VariantSpec:
+        for ch, segs in self.channels.items():
+            for i, seg in enumerate(segs[:-1]):
+                if isinstance(seg, BLOCK_SPECS):
+                    raise ValueError(
+                        f"channels.{ch}.{i}: {seg.waveform} must be the channel's last segment "
+                        "(it repeats to the end of the program)"
+                    )
+        return self
+
     def segments(self) -> dict[str, list[commands.Segment]]:
-        return {name: [s.to_segment() for s in segs] for name, segs in self.channels.items()}
+        """Channel → its command segments (a blocks or spectrum item: one pass of blocks)."""
+        out: dict[str, list[commands.Segment]] = {}
+        for name, segs in self.channels.items():
+            out[name] = []
+            for s in segs:
+                out[name].extend(
+                    s.to_segments() if isinstance(s, BLOCK_SPECS) else [s.to_segment()]
+                )
+        return out
+
+    def repeats(self) -> dict[str, commands.Repeat]:
+        """Channel → the repeat of its blocks or spectrum (the last item)."""
+        return {
+            name: commands.Repeat(first=len(segs) - 1, passes=segs[-1].repeat)
+            for name, segs in self.channels.items()
+            if isinstance(segs[-1], BLOCK_SPECS)
+        }
+
+    def item_index(self, channel: str, segment: int) -> int:
+        """The index in the file's list of the item a program segment comes from."""
+        return min(segment, len(self.channels[channel]) - 1)  # type: ignore[index]
 
     def compensated_segments(self) -> dict[str, list[int]]:
-        """Channel → indices of its segments with ``compensation: peak_valley``."""
+        """Channel → indices of its program segments with ``compensation: peak_valley``."""
         out: dict[str, list[int]] = {}
         for name, segs in self.channels.items():
-            idx = [i for i, s in enumerate(segs) if getattr(s, "compensation", "none") != "none"]
+            idx: list[int] = []
+            for i, s in enumerate(segs):
+                if getattr(s, "compensation", "none") == "none":
+                    continue
+                n = len(s.to_segments()) if isinstance(s, BLOCK_SPECS) else 1
+                idx.extend(range(i, i + n))  # a blocks item is last: its blocks follow on
             if idx:
                 out[name] = idx
         return out
@@ -238,9 +282,11 @@ class Profile(_Model):
                 f"variants are {', '.join(self.variants)}"
             )
         for vname, variant in self.variants.items():
+            repeats = variant.repeats()
             for ch, segs in variant.segments().items():
-                for i, msg in commands.timing_problems(segs, self.duration_s):
-                    problems.append(f"variants.{vname}.channels.{ch}.{i}: {msg}")
+                for i, msg in commands.timing_problems(segs, self.duration_s, repeats.get(ch)):
+                    j = variant.item_index(ch, i)
+                    problems.append(f"variants.{vname}.channels.{ch}.{j}: {msg}")
             problems.extend(self._mode_problems(vname, variant))
         if not problems and self.fatigue is not None:
             problems.extend(self._fatigue_problems(self.fatigue))
@@ -257,7 +303,8 @@ class Profile(_Model):
             mode = control.get(ch, "force")
             if mode != "force":
                 out.append(
-                    f"variants.{vname}.channels.{ch}.{idx[0]}.compensation: peak_valley "
+                    f"variants.{vname}.channels.{ch}.{variant.item_index(ch, idx[0])}"
+                    ".compensation: peak_valley "
                     f"corrects force peaks; {ch} is in {mode} control"
                 )
         if self.fatigue is not None:
@@ -275,17 +322,14 @@ class Profile(_Model):
         out: list[str] = []
         ch, runout = fatigue.channel, fatigue.runout_cycles
         for vname in self.variants:
-            spans = periodic_spans(self.program(vname), ch)
+            spans = span_index(self.program(vname), ch)
             if not spans:
                 out.append(
                     f"variants.{vname}.channels: fatigue.channel {ch} needs a periodic segment "
                     "(sine, triangle or square) in every variant"
                 )
                 continue
-            n = 0
-            for p in spans:
-                end = self.duration_s if p.end_s is None else min(p.end_s, self.duration_s)
-                n += max(0, int((end - p.first_window_s()) * p.frequency_hz + 1e-9))
+            n = spans.windows_before(self.duration_s)
             if n < runout:
                 out.append(
                     f"duration_s: {self.duration_s:g} s holds {n} cycles of {ch} in variant "
@@ -321,7 +365,9 @@ class Profile(_Model):
         """The command program of a variant (the default one when ``variant`` is None)."""
         v = self.variant(variant)
         control: dict[str, ControlMode] = {str(k): m for k, m in v.control.items()}
-        return commands.Program(v.segments(), duration_s=self.duration_s, control=control)
+        return commands.Program(
+            v.segments(), duration_s=self.duration_s, control=control, repeat=v.repeats()
+        )
 
     def compensation(
         self, variant: str | None = None, settings: CompensationSettings | None = None

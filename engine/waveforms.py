@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
+MAX_FREQUENCY_HZ = 100.0  # well above what a ball-screw hexapod follows at full load; typo guard
 EDGE_TOLERANCE = 1e-9  # half periods; a square-wave sample this close to an edge is on the edge
 _TWO_PI = 2.0 * math.pi
 
@@ -217,6 +218,88 @@ class Square(PeriodicSegment):
         return self.mean + self.amplitude * _square(
             c, self.frequency_hz, self.rise_time_s, left=True
         )
+
+
+# --- blocks: constant-amplitude levels of a block or spectrum program ---------------------------
+
+
+def _lead_in_v(seg: SineBlock | TriangleBlock, tau: Array, unit: Array, plain: Array) -> Array:
+    c = seg.frequency_hz * tau
+    start = seg.mean if seg.start is None else seg.start
+    lead = start + (seg.mean + seg.amplitude - start) * unit
+    return np.where(c < 0.25, lead, plain)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SineBlock(Sine):
+    """One block of a block program: a sine from the mean going up (phase 0), whole cycles,
+    whose first quarter period rises from ``start`` instead of the mean.
+
+    A block changes level at a cycle boundary (θ ≡ 0, the upward mean crossing every cycle of
+    the engine starts at), where the previous block ended at *its* mean. So that the command
+    has no step when the means differ, the first quarter period is ``start + (P − start)·sin θ``
+    (P = mean + amplitude, the new peak): from the previous end value to the new peak, where the
+    plain sine takes over. ``start`` None is the previous segment's end value (resolved by
+    the channel, as a ramp's start); equal to the mean, the block is the plain sine.
+    """
+
+    start: float | None = None
+
+    def __post_init__(self) -> None:
+        Sine.__post_init__(self)
+        _check_block(self)
+
+    def at(self, tau: float) -> float:
+        c = self.frequency_hz * tau
+        if c < 0.25 and self.start is not None:
+            peak = self.mean + self.amplitude
+            return self.start + (peak - self.start) * math.sin(_TWO_PI * c)
+        return Sine.at(self, tau)
+
+    def at_many(self, tau: Array) -> Array:
+        unit = np.sin(_TWO_PI * self.frequency_hz * tau)
+        return _lead_in_v(self, tau, unit, Sine.at_many(self, tau))
+
+    @property
+    def peak_abs(self) -> float:
+        return max(abs(self.mean) + self.amplitude, abs(self.start or 0.0))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TriangleBlock(Triangle):
+    """One block of triangle cycles (as :class:`SineBlock`): the first quarter period runs
+    linearly from ``start`` to the new peak."""
+
+    start: float | None = None
+
+    def __post_init__(self) -> None:
+        Triangle.__post_init__(self)
+        _check_block(self)
+
+    def at(self, tau: float) -> float:
+        c = self.frequency_hz * tau
+        if c < 0.25 and self.start is not None:
+            peak = self.mean + self.amplitude
+            return self.start + (peak - self.start) * _tri(c)
+        return Triangle.at(self, tau)
+
+    def at_many(self, tau: Array) -> Array:
+        unit = _tri_v(self.frequency_hz * tau)
+        return _lead_in_v(self, tau, unit, Triangle.at_many(self, tau))
+
+    @property
+    def peak_abs(self) -> float:
+        return max(abs(self.mean) + self.amplitude, abs(self.start or 0.0))
+
+
+BLOCK_SEGMENTS = (SineBlock, TriangleBlock)
+
+
+def _check_block(seg: PeriodicSegment) -> None:
+    if seg.phase_deg != 0.0:
+        raise ValueError(f"{seg.kind} block: a block starts at the mean going up (phase_deg 0)")
+    if seg.cycles is None or seg.cycles != int(seg.cycles):
+        raise ValueError(f"{seg.kind} block: needs a whole number of cycles, got {seg.cycles}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -1,6 +1,7 @@
 """Fatigue: cyclic material laws, life curves, cycle counting, damage, the fatigue specimen,
 and the pure helpers a fatigue test needs (cycle-logging schedule, stable cycle, end of test,
-the per-tick end-of-test monitor and peak/valley compensation of the command).
+the per-tick end-of-test monitor and peak/valley compensation of the command), and block
+loading: block programs and spectra and their Miner life.
 
 Public names live here so the modules behind them can move. Import order matters: ``config``
 (plain pydantic, imported by :mod:`engine.specimens.config`) comes before ``specimen`` (which
@@ -9,6 +10,13 @@ imports :mod:`engine.specimens.base`).
 
 from __future__ import annotations
 
+from .blocks import (
+    BlockLevel,
+    BlockLifePrediction,
+    order_levels,
+    predict_block_life,
+    program_levels,
+)
 from .compensation import CompensationSettings, CycleCorrection, PeakValleyCompensation
 from .config import FatigueConfig, FatigueMaterialConfig, SofteningConfig
 from .counting import CountedCycle, OnlineRainflow, Reversal, ReversalDetector, count_block
@@ -21,9 +29,11 @@ from .material import FatigueMaterial, RambergOsgood
 from .monitor import FatigueMonitor, MonitoredCycle
 from .recording import WaveformLog, WaveformLogSpec
 from .specimen import FatigueSpecimen
-from .windows import CycleWindows, PeriodicSpan, Window, periodic_spans
+from .windows import CycleWindows, PeriodicSpan, SpanIndex, Window, periodic_spans, span_index
 
 __all__ = [
+    "BlockLevel",
+    "BlockLifePrediction",
     "CompensationSettings",
     "CountedCycle",
     "CycleCorrection",
@@ -53,10 +63,15 @@ __all__ = [
     "ReversalDetector",
     "Softening",
     "SofteningConfig",
+    "SpanIndex",
     "StableCycleDetector",
     "WaveformLog",
     "WaveformLogSpec",
     "Window",
     "count_block",
+    "order_levels",
     "periodic_spans",
+    "predict_block_life",
+    "program_levels",
+    "span_index",
 ]

@@ -18,8 +18,10 @@ amplitude a = (P − V)/2 and mean μ = (P + V)/2:
 
 a relaxed fixed-point iteration: on a loop whose amplitude gain G and mean gain 1 are constant
 over a few cycles, g → 1/G and Δm → 0 geometrically, the error shrinking by (1 − κ) per cycle.
-g and Δm/A carry over to the channel's next compensated segment. The first ``skip_cycles``
-windows of each segment (the transient) are measured and logged but not used.
+g and Δm/A are kept per level (frequency, mean, amplitude): a block program returning to a
+level resumes that level's correction, a level met for the first time starts from the last one
+learned (:class:`ChannelCompensator`). The first ``skip_cycles`` windows of each segment (each
+block: the transient of the level change) are measured and logged but not used.
 
 Pure: time and the measured wrench come in as arguments; nothing here has a clock or a thread.
 The run loop calls :meth:`PeakValleyCompensation.drive` on the program's command and
@@ -43,7 +45,7 @@ from numpy.typing import NDArray
 from ..commands import Program
 from ..units import WRENCH_NAMES
 from .logplan import LogSchedule
-from .windows import CycleWindows, PeriodicSpan, periodic_spans
+from .windows import CycleWindows, PeriodicSpan, SpanIndex, span_index
 
 Array = NDArray[np.float64]
 CompensationMode = Literal["none", "peak_valley"]
@@ -140,31 +142,70 @@ class CycleCorrection:
 
 
 class ChannelCompensator:
-    """Peak/valley compensation of one channel over its compensated periodic segments."""
+    """Peak/valley compensation of one channel over its compensated periodic segments.
+
+    Corrections are kept per *level* (:attr:`.windows.PeriodicSpan.level`: frequency, mean,
+    amplitude): when a block program comes back to a level, the drive resumes that level's own
+    (g, Δm/A), not the one the previous level left. A level met for the first time starts from
+    the correction the channel carries (the last one learned): the loop's amplitude error at a
+    frequency is a property of the loop, near the same at any level on a near-linear specimen
+    (measured: tests/engine/fatigue/test_blocks.py), and the first cycles of the level then learn
+    its own. A block's lead-in (its first quarter period, from the previous block's end to its
+    peak, :class:`engine.waveforms.SineBlock`) drives from the previous block's last drive
+    value to the new level's compensated peak, so the drive has no step where the levels meet.
+    """
 
     def __init__(
-        self, channel: str, spans: Sequence[PeriodicSpan], settings: CompensationSettings
+        self,
+        channel: str,
+        spans: Sequence[PeriodicSpan] | SpanIndex,
+        settings: CompensationSettings,
     ) -> None:
-        if not spans:
+        index = spans if isinstance(spans, SpanIndex) else SpanIndex(spans)
+        if not index:
             raise ValueError(f"{channel}: no periodic segment to compensate")
         self.channel = channel
-        self.spans = tuple(spans)
+        self.index = index
+        self.spans = index.spans  # the first pass's
         self.settings = settings
-        self._windows = CycleWindows(list(spans))
-        self.amplitude_factor = 1.0
-        self._offset_rel = 0.0  # Δm/A, carried from segment to segment
+        self._windows = CycleWindows(index)
+        self.amplitude_factor = 1.0  # g of the level running (or the last that ran)
+        self._offset_rel = 0.0  # Δm/A of that level
+        self.levels: dict[tuple[float, float, float], tuple[float, float]] = {}  # → (g, Δm/A)
+        self._level: tuple[float, float, float] | None = None
         self.cycles = 0
         self.on_target = False
         self._span: PeriodicSpan | None = None  # the span the drive last applied
+        self._lead_from: float | None = None  # the drive at the end of the previous span
+
+    def _activate(self, span: PeriodicSpan) -> None:
+        """Make ``span``'s level the one corrected: keep the old level's, load the new one's
+        (a new level carries the channel's current correction)."""
+        level = span.level
+        if level == self._level:
+            return
+        if self._level is not None:
+            self.levels[self._level] = (self.amplitude_factor, self._offset_rel)
+        self.amplitude_factor, self._offset_rel = self.levels.get(
+            level, (self.amplitude_factor, self._offset_rel)
+        )
+        self._level = level
 
     def _span_at(self, t: float) -> PeriodicSpan | None:
         s = self._span
-        if s is not None and s.start_s <= t and (s.end_s is None or t < s.end_s):
+        if s is not None and s.contains(t):
             return s
-        self._span = next(
-            (p for p in self.spans if p.start_s <= t and (p.end_s is None or t < p.end_s)), None
-        )
-        return self._span
+        new = self.index.at(t)
+        self._lead_from = None
+        if s is not None and new is not None and new.lead_in is not None and s.end_s == new.start_s:
+            # the drive the previous span ended with: its own correction of its end value,
+            # which is where the new block's lead-in starts
+            g, rel = self.amplitude_factor, self._offset_rel
+            self._lead_from = s.mean + rel * s.amplitude + g * (new.lead_in - s.mean)
+        if new is not None:
+            self._activate(new)
+        self._span = new
+        return new
 
     @property
     def mean_offset(self) -> float:
@@ -177,7 +218,16 @@ class ChannelCompensator:
         if span is None:
             return value
         offset = self._offset_rel * span.amplitude
-        return span.mean + offset + self.amplitude_factor * (value - span.mean)
+        out = span.mean + offset + self.amplitude_factor * (value - span.mean)
+        if span.lead_in is not None and (t - span.start_s) * span.frequency_hz < 0.25:
+            # lead-in: value = s + (P − s)·u with u from 0 to 1; the drive goes the same way
+            # from where the previous span's drive ended (or from s) to the compensated peak
+            s, peak = span.lead_in, span.mean + span.amplitude
+            u = (value - s) / (peak - s) if peak != s else 1.0
+            start = s if self._lead_from is None else self._lead_from
+            drive_peak = span.mean + offset + self.amplitude_factor * span.amplitude
+            out = start + (drive_peak - start) * u
+        return out
 
     def observe(self, t: float, force: float) -> CycleCorrection | None:
         """One measured sample; the correction of the cycle it closed, if any."""
@@ -186,6 +236,7 @@ class ChannelCompensator:
             return None
         self.cycles += 1
         s, span = self.settings, w.span
+        self._activate(span)  # the level of the window that closed gets its correction
         a, mu = 0.5 * (w.peak - w.valley), 0.5 * (w.peak + w.valley)
         g, rel = self.amplitude_factor, self._offset_rel
         if w.index >= s.skip_cycles and span.amplitude > 0.0:
@@ -197,6 +248,7 @@ class ChannelCompensator:
         rel_c = min(max(rel, -s.max_mean_shift), s.max_mean_shift)
         saturated = g_c != g or rel_c != rel
         self.amplitude_factor, self._offset_rel = g_c, rel_c
+        self.levels[span.level] = (g_c, rel_c)
         return CycleCorrection(
             self.channel,
             self.cycles,
@@ -236,15 +288,15 @@ class PeakValleyCompensation:
         for name, wanted in segments.items():
             if not wanted:
                 continue
-            spans = {p.segment: p for p in periodic_spans(program, name)}
+            index = span_index(program, name)
+            spans = {p.segment for p in index.spans}
             missing = [i for i in wanted if i not in spans]
             if missing:
                 raise ValueError(
                     f"{name}: segment(s) {missing} are not periodic with amplitude > 0; "
                     "peak/valley compensation needs a sine, triangle or square"
                 )
-            chosen = [spans[i] for i in sorted(set(wanted))]
-            comp = ChannelCompensator(name, chosen, self.settings)
+            comp = ChannelCompensator(name, index.select(set(wanted)), self.settings)
             self._channels.append((WRENCH_NAMES.index(name), comp))
         if not self._channels:
             raise ValueError("peak/valley compensation needs at least one segment")

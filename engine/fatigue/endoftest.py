@@ -14,11 +14,18 @@ the lab: a load drop of 10–50 % from the stable value is usual). Here:
 * a cycles target, runout (10^7 cycles by default) and specimen fracture.
 
 Each end comes back as an :class:`EndReason` whose ``message`` is the end reason string.
+
+Block programs (:mod:`.blocks`) change the load level by design, and the displacement amplitude
+(and under strain control the load amplitude) changes with it: each cycle may name its
+``level``, and the stable cycle and the drop or growth from it are then found per level — a
+cycle is only compared with the reference of its own level. Cycles target and runout count all
+cycles.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Annotated, Literal
 
@@ -107,19 +114,48 @@ class EndReason:
     message: str
 
 
+class _References:
+    """The stable-cycle detectors of one load level."""
+
+    __slots__ = ("cycles", "disp", "load", "stiffness")
+
+    def __init__(self, c: EndCriteria) -> None:
+        self.load = StableCycleDetector(c.stable_window, c.stable_tolerance)
+        self.stiffness = StableCycleDetector(c.stable_window, c.stable_tolerance)
+        self.disp = StableCycleDetector(c.stable_window, c.stable_tolerance)
+        self.cycles = 0  # cycles of this level seen
+
+
 class EndOfTest:
     """Feed each completed cycle; the first criterion met is the end reason."""
 
     def __init__(self, criteria: EndCriteria) -> None:
         self.criteria = criteria
-        c = criteria
-        self._load = StableCycleDetector(c.stable_window, c.stable_tolerance)
-        self._stiffness = StableCycleDetector(c.stable_window, c.stable_tolerance)
-        self._disp = StableCycleDetector(c.stable_window, c.stable_tolerance)
+        self.levels: dict[Hashable, _References] = {}  # level → its references
+        self._refs = _References(criteria)  # of the last cycle's level
         self.reason: EndReason | None = None
+
+    def _level(self, level: Hashable) -> _References:
+        refs = self.levels.get(level)
+        if refs is None:
+            refs = self.levels[level] = _References(self.criteria)
+        return refs
+
+    @property
+    def _load(self) -> StableCycleDetector:
+        return self._refs.load
+
+    @property
+    def _stiffness(self) -> StableCycleDetector:
+        return self._refs.stiffness
+
+    @property
+    def _disp(self) -> StableCycleDetector:
+        return self._refs.disp
 
     @property
     def stable_load_amplitude(self) -> float | None:
+        """The reference of the level of the last cycle (the only one without levels)."""
         return self._load.reference
 
     @property
@@ -138,34 +174,24 @@ class EndOfTest:
         displacement_amplitude: float,
         stiffness: float | None,
         fractured: bool = False,
+        level: Hashable = None,
+        compare: bool = True,
     ) -> EndReason | None:
-        """One completed cycle (1-based) and its amplitudes; the end reason, once met."""
+        """One completed cycle (1-based) and its amplitudes; the end reason, once met.
+
+        ``level`` names the cycle's load level (block programs; None: one level); ``compare``
+        False counts the cycle without feeding or checking the references (a block's lead-in).
+        """
         if self.reason is not None:
             return self.reason
         c = self.criteria
         if fractured:
             return self._end("fracture", cycle, f"specimen fracture in cycle {cycle}")
-        if c.control == "strain":
-            reason = self._drop(
-                self._load,
-                cycle=cycle,
-                value=abs(load_amplitude),
-                limit=c.load_drop,
-                kind="load-drop",
-                what="load amplitude",
-            )
-        else:
-            reason = None
-            if stiffness is not None:
-                reason = self._drop(
-                    self._stiffness,
-                    cycle=cycle,
-                    value=stiffness,
-                    limit=c.stiffness_drop,
-                    kind="stiffness-drop",
-                    what="stiffness",
-                )
-            reason = reason or self._growth(cycle, abs(displacement_amplitude))
+        self._refs = self._level(level)
+        reason = None
+        if compare:
+            self._refs.cycles = cycle if level is None else self._refs.cycles + 1
+            reason = self._criteria(cycle, load_amplitude, displacement_amplitude, stiffness)
         if reason is not None:
             return reason
         if c.cycles_target is not None and cycle >= c.cycles_target:
@@ -173,6 +199,34 @@ class EndOfTest:
         if cycle >= c.runout_cycles:
             return self._end("runout", cycle, f"runout: {cycle} cycles without failure")
         return None
+
+    def _criteria(
+        self,
+        cycle: int,
+        load_amplitude: float,
+        displacement_amplitude: float,
+        stiffness: float | None,
+    ) -> EndReason | None:
+        if self.criteria.control == "strain":
+            return self._drop(
+                self._load,
+                cycle=cycle,
+                value=abs(load_amplitude),
+                limit=self.criteria.load_drop,
+                kind="load-drop",
+                what="load amplitude",
+            )
+        reason = None
+        if stiffness is not None:
+            reason = self._drop(
+                self._stiffness,
+                cycle=cycle,
+                value=stiffness,
+                limit=self.criteria.stiffness_drop,
+                kind="stiffness-drop",
+                what="stiffness",
+            )
+        return reason or self._growth(cycle, abs(displacement_amplitude))
 
     def update_record(self, record: CycleRecord, *, fractured: bool = False) -> EndReason | None:
         """:meth:`update` from a :class:`engine.cycles.CycleRecord` of the loaded channel."""
@@ -188,7 +242,8 @@ class EndOfTest:
     def _reference(self, det: StableCycleDetector, cycle: int, value: float) -> float | None:
         ref = det.update(cycle, value)
         by = self.criteria.stable_by_cycle
-        if ref is None and by is not None and cycle >= by:
+        # with levels, ``stable_by_cycle`` counts the level's own cycles
+        if ref is None and by is not None and self._refs.cycles >= by:
             ref = det.force_reference(cycle)
         return ref
 

@@ -8,6 +8,12 @@ cycle and reports the first criterion met: a stiffness drop or displacement grow
 control), the cycles target or runout. The run loop turns that into the end of the program with
 the criterion's message as the end reason.
 
+Block programs (:mod:`.blocks`): every cycle goes to the criteria with its level (frequency,
+mean, amplitude of its block), so the stable cycle and the drop or growth are found per level
+and a level change is never read as a failure; the first ``settle_cycles`` cycles after a level
+change (the lead-in and the loop's transient) count towards the cycles target and the runout
+but are not compared.
+
 Pure: program time and the measured wrench and deformation come in as arguments.
 """
 
@@ -23,10 +29,15 @@ from numpy.typing import NDArray
 from ..commands import Program
 from ..units import WRENCH_NAMES
 from .endoftest import EndCriteria, EndOfTest, EndReason
-from .windows import CycleWindows, Window, periodic_spans
+from .windows import CycleWindows, Window, span_index
 
 Array = NDArray[np.float64]
 _MIN_DISP_RANGE = 1e-12  # m or rad: below this the secant stiffness is undefined
+# Cycles after a level change not compared with the level's reference. Measured on the 4340
+# preset under PID at 20 Hz with peak/valley compensation (tests/engine/fatigue/
+# test_blocks_run.py): the first cycle of a block is off by up to ~3 % in displacement
+# amplitude, the second within 1 %.
+SETTLE_CYCLES = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,21 +65,31 @@ class FatigueMonitor:
         channel: the cycled channel (``"Fz"``); its DOF's displacement is the one watched.
         criteria: when the test ends.
         history: how many :class:`MonitoredCycle` are kept for the caller.
+        settle_cycles: cycles after a level change that are counted but not compared.
 
     Raises:
         ValueError: the channel has no periodic segment.
     """
 
     def __init__(
-        self, program: Program, channel: str, criteria: EndCriteria, *, history: int = 1000
+        self,
+        program: Program,
+        channel: str,
+        criteria: EndCriteria,
+        *,
+        history: int = 1000,
+        settle_cycles: int = SETTLE_CYCLES,
     ) -> None:
-        spans = periodic_spans(program, channel)
+        spans = span_index(program, channel)
         if not spans:
             raise ValueError(f"{channel}: no periodic segment to count cycles on")
         self.channel = channel
         self.criteria = criteria
+        self.settle_cycles = settle_cycles
         self._dof = WRENCH_NAMES.index(channel)
         self._windows = CycleWindows(spans)
+        self._level: tuple[float, float, float] | None = None  # of the last cycle
+        self._settling = 0  # cycles left not to compare after a level change
         self.end = EndOfTest(criteria)
         self.cycles = 0
         self.history: deque[MonitoredCycle] = deque(maxlen=history)
@@ -93,11 +114,19 @@ class FatigueMonitor:
         k = (w.peak - w.valley) / dx if dx > _MIN_DISP_RANGE else None
         rec = MonitoredCycle(self.cycles, w, k)
         self.history.append(rec)
+        level = w.span.level
+        if self._level is not None and level != self._level:
+            self._settling = self.settle_cycles
+        self._level = level
+        compare = self._settling == 0
+        self._settling = max(0, self._settling - 1)
         reason = self.end.update(
             rec.cycle,
             load_amplitude=rec.load_amplitude,
             displacement_amplitude=rec.displacement_amplitude,
             stiffness=k,
+            level=level,
+            compare=compare,
         )
         if reason is None:
             return None

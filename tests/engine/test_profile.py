@@ -273,6 +273,7 @@ def test_json_schema_describes_variants() -> None:
 def test_built_in_profiles_are_listed() -> None:
     assert available_profiles([PROFILES_DIR]) == [
         "hcf",
+        "hcf-blocks",
         "lcf",
         "six-component",
         "tension-bending-torsion",
@@ -369,7 +370,7 @@ def test_find_profile_unknown_name_lists_available(tmp_path: Path) -> None:
         find_profile("six-componnet", [PROFILES_DIR, tmp_path / "missing"])
     msg = str(info.value)
     assert "unknown profile 'six-componnet'" in msg
-    assert "available: hcf, lcf, six-component, tension-bending-torsion" in msg
+    assert "available: hcf, hcf-blocks, lcf, six-component, tension-bending-torsion" in msg
 
 
 def test_find_profile_missing_path(tmp_path: Path) -> None:
