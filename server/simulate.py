@@ -22,6 +22,7 @@ from engine.specimens import find_specimen, load_specimen
 from engine.units import WRENCH_NAMES, display_wrench
 
 from . import paths
+from .fatigue_outputs import write_cycles_csv, write_fatigue_plots
 from .outputs import run_figures, write_plots, write_timeseries_csv
 
 
@@ -82,8 +83,28 @@ def simulate(
     )
     machine = build_machine(machine_kind, machine_cfg, specimen=specimen, seed=seed, can=can_cfg)
     rate_hz = machine.config.rates.control_rate_hz
+    # A fatigue profile's rows go through its waveform log, as in the console: only the logged
+    # cycles' rows are kept (a 10^6-cycle HCF test is 5·10^7 ticks), with every cycle's summary;
+    # its progress is cycles against the target or runout.
+    log = profile.waveform_log(variant)
+    f = profile.fatigue
     total = round(program.duration_s * rate_hz)
+    if f is not None:
+        total = f.cycles_target or f.runout_cycles
     task = progress.add_task("simulating", total=total) if progress is not None else None
+    cycles: list[dict[str, Any]] = []
+
+    def take(drained: list[np.ndarray]) -> None:
+        if log is None:
+            blocks.extend(drained)
+            return
+        for block in drained:
+            kept, done = log.feed(block)
+            if kept.shape[0]:
+                blocks.append(kept)
+            cycles.extend(asdict(c) for c in done)
+
+    blocks: list[np.ndarray] = []
     try:
         loop = build_run(
             machine,
@@ -93,18 +114,26 @@ def simulate(
             end_of_test=profile.end_of_test(variant),
             gauge_length_m=specimen.geometry.gauge_length_m,
         )
-        blocks: list[np.ndarray] = []
         loop.submit("start")
         thread = loop.start_thread()
         while thread.is_alive():
             thread.join(0.05)
-            blocks.extend(loop.recorder.drain())
+            take(loop.recorder.drain())
             if progress is not None and task is not None:
-                progress.update(task, completed=min(total, loop.recorder.rows_written))
+                if log is None:
+                    progress.update(task, completed=min(total, loop.recorder.rows_written))
+                else:  # to failure or runout: the count says more than the % of the runout
+                    n = log.cycles_done
+                    what = f"cycle {n:,} of ≤ {total:,}"
+                    progress.update(task, completed=min(total, n), description=what)
     finally:
         machine.close()
     summary = loop.last_summary
-    blocks.extend(loop.recorder.drain())
+    take(loop.recorder.drain())
+    if log is not None:
+        tail = log.finish()
+        if tail.shape[0]:
+            blocks.append(tail)
     data = np.concatenate(blocks) if blocks else np.empty((0, 0))
     events = []
     while not loop.events.empty():
@@ -122,6 +151,17 @@ def simulate(
         "specimen_schedule": [e.model_dump() for e in specimen.schedule],
         "program": program,
     }
+    if f is not None:
+        monitored = getattr(loop.end_of_test, "cycles", None)
+        context["fatigue"] = {
+            "channel": f.channel,
+            "cycles_done": int(monitored) if isinstance(monitored, int) else log.cycles_done,
+            "runout_cycles": f.runout_cycles,
+            "cycles_target": f.cycles_target,
+            "rows_kept": log.rows_kept if log is not None else 0,
+            "ticks": loop.recorder.rows_written,
+        }
+        context["cycles"] = cycles
     return data, summary, context
 
 
@@ -152,7 +192,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         )
     wall = time.perf_counter() - wall0
     program = ctx.pop("program")
-    figures = run_figures(data, program, ctx["specimen_schedule"])
+    cycles = ctx.pop("cycles", None)
+    fatigue = ctx.get("fatigue")
+    figures = {} if fatigue is not None else run_figures(data, program, ctx["specimen_schedule"])
     summary_doc = {
         **ctx,
         "end_state": str(summary.end_state),
@@ -167,6 +209,16 @@ def run_simulate(args: argparse.Namespace) -> int:
     }
     write_timeseries_csv(out / "timeseries.csv", data)
     (out / "summary.json").write_text(json.dumps(summary_doc, indent=2, default=str))
+    if fatigue is not None:  # the logged cycles' rows, and every cycle's summary
+        write_cycles_csv(out / "cycles.csv", cycles or [])
+        if not args.no_plots:
+            write_fatigue_plots(out, data, cycles or [], fatigue["channel"])
+        console.print(
+            f"{summary.end_reason}: {fatigue['cycles_done']} cycles, {summary.duration_s:.1f} s "
+            f"simulated in {wall:.1f} s ({summary_doc['speed_factor']:.1f}× real time); "
+            f"{fatigue['rows_kept']} of {fatigue['ticks']} rows kept"
+        )
+        return 0 if str(summary.end_state) == "finished" else 1
     if not args.no_plots:
         write_plots(out, data, program)
     _print_table(console, summary_doc)
