@@ -138,6 +138,34 @@ def speed(cases: tuple[Case, ...], cycles: int, runs: int) -> list[dict[str, Any
     return out
 
 
+def checkpoints(snapshots: int = 30) -> dict[str, Any]:
+    """A snapshot of the HCF loop (engine.checkpoint): bytes and loop-thread time, restore time."""
+    from engine.checkpoint import shared_paths, snapshot
+
+    loop, _ = build_loop(CASES[0], 100)
+    loop.begin()
+    for tick in range(3000):  # ramp and 40 cycles: the specimen's memory and damage are live
+        loop.step(tick)
+    shared = shared_paths(loop)
+    times, blob = [], b""
+    for _ in range(snapshots):
+        t0 = time.perf_counter()
+        blob = snapshot(loop, shared)
+        times.append(time.perf_counter() - t0)
+    fresh, _ = build_loop(CASES[0], 100)
+    t0 = time.perf_counter()
+    fresh.restore(blob)
+    restore_s = time.perf_counter() - t0
+    snap_s = sorted(times)[len(times) // 2]
+    return {
+        "bytes": len(blob),
+        "snapshot_ms_median": 1e3 * snap_s,
+        "snapshot_ms_max": 1e3 * max(times),
+        "restore_ms": 1e3 * restore_s,
+        "loop_share_at_5_s": snap_s / 5.0,
+    }
+
+
 def storage() -> dict[str, Any]:
     from engine.fatigue import CycleLogPlan, LogSchedule
 
@@ -178,6 +206,14 @@ def report(figures: dict[str, Any]) -> None:
     spec = main["us_per_tick"] - elastic["us_per_tick"]
     print(f"  fatigue hooks (compensation + monitor): {hooks:+.1f} µs/tick")
     print(f"  fatigue specimen vs the elastic one:     {spec:+.1f} µs/tick")
+    c = figures["checkpoints"]
+    print()
+    print(
+        f"  checkpoint (engine.checkpoint): {c['bytes'] / 1e3:.0f} kB, snapshot "
+        f"{c['snapshot_ms_median']:.2f} ms median ({c['snapshot_ms_max']:.2f} max) in the loop's "
+        f"thread, restore {c['restore_ms']:.1f} ms; every 5 s: "
+        f"{100 * c['loop_share_at_5_s']:.3f} % of the loop's time"
+    )
     print()
     print("  storage at 20 Hz, 1 kHz, 74 float64 channels (engine.fatigue.CycleLogPlan)")
     for label, s in figures["storage"].items():
@@ -207,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         "pinning": pinning,
         "cycles": args.cycles,
         "speed": speed(CASES, args.cycles, args.runs),
+        "checkpoints": checkpoints(),
         "storage": storage(),
     }
     report(figures)

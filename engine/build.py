@@ -9,6 +9,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from .commands import Program
@@ -88,6 +89,17 @@ def build_machine(
     raise ConfigError(f"machine kind '{kind}' is not available (known: {', '.join(MACHINE_KINDS)})")
 
 
+class FixedCompliance:
+    """The classic controller's compliance source: the nominal K̂_e⁻¹, always (a class, not a
+    closure, so a run's state can be checkpointed: engine.checkpoint pickles it)."""
+
+    def __init__(self, compliance: NDArray[np.float64]) -> None:
+        self.compliance = compliance
+
+    def __call__(self) -> NDArray[np.float64]:
+        return self.compliance
+
+
 def build_controller(
     machine: MachineConfig,
     settings: ControllerSettings,
@@ -104,7 +116,7 @@ def build_controller(
         return ForceController(
             machine,
             settings.gains,
-            lambda: fixed,
+            FixedCompliance(fixed),
             hexapod,
             name="pid",
             inertia_diag=inertia,

@@ -85,6 +85,35 @@ def test_views_stay_views_of_their_buffer(split: tuple[bytes, np.ndarray]) -> No
     assert rls._theta[0] == rls._state[0, 0]
 
 
+@pytest.mark.parametrize(
+    ("profile", "variant", "specimen"),
+    [("hcf", None, "smooth-steel-4340"), ("hcf-blocks", "two-level", "smooth-steel-4340")],
+)
+def test_classic_pid_and_block_runs_restore_bit_for_bit(
+    profile: str, variant: str | None, specimen: str
+) -> None:
+    """The HCF profiles run the classic PID (its fixed compliance must pickle) with peak/valley
+    compensation; the block program repeats one stored pass."""
+
+    def make() -> RunLoop:
+        p = load_profile(REPO / "profiles" / f"{profile}.yaml")
+        v = variant or p.default_variant
+        spec = load_specimen(REPO / "profiles" / "specimens" / f"{specimen}.yaml")
+        machine = build_machine("sim", load_machine(), specimen=spec, seed=0)
+        return build_run(machine, p.program(v), ControllerSettings(kind="pid"),
+                         compensation=p.compensation(v), end_of_test=p.end_of_test(v))  # fmt: skip
+
+    loop = make()
+    loop.begin()
+    loop.submit("start")
+    _steps(loop, 0, 1500)
+    blob = snapshot(loop)
+    expected = _steps(loop, 1500, 3000)
+    again = make()
+    again.restore(blob)
+    np.testing.assert_array_equal(_steps(again, 1500, 3000), expected)
+
+
 def test_shared_model_data_are_taken_from_the_fresh_loop(split: tuple[bytes, np.ndarray]) -> None:
     loop = _loop()
     dynamics = loop.estimator.dynamics
