@@ -5,7 +5,8 @@ Tables:
     specimens                    the lab's specimen records (ID, material, geometry; sim model).
     runs                         one test run: what ran, on which machine, how it ended.
     sample_blocks                every control tick of a run, in binary blocks (see samples.py).
-    cycles                       per-cycle summaries per channel.
+    cycle_blocks                 per-cycle summaries per channel, packed in blocks of cycles.
+    cycle_waveforms              the cycles whose full samples are stored.
     events                       state changes, limit trips, faults of a run.
     audit_log                    append-only record of who did what (triggers refuse edits).
     users / api_keys             people who log in (argon2 hashes) and automation keys (SHA-256).
@@ -32,7 +33,6 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
-    false,
     text,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
@@ -169,32 +169,35 @@ class SampleBlock(Base):
     data: Mapped[bytes] = mapped_column(LargeBinary)
 
 
-class Cycle(Base):
-    """The summary of one cycle of one channel (mean and range are peak and valley's).
+class CycleBlock(Base):
+    """The summaries of up to ``server.store.cycles.BLOCK`` consecutive cycles of one channel.
 
-    A fatigue run has one row per cycle up to 10^7 cycles: the (run_id, channel, cycle) unique
-    index is the only index (it serves lookups by run too); ``waveform`` says whether the full
-    samples of the cycle are stored (the log plan's cycles, and the final cycles).
+    Cycles ``first_cycle`` … ``first_cycle + n - 1``, packed as columns in ``data`` (float64
+    times, float32 values, shuffled and zlib-compressed: ``server/store/cycles.py``). A fatigue
+    run reaches 10^7 cycles: ~16 B a cycle this way (0.16 GB), 115 B as a row per cycle. The writer
+    rewrites a run's last block while it fills.
     """
 
-    __tablename__ = "cycles"
-    __table_args__ = (UniqueConstraint("run_id", "channel", "cycle"),)
+    __tablename__ = "cycle_blocks"
+    __table_args__ = (UniqueConstraint("run_id", "channel", "first_cycle"),)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"))
     channel: Mapped[str] = mapped_column(String(8))
-    cycle: Mapped[int] = mapped_column(BigInteger)
-    t_start: Mapped[float] = mapped_column(Float)
-    t_end: Mapped[float] = mapped_column(Float)
-    peak: Mapped[float] = mapped_column(Float)
-    valley: Mapped[float] = mapped_column(Float)
-    cmd_peak: Mapped[float] = mapped_column(Float)
-    cmd_valley: Mapped[float] = mapped_column(Float)
-    disp_peak: Mapped[float] = mapped_column(Float)
-    disp_valley: Mapped[float] = mapped_column(Float)
-    stiffness: Mapped[float | None] = mapped_column(Float, nullable=True)
-    energy: Mapped[float] = mapped_column(Float)
-    waveform: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    first_cycle: Mapped[int] = mapped_column(BigInteger)
+    n: Mapped[int] = mapped_column(Integer)
+    codec: Mapped[str] = mapped_column(String(16))
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+
+
+class CycleWaveform(Base):
+    """A cycle whose full samples are stored (a fatigue run's logged and final cycles)."""
+
+    __tablename__ = "cycle_waveforms"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"), primary_key=True)
+    channel: Mapped[str] = mapped_column(String(8), primary_key=True)
+    cycle: Mapped[int] = mapped_column(BigInteger, primary_key=True)
 
 
 class RunCheckpoint(Base):

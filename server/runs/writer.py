@@ -28,15 +28,15 @@ from datetime import UTC, datetime
 from typing import Any, Protocol
 
 import numpy as np
-from sqlalchemy import update
 from sqlalchemy.orm import Session, sessionmaker
 
 from engine.commands import Program
 from engine.cycles import CycleCounter, CycleRecord
 from engine.profile import Profile
 
-from ..db.models import Cycle, Event
+from ..db.models import Event
 from ..store import checkpoints as checkpoint_store
+from ..store import cycles as cycle_store
 from ..store import runs as run_store
 from ..store import samples as sample_store
 
@@ -111,6 +111,8 @@ class SampleWriter:
         self._gated = gated
         self._max_hold_s = max_hold_s
         self._held = _Held()
+        # the open cycle block per channel (a resumed run's is loaded from the database)
+        self._cycles = cycle_store.Appender(run_id)
         self.checkpoints = 0  # committed
         self.state = "armed"
         self.status: dict[str, Any] = {}
@@ -211,6 +213,27 @@ class SampleWriter:
         quiet = not blocks and not events and not cycles and not waveforms and not checkpoint
         if quiet and not discard and self.commits and self.status is self._committed:
             return  # nothing new since the last commit
+        try:
+            self._store(blocks, events, cycles, waveforms, checkpoint, discard=discard)
+        except Exception:
+            self._cycles.rolled_back()  # the open blocks stay as the database has them
+            raise
+        self._cycles.committed()
+        self.commits += 1
+        self.checkpoints += checkpoint is not None
+        self._committed = self.status
+
+    def _store(
+        self,
+        blocks: list[np.ndarray],
+        events: list[dict[str, Any]],
+        cycles: list[dict[str, Any]],
+        waveforms: list[int],
+        checkpoint: dict[str, Any] | None,
+        *,
+        discard: bool,
+    ) -> None:
+        """One transaction: the blocks, cycles, flags, events, checkpoint and run fields."""
         with self._sessions() as s:
             if blocks:
                 block = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
@@ -220,19 +243,11 @@ class SampleWriter:
                 cycles = [asdict(c) for c in self._counter.feed(block)] + cycles
             if isinstance(self._counter, ShippedCycles):
                 self._counter.note(cycles)
-            for c in cycles:
-                s.add(Cycle(run_id=self.run_id, **c))
+            # rewrites each channel's open block (and starts the next when it is full); the
+            # blocks commit with the checkpoint in this transaction, like the sample blocks
+            self._cycles.add(s, cycles)
             if waveforms and isinstance(self._counter, ShippedCycles):
-                s.flush()
-                s.execute(
-                    update(Cycle)
-                    .where(
-                        Cycle.run_id == self.run_id,
-                        Cycle.channel == self._counter.channel,
-                        Cycle.cycle.in_(waveforms),
-                    )
-                    .values(waveform=True)
-                )
+                self._cycles.flag(s, self._counter.channel, waveforms)
             for e in events:
                 s.add(
                     Event(
@@ -265,9 +280,6 @@ class SampleWriter:
                 **live,
             )
             s.commit()
-        self.commits += 1
-        self.checkpoints += checkpoint is not None
-        self._committed = self.status
 
 
 class _Held:

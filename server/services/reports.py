@@ -8,22 +8,23 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from engine import channels as ch
 from engine.fatigue import FatigueConfig, LifeModel
 from engine.units import WRENCH_NAMES
 
-from ..db.models import Cycle, Run
+from ..db.models import Run
 from ..errors import NotFound
 from ..reports import ProfileInfo, RunReport, SpecimenInfo, Station
 from ..reports.model import FatigueResult
 from ..store import audit
+from ..store import cycles as cycle_store
 from ..store import profiles as profile_store
 from ..store import runs as run_store
 from ..store import samples as sample_store
 from ..store import specimens as specimen_store
+from ..store.cycles import Cycle
 
 PLOT_ROWS = 100_000  # reports plot a decimated copy of long runs
 TABLE_ROWS = 10  # a fatigue run's cycle table: the first and last this many rows
@@ -87,7 +88,7 @@ def _fatigue(
     if not isinstance(section, Mapping):
         return None, [], None
     channel = str(section.get("channel", "Fz"))
-    total = int(s.scalar(select(func.count()).where(Cycle.run_id == run.id)) or 0)
+    total = cycle_store.count(s, run.id)
     first = run_store.cycles(s, run.id, limit=TABLE_ROWS)
     last = run_store.cycles(s, run.id, limit=TABLE_ROWS, offset=max(TABLE_ROWS, total - TABLE_ROWS))
     top = run_store.last_cycle(s, run.id, channel)

@@ -9,7 +9,9 @@ from typing import Any
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from ..db.models import HOLDING_STATES, Cycle, Event, Profile, ProfileVersion, Run, RunCheckpoint
+from ..db.models import HOLDING_STATES, Event, Profile, ProfileVersion, Run, RunCheckpoint
+from . import cycles as cycle_store
+from .cycles import Cycle
 
 # States in which a run holds its machine (the database is the arbiter between consoles).
 HOLDING = HOLDING_STATES
@@ -93,29 +95,18 @@ def cycles(
         every: only cycles that are multiples of it (1: all).
         numbers: only these cycle numbers (a log-spaced pick; at most a few thousand).
         waveform: only cycles whose full samples are (True) or are not (False) stored.
+
+    The summaries are packed in blocks (:mod:`server.store.cycles`); only the blocks holding the
+    rows asked for are decoded (offset, every, numbers and waveform are counted without them).
     """
-    q = select(Cycle).where(Cycle.run_id == run_id)
-    if channel:
-        q = q.where(Cycle.channel == channel)
-    if first is not None:
-        q = q.where(Cycle.cycle >= first)
-    if last is not None:
-        q = q.where(Cycle.cycle <= last)
-    if every > 1:
-        q = q.where(Cycle.cycle % every == 0)
-    if numbers is not None:
-        q = q.where(Cycle.cycle.in_(list(numbers)))
-    if waveform is not None:
-        q = q.where(Cycle.waveform.is_(waveform))
-    return list(session.scalars(q.order_by(Cycle.cycle, Cycle.channel).limit(limit).offset(offset)))
+    return cycle_store.read(session, run_id, channel=channel, first=first, last=last,
+                            limit=limit, offset=offset, every=every, numbers=numbers,
+                            waveform=waveform)  # fmt: skip
 
 
 def last_cycle(session: Session, run_id: int, channel: str | None = None) -> int:
     """The highest cycle number stored for a run (0: none)."""
-    q = select(func.max(Cycle.cycle)).where(Cycle.run_id == run_id)
-    if channel:
-        q = q.where(Cycle.channel == channel)
-    return int(session.scalar(q) or 0)
+    return cycle_store.last_cycle(session, run_id, channel)
 
 
 def log_spaced(first: int, last: int, points: int) -> list[int]:

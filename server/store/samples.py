@@ -16,7 +16,8 @@ from numpy.typing import NDArray
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from ..db.models import Cycle, SampleBlock
+from ..db.models import SampleBlock
+from . import cycles as cycle_store
 
 Array = NDArray[np.float64]
 CODEC = "zlib-f64le"
@@ -68,8 +69,7 @@ def stored_bytes(session: Session, run_id: int) -> int:
 
 def waveform_cycles(session: Session, run_id: int) -> int:
     """Cycle rows of a run whose full samples are stored."""
-    q = select(func.count()).where(Cycle.run_id == run_id, Cycle.waveform.is_(True))
-    return int(session.scalar(q) or 0)
+    return cycle_store.waveform_count(session, run_id)
 
 
 def iter_blocks(

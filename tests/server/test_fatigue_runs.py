@@ -7,11 +7,14 @@ the summary of every cycle; the rows of the other cycles never leave it.
 
 Measured (SQLite, this test): one logged 20 Hz cycle is 50 rows, 29.6 kB raw, 20.9 kB as zlib
 blocks (74 float64 columns; the noise in the measured channels barely compresses); three per
-decade: 63 kB of waveforms per decade, whatever the decade. The summary row of every cycle is
-115 B on SQLite (dbstat on 2·10^5 rows: 97 B in the table, 18 B in its unique index; migration
-0006 dropped the separate run_id index, another 10 B), so decade k adds 9·10^k · 115 B: for 10^7
-cycles of one channel ~1.15 GB of summaries and 1.4 MB of waveforms (22 logged cycles), against
-~210 GB storing every tick (5·10^8 rows at ~420 B compressed).
+decade: 63 kB of waveforms per decade, whatever the decade. The summaries of every cycle are
+packed in blocks of 1,024 cycles (server/store/cycles.py: float64 times, float32 values, byte-
+shuffled and zlib-compressed): 15.7 B a cycle on SQLite (dbstat on 10^5 cycles with the measured
+cycles' statistics, written as the writer does, 20 cycles a commit; a row per cycle was 115 B), so
+decade k adds 9·10^k · 15.7 B: for 10^7 cycles of one channel ~0.16 GB of summaries and 1.4 MB of
+waveforms (22 logged cycles), against ~210 GB storing every tick (5·10^8 rows at ~420 B
+compressed). Incompressible values would take ~44 B a cycle (estimated: 40 B of columns and the
+same ~4 B of pages and block rows): 0.44 GB.
 """
 
 from __future__ import annotations
@@ -24,19 +27,26 @@ import pytest
 import yaml
 from fastapi.testclient import TestClient
 from prometheus_client.parser import text_string_to_metric_families
-from sqlalchemy import func, select
+from sqlalchemy import func, select, text
 
 from engine import channels as ch
 from engine.fatigue import LogSchedule
-from server.db.models import Cycle, SampleBlock
+from server.db import make_engine, make_sessionmaker, upgrade_to_head
+from server.db.models import SampleBlock
+from server.store import cycles as cycle_store
 from server.store import samples as sample_store
 
 from .conftest import wait_for_end
+from .test_migrations import _run_row
 
 PROFILES = Path(__file__).resolve().parents[2] / "profiles"
 RUNOUT = 250
 F_HZ = 20.0
 RATE_HZ = 1000.0
+MEASURED_CYCLES = 100_000  # summaries written for the storage measurement
+PER_COMMIT = (
+    20  # cycles per writer commit there (1 s at 20 Hz; 2, as in real time, stores the same)
+)
 
 
 def hcf_document(**fatigue: Any) -> dict[str, Any]:
@@ -80,12 +90,8 @@ def test_only_logged_cycles_keep_their_samples(client: TestClient, fatigue_run) 
     sessions = client.app.state.console.sessions
     with sessions() as s:
         data = sample_store.load_all(s, run["id"], len(run["channels"]))
-        n_summaries = s.scalar(
-            select(func.count()).where(Cycle.run_id == run["id"], Cycle.channel == "Fz")
-        )
-        flagged = s.scalars(
-            select(Cycle.cycle).where(Cycle.run_id == run["id"], Cycle.waveform.is_(True))
-        ).all()
+        n_summaries = cycle_store.count(s, run["id"], "Fz")
+        flagged = [c.cycle for c in cycle_store.read(s, run["id"], waveform=True)]
         blob = s.scalar(
             select(func.sum(func.length(SampleBlock.data))).where(SampleBlock.run_id == run["id"])
         )
@@ -178,3 +184,71 @@ def test_report_shows_the_life_point_trends_and_loops(client: TestClient, fatigu
     pdf = client.get(f"/api/runs/{fatigue_run['id']}/report", params={"format": "pdf"})
     assert pdf.status_code == 200 and pdf.content.startswith(b"%PDF")
     assert len(pdf.content) > 50_000  # the three fatigue plots are in it too
+
+
+def _like(cycles: list[dict[str, Any]], n: int, rng: np.random.Generator) -> list[dict[str, Any]]:
+    """n cycle summaries with the statistics of the measured ones: each value Gaussian with its
+    mean and scatter, each cycle as long as a measured one (bootstrap), chained in time."""
+    stable = [c for c in cycles if c["cycle"] > 20]
+    out: list[dict[str, Any]] = []
+    periods = rng.choice([c["t_end"] - c["t_start"] for c in stable], n)
+    t_end = stable[0]["t_start"] + np.cumsum(periods)
+    drawn = {
+        name: rng.normal(np.mean(v), np.std(v), n)
+        for name in cycle_store.VALUES
+        if (v := [c[name] for c in stable])
+    }
+    for i in range(n):
+        row = {name: float(drawn[name][i]) for name in cycle_store.VALUES}
+        t0 = float(t_end[i - 1]) if i else stable[0]["t_start"]
+        out.append({"channel": "Fz", "cycle": i + 1, "t_start": t0, "t_end": float(t_end[i]),
+                    "waveform": False, **row})  # fmt: skip
+    return out
+
+
+def test_the_summaries_of_10e7_cycles_fit_in_1_gb(
+    request: pytest.FixtureRequest, database_url: str, tmp_path: Path
+) -> None:
+    """10^5 cycle summaries like the HCF run's, written as the writer does (open block rewritten
+    by each commit), measured with SQLite's dbstat (pages of the tables and their indexes)."""
+    if not database_url.startswith("sqlite"):
+        pytest.skip("dbstat measures SQLite's pages")
+    run = request.getfixturevalue("fatigue_run")
+    client: TestClient = request.getfixturevalue("client")
+    measured = client.get(f"/api/runs/{run['id']}/cycles", params={"limit": 10_000}).json()
+    written = _like(measured, MEASURED_CYCLES, np.random.default_rng(5))
+    engine = make_engine(f"sqlite:///{tmp_path / 'measure.db'}")
+    upgrade_to_head(engine)
+    with engine.begin() as c:
+        _run_row(c, 1)
+    sessions = make_sessionmaker(engine)
+    appender = cycle_store.Appender(1)
+    for k in range(0, MEASURED_CYCLES, PER_COMMIT):
+        with sessions() as s:
+            appender.add(s, written[k : k + PER_COMMIT])
+            s.commit()
+        appender.committed()
+    with engine.connect() as c:
+        stored = c.execute(
+            text(
+                "SELECT SUM(pgsize) FROM dbstat WHERE name IN (SELECT name FROM sqlite_master "
+                "WHERE tbl_name IN ('cycle_blocks', 'cycle_waveforms'))"
+            )
+        ).scalar()
+        free = c.execute(text("PRAGMA freelist_count")).scalar()
+        page = c.execute(text("PRAGMA page_size")).scalar()
+    with sessions() as s:
+        back = cycle_store.read(s, 1, first=MEASURED_CYCLES - 2_500, limit=3_000)
+    engine.dispose()
+    assert [c.cycle for c in back] == list(range(MEASURED_CYCLES - 2_500, MEASURED_CYCLES + 1))
+    for got, want in zip(back, written[MEASURED_CYCLES - 2_501 :], strict=True):
+        assert (got.t_start, got.t_end) == (want["t_start"], want["t_end"])  # float64: exact
+        assert got.peak == float(np.float32(want["peak"]))
+    per_cycle = stored / MEASURED_CYCLES
+    # measured 15.7 B a cycle (the command's peaks barely vary; with a noisier command ~24 B);
+    # the rewrites of the open block leave only a few free pages behind
+    assert per_cycle < 25, per_cycle
+    assert free * page < 0.05 * stored, (free, page)
+    # 10^7 cycles of one channel: the summaries plus 63 kB of waveforms per decade
+    total = per_cycle * 1e7 + 7 * 63e3
+    assert total < 0.25e9, total  # ~0.16 GB: the 1 GB goal with a factor 4 or more to spare

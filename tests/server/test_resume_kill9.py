@@ -85,9 +85,11 @@ def test_kill9_during_lcf_then_recover_continues_the_count(tmp_path: Path) -> No
 
     with sqlite3.connect(data / "hexatest.db") as conn:
         assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        stored = [r[0] for r in conn.execute(
-            "SELECT cycle FROM cycles WHERE run_id = ? AND channel = 'Fz' ORDER BY cycle", (rid,)
-        )]  # fmt: skip
+        blocks = conn.execute(
+            "SELECT first_cycle, n FROM cycle_blocks WHERE run_id = ? AND channel = 'Fz' "
+            "ORDER BY first_cycle", (rid,)
+        ).fetchall()  # fmt: skip
+        stored = [first + i for first, n in blocks for i in range(n)]
         ck_cycles, ck_rows = conn.execute(
             "SELECT cycles_done, rows FROM run_checkpoints WHERE run_id = ?", (rid,)
         ).fetchone()

@@ -21,8 +21,9 @@ from sqlalchemy import func, select
 
 from engine.channels import N_CHANNELS
 from engine.cycles import CycleRecord
-from server.db.models import Cycle, Event, RunCheckpoint, SampleBlock
+from server.db.models import Event, RunCheckpoint, SampleBlock
 from server.runs.writer import SampleWriter, ShippedCycles
+from server.store import cycles as cycle_store
 
 SETTLE_S = 0.4  # several commit intervals
 
@@ -62,7 +63,7 @@ class _Stored:
                     SampleBlock.run_id == self._id
                 )
             )
-            cycles = s.scalar(select(func.count()).where(Cycle.run_id == self._id))
+            cycles = cycle_store.count(s, self._id)
             ck = s.get(RunCheckpoint, self._id)
             return int(rows or 0), int(cycles or 0), 0 if ck is None else ck.cycles_done
 
