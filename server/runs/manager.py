@@ -147,31 +147,39 @@ class RunManager:
                         f"the machine of station {run.station!r} is held by run {held.id} "
                         f"({held.state})"
                     )
-                if run.station != self.station:
-                    raise Conflict(
-                        f"run {run_id} belongs to station {run.station!r}; "
-                        f"this console drives {self.station!r}: start it there"
-                    )
-                a = self.active
-                if a is not None and not a.finished.is_set():
-                    raise Conflict(f"the machine is held by run {a.run_id}; stop it first")
-                found = profile_store.by_id(s, run.profile_version_id)
-                assert found is not None
-                document = found[1].document
-                # claim the machine in the database before spawning anything; the partial unique
-                # index refuses a second holder even from another console racing this one
-                try:
-                    run_store.set_fields(s, run_id, state="starting", started_at=datetime.now(UTC))
-                    audit.record(s, actor, "run.start", f"run:{run_id}")
-                    s.commit()
-                except IntegrityError:
-                    s.rollback()
-                    held = run_store.holder(s, self.station, exclude=run_id)
-                    name = f"run {held.id} ({held.state})" if held is not None else "another run"
-                    raise Conflict(
-                        f"the machine of station {self.station!r} is held by {name}"
-                    ) from None
+                self._check_machine(run, "start")
+                document = _document(s, run)
+                self._claim(s, run_id, actor, "run.start", started_at=datetime.now(UTC))
             self.active = self._launch(run, document)
+
+    def _check_machine(self, run: Any, verb: str) -> None:
+        """Conflict unless the run is this console's station's and its machine is free here."""
+        if run.station != self.station:
+            raise Conflict(
+                f"run {run.id} belongs to station {run.station!r}; "
+                f"this console drives {self.station!r}: {verb} it there"
+            )
+        a = self.active
+        if a is not None and not a.finished.is_set():
+            raise Conflict(f"the machine is held by run {a.run_id}; stop it first")
+
+    def _claim(
+        self, s: Session, run_id: int, actor: str, action: str, *, reason: str = "", **fields: Any
+    ) -> None:
+        """Mark the run starting (and ``fields``), audited, in one commit with what ``s`` holds.
+
+        The machine is claimed in the database before anything is spawned: the partial unique
+        index refuses a second holder even from another console racing this one (Conflict).
+        """
+        try:
+            run_store.set_fields(s, run_id, state="starting", **fields)
+            audit.record(s, actor, action, f"run:{run_id}", reason=reason)
+            s.commit()
+        except IntegrityError:
+            s.rollback()
+            held = run_store.holder(s, self.station, exclude=run_id)
+            name = f"run {held.id} ({held.state})" if held is not None else "another run"
+            raise Conflict(f"the machine of station {self.station!r} is held by {name}") from None
 
     def recover(self, run_id: int, actor: str, *, reason: str) -> None:
         """Continue an interrupted run from its checkpoint on this console's machine.
@@ -196,17 +204,8 @@ class RunManager:
                         f"run {run_id} has no checkpoint to resume from (only fatigue runs "
                         "take checkpoints)"
                     )
-                if run.station != self.station:
-                    raise Conflict(
-                        f"run {run_id} belongs to station {run.station!r}; "
-                        f"this console drives {self.station!r}: recover it there"
-                    )
-                a = self.active
-                if a is not None and not a.finished.is_set():
-                    raise Conflict(f"the machine is held by run {a.run_id}; stop it first")
-                found = profile_store.by_id(s, run.profile_version_id)
-                assert found is not None
-                document = found[1].document
+                self._check_machine(run, "recover")
+                document = _document(s, run)
                 resume = Resume(ck.loop_state, ck.log_state)
                 first = (ck.next_seq, ck.rows, ck.cycles_done)
                 interruption = {
@@ -224,25 +223,13 @@ class RunManager:
                     f"interrupted; resumed from the checkpoint at cycle {ck.cycles_done} "
                     f"(program time {ck.program_time_s:.1f} s) by {actor}"
                 )
-                try:
-                    run_store.set_fields(s, run_id, state="starting", ended_at=None, end_reason="")
-                    run_store.add_event(
-                        s,
-                        run_id,
-                        ck.program_time_s,
-                        "interruption",
-                        message=message,
-                        data=interruption,
-                    )
-                    audit.record(s, actor, "run.recover", f"run:{run_id}", reason=reason)
-                    s.commit()
-                except IntegrityError:
-                    s.rollback()
-                    held = run_store.holder(s, self.station, exclude=run_id)
-                    name = f"run {held.id} ({held.state})" if held is not None else "another run"
-                    raise Conflict(
-                        f"the machine of station {self.station!r} is held by {name}"
-                    ) from None
+                t = ck.program_time_s
+                run_store.add_event(
+                    s, run_id, t, "interruption", message=message, data=interruption
+                )
+                self._claim(
+                    s, run_id, actor, "run.recover", reason=reason, ended_at=None, end_reason=""
+                )
             try:
                 self.active = self._launch(run, document, resume=resume, first=first)
             except Unavailable as err:
@@ -400,6 +387,13 @@ class RunManager:
                 a.host.kill()
                 a.finished.wait(STOP_WAIT_S)
         log.info("run %s stopped at shutdown by %s", a.run_id, actor)
+
+
+def _document(s: Session, run: Any) -> dict[str, Any]:
+    """The profile document of the run's exact profile version."""
+    found = profile_store.by_id(s, run.profile_version_id)
+    assert found is not None
+    return found[1].document
 
 
 def _seconds_between(earlier: datetime, later: datetime) -> float:

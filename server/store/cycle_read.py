@@ -173,7 +173,16 @@ def read(
     numbers: Sequence[int] | None = None,
     waveform: bool | None = None,
 ) -> list[Cycle]:
-    """Cycle summaries in cycle order (then channel): see :func:`server.store.runs.cycles`."""
+    """Cycle summaries in cycle order (then channel).
+
+    Args:
+        every: only cycles that are multiples of it (1: all).
+        numbers: only these cycle numbers (a log-spaced pick; at most a few thousand).
+        waveform: only cycles whose full samples are (True) or are not (False) stored.
+
+    The summaries are packed in blocks; only the blocks holding the
+    rows asked for are decoded (offset, every, numbers and waveform are counted without them).
+    """
     sels, flagged = _selections(session, run_id, channel=channel, first=first, last=last,
                                 every=every, numbers=numbers, waveform=waveform)  # fmt: skip
     if not sels or limit <= 0:

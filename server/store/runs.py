@@ -11,7 +11,6 @@ from sqlalchemy.orm import Session
 
 from ..db.models import HOLDING_STATES, Event, Profile, ProfileVersion, Run, RunCheckpoint
 from . import cycles as cycle_store
-from .cycles import Cycle
 
 # States in which a run holds its machine (the database is the arbiter between consoles).
 HOLDING = HOLDING_STATES
@@ -76,37 +75,9 @@ def events(
     return list(session.scalars(q.order_by(Event.id).limit(limit).offset(offset)))
 
 
-def cycles(
-    session: Session,
-    run_id: int,
-    *,
-    channel: str | None = None,
-    first: int | None = None,
-    last: int | None = None,
-    limit: int = 1000,
-    offset: int = 0,
-    every: int = 1,
-    numbers: Sequence[int] | None = None,
-    waveform: bool | None = None,
-) -> list[Cycle]:
-    """Cycle summaries in cycle order (then channel).
-
-    Args:
-        every: only cycles that are multiples of it (1: all).
-        numbers: only these cycle numbers (a log-spaced pick; at most a few thousand).
-        waveform: only cycles whose full samples are (True) or are not (False) stored.
-
-    The summaries are packed in blocks (:mod:`server.store.cycles`); only the blocks holding the
-    rows asked for are decoded (offset, every, numbers and waveform are counted without them).
-    """
-    return cycle_store.read(session, run_id, channel=channel, first=first, last=last,
-                            limit=limit, offset=offset, every=every, numbers=numbers,
-                            waveform=waveform)  # fmt: skip
-
-
-def last_cycle(session: Session, run_id: int, channel: str | None = None) -> int:
-    """The highest cycle number stored for a run (0: none)."""
-    return cycle_store.last_cycle(session, run_id, channel)
+# Cycle summaries, packed in blocks (server.store.cycles): the queries are the block store's.
+cycles = cycle_store.read
+last_cycle = cycle_store.last_cycle
 
 
 def log_spaced(first: int, last: int, points: int) -> list[int]:
