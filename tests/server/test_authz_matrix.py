@@ -49,6 +49,7 @@ POLICY: dict[tuple[str, str], str] = {
     ("POST", "/api/runs"): OPERATOR,
     ("POST", "/api/runs/{run_id}/start"): OPERATOR,
     ("POST", "/api/runs/{run_id}/reset"): OPERATOR,  # a limit override: needs a reason
+    ("POST", "/api/runs/{run_id}/recover"): OPERATOR,  # from a checkpoint: needs a reason
     ("POST", "/api/runs/{run_id}/{command}"): OPERATOR,
     ("POST", "/api/specimens"): OPERATOR,
     # engineer: profiles, run limits, API keys, the audit trail
