@@ -140,17 +140,16 @@ def speed(cases: tuple[Case, ...], cycles: int, runs: int) -> list[dict[str, Any
 
 def checkpoints(snapshots: int = 30) -> dict[str, Any]:
     """A snapshot of the HCF loop (engine.checkpoint): bytes and loop-thread time, restore time."""
-    from engine.checkpoint import shared_paths, snapshot
+    from engine.checkpoint import snapshot
 
     loop, _ = build_loop(CASES[0], 100)
     loop.begin()
     for tick in range(3000):  # ramp and 40 cycles: the specimen's memory and damage are live
         loop.step(tick)
-    shared = shared_paths(loop)
     times, blob = [], b""
     for _ in range(snapshots):
         t0 = time.perf_counter()
-        blob = snapshot(loop, shared)
+        blob = snapshot(loop)
         times.append(time.perf_counter() - t0)
     fresh, _ = build_loop(CASES[0], 100)
     t0 = time.perf_counter()

@@ -9,15 +9,15 @@ limit latches, the end-of-test monitor's stable cycle, the compensation's correc
 the simulated machine — the plant and the specimen (Masing memory, rainflow stack, Miner damage),
 even the sensors' noise stream.
 
-What is pickled is the loop's state attributes (the objects they reach, shared references kept).
-A numpy view stays a view of the same array: the state arrays of the compiled kernels are rows of
-one buffer each (``self._theta = self._state[THETA]``), which plain pickling would copy apart.
-Two kinds of objects are left out and taken from the fresh loop instead:
-
-* the queues, thread, pacer, recorder and tick hook: they belong to the process, not the run;
-* :class:`~engine.dynamics.PlatformDynamics` (Pinocchio's model and work data): constant for a
-  machine file, and 95 % of a naive snapshot's bytes and time. They are stored as the
-  attribute path where they sit ("machine.plant.dynamics"), and resolved on the fresh loop.
+What is pickled is the loop's state attributes (the objects they reach, shared references kept);
+the queues, thread, pacer, recorder and tick hook are left out and the fresh loop's kept: they
+belong to the process, not the run. A numpy view stays a view of the same array: the state
+arrays of the compiled kernels are rows of one buffer each (``self._theta = self._state[THETA]``),
+which plain pickling would copy apart. Bulky objects that can be rebuilt pickle as their recipe:
+:class:`~engine.dynamics.PlatformDynamics` as its inertia and geometry (Pinocchio's model and
+work data were 400 kB of a snapshot), the load cells' pre-drawn noise as the RNG state it was
+drawn from, the monitor's and compensation's records for the caller not at all. A snapshot of
+an HCF run is ~40 kB and ~0.5 ms.
 
 A machine that cannot be pickled (the CAN machine holds a bus and its threads) raises
 :class:`CheckpointError`; its runs cannot be resumed (the loop says so in an event once).
@@ -39,7 +39,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .dynamics import PlatformDynamics
 from .errors import EngineError
 from .events import Event
 from .states import LIVE
@@ -47,13 +46,11 @@ from .states import LIVE
 if TYPE_CHECKING:
     from .runloop import RunLoop
 
-FORMAT = 1  # bump when the snapshot's layout changes: an old checkpoint is refused, not misread
+FORMAT = 2  # bump when the snapshot's layout changes: an old checkpoint is refused, not misread
 # Not part of a run's state: the process's plumbing around the loop.
 _PLUMBING = frozenset(
     {"commands", "events", "checkpointer", "pacer", "recorder", "on_tick", "_thread"}
 )
-_SHARED = (PlatformDynamics,)  # constant per machine file: referenced by path, not pickled
-_MAX_DEPTH = 4
 
 
 class CheckpointError(EngineError):
@@ -79,50 +76,6 @@ class Checkpoint:
     error: str = ""
 
 
-def shared_paths(loop: RunLoop) -> dict[int, str]:
-    """id → attribute path of every shared (constant) object the loop's state reaches, for
-    :func:`snapshot` (the objects never change: walk once per loop)."""
-    found: dict[int, str] = {}
-    seen: set[int] = set()
-
-    def walk(obj: Any, path: str, depth: int) -> None:
-        if id(obj) in seen or depth > _MAX_DEPTH:
-            return
-        seen.add(id(obj))
-        if isinstance(obj, _SHARED):
-            found.setdefault(id(obj), path)
-            return
-        for name, value in _attributes(obj):
-            if type(value).__module__.startswith("engine"):
-                walk(value, f"{path}.{name}" if path else name, depth + 1)
-
-    for name, value in _state(loop).items():
-        walk(value, name, 0)
-    return found
-
-
-def _attributes(obj: Any) -> list[tuple[str, Any]]:
-    names: list[str] = list(getattr(obj, "__dict__", {}))
-    for cls in type(obj).__mro__:
-        names.extend(s for s in getattr(cls, "__slots__", ()) if s not in names)
-    return [(n, getattr(obj, n)) for n in names if hasattr(obj, n)]
-
-
-def _resolve(loop: RunLoop, path: str) -> Any:
-    obj: Any = _state(loop)
-    head, *rest = path.split(".")
-    try:
-        obj = obj[head]
-        for name in rest:
-            obj = getattr(obj, name)
-    except (KeyError, AttributeError):
-        msg = f"checkpoint refers to '{path}', which this run does not have"
-        raise CheckpointError(msg) from None
-    if not isinstance(obj, _SHARED):
-        raise CheckpointError(f"checkpoint refers to '{path}', which is not shared model data")
-    return obj
-
-
 def _state(loop: RunLoop) -> dict[str, Any]:
     return {k: v for k, v in vars(loop).items() if k not in _PLUMBING}
 
@@ -142,13 +95,6 @@ def _root(arr: np.ndarray) -> np.ndarray:
 
 
 class _Pickler(pickle.Pickler):
-    def __init__(self, file: io.BytesIO, shared: dict[int, str]) -> None:
-        super().__init__(file, protocol=5)
-        self._shared = shared
-
-    def persistent_id(self, obj: Any) -> str | None:
-        return self._shared.get(id(obj)) if isinstance(obj, _SHARED) else None
-
     def reducer_override(self, obj: Any) -> Any:
         if type(obj) is not np.ndarray or not isinstance(obj.base, np.ndarray):
             return NotImplemented  # not a view: pickled as usual (once, by identity)
@@ -160,26 +106,15 @@ class _Pickler(pickle.Pickler):
         return _view, (root, layout, bool(obj.flags.writeable))
 
 
-class _Unpickler(pickle.Unpickler):
-    def __init__(self, file: io.BytesIO, loop: RunLoop) -> None:
-        super().__init__(file)
-        self._loop = loop
-
-    def persistent_load(self, pid: Any) -> Any:
-        return _resolve(self._loop, str(pid))
-
-
-def snapshot(loop: RunLoop, shared: dict[int, str] | None = None) -> bytes:
+def snapshot(loop: RunLoop) -> bytes:
     """The loop's state as bytes (call between ticks, from the loop's thread).
-
-    ``shared`` is :func:`shared_paths` of this loop, computed once (the objects never change).
 
     Raises:
         CheckpointError: something in the state cannot be pickled (e.g. a CAN bus).
     """
     buf = io.BytesIO()
     try:
-        _Pickler(buf, shared_paths(loop) if shared is None else shared).dump((FORMAT, _state(loop)))
+        _Pickler(buf, protocol=5).dump((FORMAT, _state(loop)))
     except (pickle.PicklingError, TypeError, AttributeError) as err:
         raise CheckpointError(f"the run's state cannot be saved: {err}") from err
     return buf.getvalue()
@@ -192,9 +127,7 @@ def restore(loop: RunLoop, blob: bytes) -> None:
         CheckpointError: the bytes are not a checkpoint of this format, or do not fit the loop.
     """
     try:
-        fmt, state = _Unpickler(io.BytesIO(blob), loop).load()
-    except CheckpointError:
-        raise
+        fmt, state = pickle.loads(blob)
     except Exception as err:  # a corrupt or foreign blob: refuse it, never half-restore
         msg = f"the checkpoint cannot be read: {type(err).__name__}: {err}"
         raise CheckpointError(msg) from err
@@ -229,7 +162,6 @@ class Checkpointer:
         self.taken = 0
         self.seconds = 0.0  # time spent taking snapshots (the loop's thread)
         self._last = -math.inf
-        self._shared: dict[int, str] | None = None
         self._broken = False
 
     def after_tick(self, loop: RunLoop) -> None:
@@ -241,9 +173,7 @@ class Checkpointer:
         loop.recorder.flush()
         rows, t, state = loop.recorder.rows_written, loop.program_time_s, str(loop.state)
         try:
-            if self._shared is None:
-                self._shared = shared_paths(loop)
-            blob = snapshot(loop, self._shared)
+            blob = snapshot(loop)
         except CheckpointError as err:
             self._broken = True
             self.out.put(Checkpoint(rows, t, state, None, str(err)))

@@ -73,6 +73,7 @@ class PlatformDynamics:
     """
 
     def __init__(self, inertia: InertiaConfig, hexapod: Hexapod) -> None:
+        self._args = (inertia, hexapod)
         body = pin.Inertia(
             inertia.platform_mass_kg,
             np.asarray(inertia.platform_com_m, dtype=float),
@@ -94,6 +95,11 @@ class PlatformDynamics:
 
         self._zero3 = np.zeros(3)
         self._xdot_v = np.zeros(N_DOF)  # Ẋ θ̇ = [v_l × ω_l; 0]: the angular part stays zero
+
+    def __reduce__(self) -> tuple[type[PlatformDynamics], tuple[InertiaConfig, Hexapod]]:
+        """Pickled as what it is built from (a run's checkpoint): Pinocchio's model and work
+        data are rebuilt on unpickling, in well under a millisecond, instead of 200 kB copied."""
+        return PlatformDynamics, self._args
 
     @property
     def total_mass_kg(self) -> float:

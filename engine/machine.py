@@ -7,8 +7,9 @@ implement it; which one is chosen once, in a factory (:func:`engine.build.build_
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -76,9 +77,11 @@ class LoadCells:
         self._lim = config.load_cell_range_n
         self._noise = np.empty((0, 6))
         self._i = 0
+        self._drawn_from: Mapping[str, Any] | None = None  # the RNG's state before this block
 
     def measure(self, force_n: Array) -> Array:
         if self._i >= len(self._noise):
+            self._drawn_from = self._rng.bit_generator.state
             self._noise = self._rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
             self._i = 0
         out = np.empty(6)
@@ -86,6 +89,21 @@ class LoadCells:
         ks.load_cells(force_n, self.offset_n, self._noise[self._i], self._q, self._lim, out)
         self._i += 1
         return out
+
+    def __getstate__(self) -> dict[str, object]:
+        """Pickled (a run's checkpoint) without the pre-drawn noise block (196 kB): the RNG's
+        state before the block is kept, and the same block is drawn again on unpickling."""
+        state = dict(self.__dict__)
+        if self._drawn_from is not None:
+            state["_noise"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        if self._noise is None:
+            rng = np.random.Generator(type(self._rng.bit_generator)())
+            rng.bit_generator.state = self._drawn_from
+            self._noise = rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
 
 
 class Encoders:

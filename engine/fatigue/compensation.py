@@ -308,6 +308,13 @@ class PeakValleyCompensation:
     def channels(self) -> tuple[str, ...]:
         return tuple(c.channel for _, c in self._channels)
 
+    def __getstate__(self) -> dict[str, object]:
+        """Pickled (a run's checkpoint) without :attr:`corrections`, the caller's record of the
+        last corrections (up to 90 kB): each channel's compensator carries its own state."""
+        state = dict(self.__dict__)
+        state["corrections"] = deque(maxlen=self.corrections.maxlen)
+        return state
+
     def compensator(self, channel: str) -> ChannelCompensator:
         return next(c for _, c in self._channels if c.channel == channel)
 

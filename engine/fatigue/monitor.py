@@ -98,6 +98,13 @@ class FatigueMonitor:
     def reason(self) -> EndReason | None:
         return self.end.reason
 
+    def __getstate__(self) -> dict[str, object]:
+        """Pickled (a run's checkpoint) without :attr:`history`, the caller's record of the last
+        cycles (up to 90 kB): nothing the monitor decides depends on it."""
+        state = dict(self.__dict__)
+        state["history"] = deque(maxlen=self.history.maxlen)
+        return state
+
     def observe(
         self, t: float, wrench: Array, deformation: Array
     ) -> tuple[str, dict[str, Any]] | None:

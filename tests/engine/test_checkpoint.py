@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from engine.build import ControllerSettings, build_machine, build_run
-from engine.checkpoint import FORMAT, Checkpointer, CheckpointError, restore, snapshot
+from engine.checkpoint import FORMAT, Checkpointer, CheckpointError, snapshot
 from engine.machine_config import load_machine
 from engine.profile import load_profile
 from engine.runloop import RunLoop
@@ -114,21 +114,19 @@ def test_classic_pid_and_block_runs_restore_bit_for_bit(
     np.testing.assert_array_equal(_steps(again, 1500, 3000), expected)
 
 
-def test_shared_model_data_are_taken_from_the_fresh_loop(split: tuple[bytes, np.ndarray]) -> None:
+def test_bulky_rebuildable_state_pickles_as_its_recipe(split: tuple[bytes, np.ndarray]) -> None:
+    """Pinocchio's model and work data are rebuilt, the noise block drawn again: a snapshot is
+    tens of kB (a naive pickle of the loop is ~630 kB)."""
+    blob = split[0]
+    assert len(blob) < 100_000, len(blob)
     loop = _loop()
-    dynamics = loop.estimator.dynamics
-    loop.restore(split[0])
-    assert loop.estimator.dynamics is dynamics  # Pinocchio's model: not in the blob
-    assert len(split[0]) < 400_000  # a naive pickle of the loop is ~630 kB
-
-
-def test_a_loop_without_that_model_data_refuses_the_checkpoint(
-    split: tuple[bytes, np.ndarray],
-) -> None:
-    loop = _loop()
-    del loop.estimator.dynamics
-    with pytest.raises(CheckpointError, match=r"estimator\.dynamics"):
-        restore(loop, split[0])
+    loop.restore(blob)
+    fresh = _loop()
+    pose = loop.estimator.hexapod.home
+    np.testing.assert_array_equal(
+        loop.estimator.dynamics.mass_matrix(pose), fresh.estimator.dynamics.mass_matrix(pose)
+    )
+    assert loop.machine.plant.dynamics is not fresh.machine.plant.dynamics
 
 
 def test_a_corrupt_or_foreign_blob_is_refused(split: tuple[bytes, np.ndarray]) -> None:
