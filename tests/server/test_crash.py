@@ -7,7 +7,6 @@ process stopped its run (drives off) by itself, and a new run starts and finishe
 
 from __future__ import annotations
 
-import os
 import signal
 import sqlite3
 import time
@@ -23,15 +22,7 @@ PASSWORD = "crash test password"
 
 
 def _client(url: str) -> httpx.Client:
-    return httpx.Client(base_url=url, timeout=30, headers=console.login(url, PASSWORD))
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
+    return console.client(url, PASSWORD)
 
 
 def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
@@ -57,9 +48,9 @@ def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
     proc.send_signal(signal.SIGKILL)
     proc.wait(10)
     deadline = time.monotonic() + 5
-    while _alive(engine_pid) and time.monotonic() < deadline:  # the orphan stops itself
+    while console.alive(engine_pid) and time.monotonic() < deadline:  # the orphan stops itself
         time.sleep(0.05)
-    assert not _alive(engine_pid), "the engine process kept running after the console died"
+    assert not console.alive(engine_pid), "the engine process kept running after the console died"
 
     db = data / "hexatest.db"
     with sqlite3.connect(db) as conn:

@@ -10,7 +10,6 @@ interruption is on the record: an event, the run's summary and the report.
 
 from __future__ import annotations
 
-import os
 import signal
 import sqlite3
 import time
@@ -31,15 +30,7 @@ PROFILES = Path(__file__).resolve().parents[2] / "profiles"
 
 
 def _client(url: str) -> httpx.Client:
-    return httpx.Client(base_url=url, timeout=30, headers=console.login(url, PASSWORD))
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
+    return console.client(url, PASSWORD)
 
 
 def _wait_end(api: httpx.Client, rid: int, timeout_s: float = 300) -> dict[str, Any]:
@@ -79,9 +70,9 @@ def test_kill9_during_lcf_then_recover_continues_the_count(tmp_path: Path) -> No
     proc.send_signal(signal.SIGKILL)
     proc.wait(10)
     deadline = time.monotonic() + 5
-    while _alive(engine_pid) and time.monotonic() < deadline:  # the orphan stops itself
+    while console.alive(engine_pid) and time.monotonic() < deadline:  # the orphan stops itself
         time.sleep(0.05)
-    assert not _alive(engine_pid), "the engine process kept running after the console died"
+    assert not console.alive(engine_pid), "the engine process kept running after the console died"
 
     with sqlite3.connect(data / "hexatest.db") as conn:
         assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"

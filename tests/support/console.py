@@ -71,3 +71,17 @@ def login(url: str, password: str) -> dict[str, str]:
     r = httpx.post(f"{url}/api/auth/login", json={"username": "admin", "password": password})
     r.raise_for_status()
     return {"Authorization": f"Bearer {r.json()['access_token']}"}
+
+
+def client(url: str, password: str) -> httpx.Client:
+    """An HTTP client logged in as the admin."""
+    return httpx.Client(base_url=url, timeout=30, headers=login(url, password))
+
+
+def alive(pid: int) -> bool:
+    """Whether a process (e.g. an engine process left behind by a killed console) still runs."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
