@@ -319,8 +319,7 @@ class _Held:
         self, blocks: list[np.ndarray], cycles: list[dict[str, Any]], waveforms: list[int]
     ) -> None:
         """Append everything held to the given lists and empty the hold."""
-        if self.blocks is not blocks:
-            blocks.extend(self.blocks)
-            cycles.extend(self.cycles)
-            waveforms.extend(self.waveforms)
+        blocks.extend(self.blocks)
+        cycles.extend(self.cycles)
+        waveforms.extend(self.waveforms)
         self.blocks, self.cycles, self.waveforms, self._since = [], [], [], None
