@@ -160,7 +160,6 @@ class Checkpointer:
         self.out: queue.SimpleQueue[Checkpoint] = queue.SimpleQueue()
         self.due = True
         self.taken = 0
-        self.seconds = 0.0  # time spent taking snapshots (the loop's thread)
         self._last = -math.inf
         self._broken = False
 
@@ -183,4 +182,3 @@ class Checkpointer:
         self.out.put(Checkpoint(rows, t, state, blob))
         self.due, self._last = False, now
         self.taken += 1
-        self.seconds += self.clock() - now

@@ -59,13 +59,11 @@ class Backpressure(SimulatedTime):
         every: int = 50,
     ) -> None:
         self._backlog, self._max, self._pause, self._every = backlog, max_backlog, pause_s, every
-        self.paused_s = 0.0  # time spent waiting for the consumer
 
     def wait(self, tick: int) -> float:
         if tick % self._every == 0:
             while self._backlog() > self._max:
                 time.sleep(self._pause)
-                self.paused_s += self._pause
         return 0.0
 
 
