@@ -26,6 +26,7 @@ load cells and the six motor encoders.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +38,7 @@ from .dynamics import PlatformDynamics
 from .errors import MachineFault
 from .kinematics import FkResult, Hexapod, LegState, Pose
 from .linalg import solve
-from .machine import LegCommand, Reading
+from .machine import LegCommand, Reading, mean_reading
 from .machine_config import MachineConfig
 
 Array = NDArray[np.float64]
@@ -156,12 +157,15 @@ class StateEstimator:
     def _leg_lengths(self, reading: Reading, force: Array) -> Array:
         return reading.nut_position_m - force / self.k_s
 
-    def tare(self, reading: Reading) -> None:
-        """Zero the load with the specimen mounted and unloaded.
+    def tare(self, readings: Reading | Sequence[Reading]) -> None:
+        """Zero the load with the specimen mounted and unloaded, from one reading or the mean
+        of several taken at rest (the run loop averages 0.1 s: the cells' noise then leaves a
+        bias of σ/√n instead of σ).
 
         The legs still carry the platform's weight, so the offset is what each cell reads above
         the force that holds the platform still: f_offset = f_raw − J_l⁻ᵀ G(θ).
         """
+        reading = mean_reading([readings] if isinstance(readings, Reading) else readings)
         for _ in range(3):  # the length correction depends on the force, iterate to a fixed point
             lengths = self._leg_lengths(reading, reading.leg_force_n - self.offset_n)
             fk = self._forward(lengths)

@@ -7,7 +7,7 @@ implement it; which one is chosen once, in a factory (:func:`engine.build.build_
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -33,6 +33,24 @@ class Reading:
     fault: str | None = None
 
 
+def mean_reading(readings: Sequence[Reading]) -> Reading:
+    """The mean forces, positions and velocities of readings taken at rest, with the last one's
+    time and drive state (a tare averages the cells' noise this way)."""
+    if not readings:
+        raise ValueError("mean_reading needs at least one reading")
+    last = readings[-1]
+    if len(readings) == 1:
+        return last
+    return Reading(
+        t=last.t,
+        leg_force_n=np.mean([r.leg_force_n for r in readings], axis=0),
+        nut_position_m=np.mean([r.nut_position_m for r in readings], axis=0),
+        nut_velocity_m_s=np.mean([r.nut_velocity_m_s for r in readings], axis=0),
+        enabled=last.enabled,
+        fault=last.fault,
+    )
+
+
 @dataclass(frozen=True, slots=True)
 class LegCommand:
     """Leg position set-points with velocity feed-forward (cyclic synchronous position)."""
@@ -53,6 +71,9 @@ class Machine(Protocol):
     def enable(self) -> None: ...
     def disable(self) -> None: ...
     def close(self) -> None: ...
+    def start_test_clock(self) -> None:
+        """The program starts now (after the tare): a simulated specimen counts its schedule
+        from here; a real machine has nothing to do."""
 
 
 @runtime_checkable
@@ -175,6 +196,9 @@ class SimMachine:
 
     def close(self) -> None:
         self.disable()
+
+    def start_test_clock(self) -> None:
+        self.plant.start_test_clock()
 
     def truth(self) -> PlantTruth:
         return self.plant.truth()

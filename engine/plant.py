@@ -66,7 +66,13 @@ class _Evaluated(NamedTuple):
 
 
 class Plant:
-    """Platform, legs, actuators and specimen integrated together."""
+    """Platform, legs, actuators and specimen integrated together.
+
+    ``t`` is the plant's clock; the specimen sees the test's clock, ``t − clock_origin_s``: its
+    schedule counts from the program's start (:meth:`start_test_clock`), not from before the tare.
+    """
+
+    clock_origin_s = 0.0  # a class default: checkpoints from before it existed restore at 0
 
     def __init__(
         self,
@@ -94,6 +100,7 @@ class Plant:
     def reset(self) -> None:
         """Specimen mounted stress-free at the home pose; the legs carry the platform's weight."""
         self.t = 0.0
+        self.clock_origin_s = 0.0
         self.pose = self.hexapod.home
         self.unloaded_pose = self.hexapod.home
         self.twist = np.zeros(6)
@@ -107,6 +114,15 @@ class Plant:
         self._wrench = np.zeros(6)
         self._evaluated: _Evaluated | None = None
         self._last_command: tuple[Array, Array] | None = None  # the drives' last set-point
+
+    def start_test_clock(self) -> None:
+        """The program starts now: the specimen's clock (its schedule) counts from here."""
+        self.clock_origin_s = self.t
+        self._evaluated = None
+
+    @property
+    def test_time_s(self) -> float:
+        return self.t - self.clock_origin_s
 
     @property
     def leg_force_n(self) -> Array:
@@ -152,10 +168,10 @@ class Plant:
         present = self._present_evaluation()
         if present is None:
             delta = pose.displacement_from(self.unloaded_pose)
-            f_spec, k_tan = self.specimen.evaluate(self.t, delta, twist)
+            f_spec, k_tan = self.specimen.evaluate(self.test_time_s, delta, twist)
         else:
             f_spec, k_tan = present.wrench, present.tangent
-        d_spec = self.specimen.damping(self.t)
+        d_spec = self.specimen.damping(self.test_time_s)
         # The step, the new pose, its IK and leg forces and δ in one compiled call.
         v_new, p, rotation = np.empty(6), np.empty(3), np.empty((3, 3))
         lengths, units, arms, jac = (
@@ -203,8 +219,8 @@ class Plant:
         self.t += h
         self._legs = LegState(lengths, units, arms, jac)
         self._leg_force = leg_force
-        self.specimen.commit(self.t, delta, v_new)
-        f_e, k_e = self.specimen.evaluate(self.t, delta, v_new)
+        self.specimen.commit(self.test_time_s, delta, v_new)
+        f_e, k_e = self.specimen.evaluate(self.test_time_s, delta, v_new)
         self._wrench = f_e
         self._evaluated = _Evaluated(self.t, self.pose, v_new, self.unloaded_pose, delta, f_e, k_e)
 
@@ -237,5 +253,5 @@ class Plant:
             leg_force_n=self._leg_force.copy(),
             nut_position_m=self.actuators.q.copy(),
             nut_velocity_m_s=self.actuators.qd.copy(),
-            stiffness=self.specimen.true_stiffness(self.t),
+            stiffness=self.specimen.true_stiffness(self.test_time_s),
         )

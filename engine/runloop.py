@@ -38,7 +38,7 @@ from .estimator import MachineState, StateEstimator
 from .events import OPERATOR_COMMANDS, Event, RunSummary
 from .limits import MACHINE_OFF, LimitMonitor, Trip, Watchdog
 from .limits.kernel import all_finite
-from .machine import LegCommand, Machine, TruthSource
+from .machine import LegCommand, Machine, Reading, TruthSource
 from .observer import StiffnessObserver
 from .pacing import Pacer, SimulatedTime
 from .recorder import SampleRecorder
@@ -62,6 +62,7 @@ _RECORDED = frozenset(
 )
 _ZERO6 = np.zeros(6)
 _ZERO6.setflags(write=False)
+TARE_S = 0.1  # load-cell averaging before the program: 100 readings at 1 kHz
 
 
 class Compensation(Protocol):
@@ -108,6 +109,8 @@ class RunLoop:
         end_of_test: ends the program with its own end reason (default: the program's end).
         checkpointer: takes snapshots to resume the run after a crash (default: none), see
             :mod:`engine.checkpoint`.
+        tare_s: how long the load cells are averaged for the tare before the program starts,
+            the drives holding their position (at least one reading).
     """
 
     def __init__(
@@ -127,6 +130,7 @@ class RunLoop:
         compensation: Compensation | None = None,
         end_of_test: EndOfTestMonitor | None = None,
         checkpointer: ckpt.Checkpointer | None = None,
+        tare_s: float = TARE_S,
     ) -> None:
         self.machine = machine
         self.estimator = estimator
@@ -143,6 +147,7 @@ class RunLoop:
         self.compensation = compensation
         self.end_of_test = end_of_test
         self.checkpointer = checkpointer
+        self.tare_ticks = max(1, round(tare_s / self.dt_s))
         self.commands: queue.SimpleQueue[str] = queue.SimpleQueue()
         self.events: queue.SimpleQueue[Event] = queue.SimpleQueue()
         self.state = RunState.IDLE
@@ -282,15 +287,28 @@ class RunLoop:
     def begin(self) -> None:
         """Enable, tare, start the controller from the present state, arm."""
         self.machine.enable()
-        reading = self.machine.read()
-        self.estimator.tare(reading)
-        state = self.estimator.update(reading)
+        readings = self._tare_readings()
+        self.estimator.tare(readings)
+        self.machine.start_test_clock()
+        state = self.estimator.update(readings[-1])
         self.controller.start(state)
         self._meas_wrench = self.controller.measured(state)
         self._last_out = ControlOutput(
             LegCommand(state.nut_position_m.copy(), _ZERO6), _ZERO6, _ZERO6, _ZERO6
         )
         self._transition("arm")
+
+    def _tare_readings(self) -> list[Reading]:
+        """``tare_ticks`` readings, one per control period, the drives holding the nuts where
+        they are: one reading would leave its load-cell noise in every later wrench as a bias
+        (σ 3 N per cell gives ~4.5 N and ~0.5 N·m); n readings leave σ/√n."""
+        first = self.machine.read()
+        readings = [first]
+        hold = LegCommand(first.nut_position_m.copy(), _ZERO6)
+        for _ in range(self.tare_ticks - 1):
+            self.machine.write(hold)
+            readings.append(self.machine.read())
+        return readings
 
     def step(self, tick: int, late_s: float = 0.0) -> bool:
         """Take the operator's commands, then one tick; False if the run ended before it."""

@@ -87,6 +87,10 @@ class EmulatedCanMachine(CanMachine):
     def truth(self) -> PlantTruth:
         return self.emulator.plant.truth()
 
+    def start_test_clock(self) -> None:
+        # between two cycles: the emulator has answered the last SYNC and waits for the next
+        self.emulator.plant.start_test_clock()
+
     def close(self) -> None:
         super().close()
         self.emulator.close()

@@ -476,6 +476,9 @@ class CanMachine:
         else:
             self._zero_n = self._force_raw.copy()
 
+    def start_test_clock(self) -> None:
+        """Nothing to do on the real machine (the specimen keeps its own time)."""
+
     def close(self) -> None:
         self.disable()
         self.network.close()

@@ -42,6 +42,7 @@ class SpyMachine:
         self.inner, self.config = inner, inner.config
         self.loop: RunLoop | None = None
         self.writes: list[tuple[RunState, Array, Array]] = []
+        self.tare_writes = 0
         self.disables = 0
         self.nan = False
         self.spike_n = 0.0
@@ -63,7 +64,10 @@ class SpyMachine:
 
     def write(self, command: LegCommand) -> None:
         state = self.loop.state if self.loop is not None else S.IDLE
-        self.writes.append((state, command.position_m.copy(), command.velocity_m_s.copy()))
+        if state is S.IDLE:  # the tare's holds, before the first tick: ``writes`` is per tick
+            self.tare_writes += 1
+        else:
+            self.writes.append((state, command.position_m.copy(), command.velocity_m_s.copy()))
         self.inner.write(command)
 
     def enable(self) -> None:
@@ -75,6 +79,9 @@ class SpyMachine:
 
     def close(self) -> None:
         self.inner.close()
+
+    def start_test_clock(self) -> None:
+        self.inner.start_test_clock()
 
     def truth(self) -> Any:
         return self.inner.truth()

@@ -17,8 +17,9 @@ from numpy.typing import NDArray
 from engine.build import build_hexapod, build_machine
 from engine.errors import MachineFault
 from engine.estimator import StateEstimator
-from engine.machine import LegCommand, SimMachine
+from engine.machine import LegCommand, Reading, SimMachine, mean_reading
 from engine.machine_config import MachineConfig
+from engine.runloop import TARE_S
 from engine.specimens import SpecimenConfig
 
 Array = NDArray[np.float64]
@@ -107,21 +108,34 @@ def test_tare_residual_is_the_tare_readings_noise(sim_machine: SimMachine) -> No
     assert np.all(w[:, 3:].std(axis=0) < 0.8)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "engine: StateEstimator.tare (and RunLoop.run, which calls it once) tares from a single "
-        "reading, so the 3 N cell noise of that reading stays in every later estimate as a bias: "
-        "seed 0 leaves a mean wrench of [6.7, -2.4, 0.2] N, [0.38, 0.88, 0.04] N·m at rest "
-        "(σ of the bias ≈ 4.5 N / 0.55 N·m per component); averaging ~100 readings would fix it"
-    ),
-)
-def test_tare_makes_the_rest_wrench_zero_with_noisy_cells(sim_machine: SimMachine) -> None:
+def test_tare_over_the_run_loops_readings_makes_the_rest_wrench_zero(
+    sim_machine: SimMachine,
+) -> None:
+    """Tared from one reading, seed 0 leaves [6.7, -2.4, 0.2] N, [0.38, 0.88, 0.04] N·m at rest
+    (the test above: that reading's noise). The run loop's 0.1 s of readings leave σ/√100, about
+    0.45 N and 0.055 N·m per component; the bounds are ~4.5 of those."""
     est = estimator_for(sim_machine)
-    est.tare(sim_machine.read())
+    n = round(TARE_S / sim_machine.config.dt_s)
+    readings = []
+    for _ in range(n):
+        sim_machine.hold()
+        readings.append(sim_machine.read())
+    est.tare(readings)
     w = rest_wrenches(sim_machine, est, REST_TICKS).mean(axis=0)
-    assert np.max(np.abs(w[:3])) < 3.0, f"mean force after tare {w[:3]} N"
-    assert np.max(np.abs(w[3:])) < 0.5, f"mean moment after tare {w[3:]} N·m"
+    assert np.max(np.abs(w[:3])) < 2.0, f"mean force after tare {w[:3]} N"
+    assert np.max(np.abs(w[3:])) < 0.25, f"mean moment after tare {w[3:]} N·m"
+
+
+def test_mean_reading_averages_forces_and_keeps_the_last_time() -> None:
+    a = Reading(0.0, np.full(6, 1.0), np.full(6, 0.5), np.zeros(6), True)
+    b = Reading(0.001, np.full(6, 3.0), np.full(6, 0.7), np.ones(6), True)
+    m = mean_reading([a, b])
+    assert m.t == 0.001
+    np.testing.assert_allclose(m.leg_force_n, 2.0)
+    np.testing.assert_allclose(m.nut_position_m, 0.6)
+    assert mean_reading([a]) is a
+    with pytest.raises(ValueError, match="at least one"):
+        mean_reading([])
 
 
 # -- static load ----------------------------------------------------------------------------------

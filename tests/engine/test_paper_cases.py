@@ -84,7 +84,7 @@ def test_case_5_1_square_overshoot_5x_stiffer() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: 5× softer square-wave overshoot Fz 0.5 %, Mx 3.8 %, Mz 7.6 % (target "
+    reason="measured: 5× softer square-wave overshoot Fz 0.5 %, Mx 2.5 %, Mz 7.4 % (target "
     "< 5 %): each edge is a 40 ms shaped move on this specimen, and Mz, the softest axis, rings "
     "on arrival",
 )
@@ -141,9 +141,10 @@ def test_case_5_2_triangle_adaptive_stiffness_and_gains() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: triangle after the drop 0.99–1.78× the pre-drop error (Fx 1.55, Fy 1.58, "
-    "Mx 1.78 > 1.5×): the triangle corners excite the platform's inertia on the tenfold softer "
-    "rotations",
+    reason="measured: triangle after the drop 0.97–2.04× the pre-drop error (Fx 1.36, Fy 1.59, "
+    "Fz 0.97, Mx 2.04, My 1.39, Mz 1.36; target < 1.5×; over seeds 0-4 Fy 1.54-1.64, Mx "
+    "1.78-2.04): the excess is in the transients after each channel's corners on the tenfold "
+    "softer specimen (the stiffness estimate is within 1 % and the ramps' lag is unchanged)",
 )
 def test_case_5_2_triangle_adaptive_recovers() -> None:
     _, figs = _run("six-component", "triangle", "adaptive")
@@ -153,8 +154,8 @@ def test_case_5_2_triangle_adaptive_recovers() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: rectangular variant after the drop, overshoot Fx 1.6 %, Fy 0.0 %, Fz "
-    "1.2 %, Mx 2.8 %, My 5.0 %, Mz 47 % (before the drop 4.7/5.3/2.4/5.3/5.8/2.9 %): the shaped "
+    reason="measured: rectangular variant after the drop, overshoot Fx 1.7 %, Fy 0.0 %, Fz "
+    "1.1 %, Mx 4.7 %, My 4.6 %, Mz 45 % (before the drop 4.6/5.4/2.4/6.0/4.4/3.1 %): the shaped "
     "edges move the platform along a straight line, but each Mz plateau is knocked ~65 ms after "
     "its edge, when the Fy/My pair steps, on the tenfold softer torsion (it was 274/559/136/12/"
     "22/29 % with each drive slewing on its own)",

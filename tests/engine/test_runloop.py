@@ -232,7 +232,7 @@ def test_stop_unloads_under_control_and_finishes(sim_machine: SimMachine, progra
 class RecordingMachine:
     """A SimMachine wrapper that logs every call, so the order of reads, writes and disables
     can be checked. Optionally fails: ``read`` raises or returns NaN, or ``write`` raises, on the
-    ``fail_on``-th call of that method (1-based; read 1 is the tare reading)."""
+    ``fail_on``-th call of that method (1-based; the first ``tare_ticks`` reads are the tare's)."""
 
     kind = "sim"
 
@@ -281,12 +281,33 @@ class RecordingMachine:
     def close(self) -> None:
         self.inner.close()
 
+    def start_test_clock(self) -> None:
+        self.log.append("start-clock")
+        self.inner.start_test_clock()
+
     def truth(self) -> PlantTruth:
         return self.inner.truth()
 
 
 def test_recording_machine_is_a_machine(sim_machine: SimMachine) -> None:
     assert isinstance(RecordingMachine(sim_machine), Machine)
+
+
+def test_the_tare_averages_with_the_drives_holding_then_the_test_clock_starts(
+    sim_machine: SimMachine, program: Program
+) -> None:
+    machine = RecordingMachine(sim_machine)
+    loop = make_loop(machine, program)
+    loop.submit("start")
+    summary = loop.run()
+    n = loop.tare_ticks
+    assert n == 100  # 0.1 s at 1 kHz
+    clock = machine.log.index("start-clock")
+    assert machine.log[:clock] == ["enable", "read"] + ["write", "read"] * (n - 1)
+    # the specimen's schedule counts from the program's start, not from before the tare
+    dt = sim_machine.config.dt_s
+    assert sim_machine.plant.test_time_s == pytest.approx(summary.ticks * dt)
+    assert sim_machine.plant.t == pytest.approx((summary.ticks + n - 1) * dt)
 
 
 def test_abort_disables_the_drives_at_once(sim_machine: SimMachine, program: Program) -> None:
@@ -301,7 +322,7 @@ def test_abort_disables_the_drives_at_once(sim_machine: SimMachine, program: Pro
     assert not sim_machine.plant.actuators.enabled
     # no tick after the abort: nothing read, written or recorded past tick STOP_AT
     assert summary.ticks == summary.rows == STOP_AT + 1
-    assert machine.writes == STOP_AT + 1
+    assert machine.writes == STOP_AT + 1 + loop.tare_ticks - 1  # the tare holds between reads
     first_disable = machine.log.index("disable")
     assert "write" not in machine.log[first_disable:]
     assert "read" not in machine.log[first_disable:]
@@ -337,11 +358,12 @@ def test_exception_in_the_loop_faults_and_disables(
     assert summary.end_reason == f"fault: {cause}"
     # the run stopped at the failing tick: rows are the completed ticks, and the drives were
     # disabled right after the failing call — no command written after the fault
+    n = loop.tare_ticks  # the tare reads n times and holds n − 1 times
     if how == "write-raises":
-        completed = FAIL_ON_READ - 1  # write k + 1 is tick k's
+        completed = FAIL_ON_READ - n  # write n + k is tick k's
         failing = machine.log.index("write-failed")
     else:
-        completed = FAIL_ON_READ - 2  # read 1 is the tare, read k + 2 is tick k's
+        completed = FAIL_ON_READ - n - 1  # read n + 1 + k is tick k's
         failing = [i for i, c in enumerate(machine.log) if c == "read"][FAIL_ON_READ - 1]
     assert summary.ticks == summary.rows == completed
     assert machine.log[failing + 1] == "disable"

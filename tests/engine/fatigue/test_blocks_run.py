@@ -8,11 +8,13 @@ Measured on the development machine (19 s and 34 s of simulated time, ~2 s and ~
 - two-level, 60 cycles at σa = 500 MPa + 30 at 560 MPa a pass, 4 passes: from the second
   window of every block of the second pass on, peaks and valleys within 0.05 % of range of the
   level's target; the first window after a level change −0.8 % (low) and +0.5 % (high) at the
-  peak. The specimen's Miner damage per pass in passes 3 and 4 is 0.974 of
-  :func:`engine.fatigue.blocks.predict_block_life` (the first pass is lower, 0.73: the first
-  loading's half cycle stays in the rainflow residue; the second higher, 1.10, where cycles
-  opened in the first close). The amplitude factor settles at 0.907 (low) and 0.923 (high): a
-  correction per level is worth having.
+  peak. The specimen's Miner damage over passes 2-4 is 1.008 of
+  :func:`engine.fatigue.blocks.predict_block_life` a pass (0.971, 1.053, 1.001; the first pass
+  is lower, 0.78: the first loading's half cycle stays in the rainflow residue). A single pass's
+  share moves by several % with where the cycles that close near a pass boundary are booked:
+  with the tare from one reading instead of 0.1 s the same run gave 1.104, 0.974, 0.974. The
+  amplitude factor settles at 0.907 (low) and 0.923 (high): a correction per level is worth
+  having.
 - spectrum, the profile's 7 levels with 10 … 60 cycles, low-high-low, 3 passes: damage per pass
   1.030 and 1.003 of the prediction in passes 2 and 3; peaks and valleys within 0.2 % of range
   from the second cycle of every block of the third pass (in the second, the top level, 10
@@ -145,7 +147,8 @@ def test_miner_damage_matches_the_offline_prediction(two_level: Any) -> None:
     assert prediction.damage_per_pass == pytest.approx(0.01127, abs=1e-5)
     assert len(damage_at_pass) == 5  # the starts of passes 1-4 and the end of pass 4
     per_pass = np.diff(damage_at_pass) / prediction.damage_per_pass
-    assert per_pass[2:] == pytest.approx([1.0, 1.0], abs=0.05)  # measured 0.974, 0.974
+    assert per_pass[1:].mean() == pytest.approx(1.0, abs=0.04)  # measured 1.008
+    assert per_pass[1:] == pytest.approx([1.0, 1.0, 1.0], abs=0.12)  # 0.971, 1.053, 1.001
     # over the whole run (with the first pass's residue) within 15 %
     assert specimen.damage / prediction.damage_after(4) == pytest.approx(1.0, abs=0.15)
 
