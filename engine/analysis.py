@@ -60,8 +60,12 @@ def overshoot(data: Array, i: int, amplitude: float) -> float:
     edges = np.flatnonzero(np.abs(np.diff(cmd)) > 0.5 * amplitude) + 1
     bounds = [*edges.tolist(), len(cmd)]
     worst = 0.0
-    for start, end in itertools.pairwise(bounds):
+    for start, jump in itertools.pairwise(bounds):
         target = cmd[start]
+        # the plateau ends where the command leaves it (the next jump, or a ramp such as the
+        # unload after the program): beyond that the command is no longer the target
+        left = np.flatnonzero(cmd[start:jump] != target)
+        end = start + int(left[0]) if len(left) else jump
         step = target - cmd[start - 1]
         direction = np.sign(step)
         over = np.max(direction * (meas[start:end] - target)) / amplitude

@@ -116,6 +116,13 @@ class PidGains(BaseModel):
         description="take the modelled response from the measured nut positions rather than "
         "from a model of the drives (needs feedforward)",
     )
+    setpoint_accel_m_s2: float = Field(
+        15.0,
+        ge=0,
+        le=1000,
+        description="acceleration limit of the fastest nut on a shaped command jump, m/s² "
+        "(0 = off: the shaped move starts and stops at full speed)",
+    )
     displacement_ki: float = Field(
         20.0,
         ge=0,
@@ -183,6 +190,7 @@ class ForceController:
         par[kc.BW_RATIO] = gains.bandwidth_ratio
         par[kc.SHAPE_RATIO] = gains.setpoint_shaping
         par[kc.KX] = gains.displacement_ki
+        par[kc.SHAPE_ACCEL] = gains.setpoint_accel_m_s2
         par[kc.PHI : kc.PHI + 4] = self._phi_f
         par[kc.GAMMA : kc.GAMMA + 4] = self._gamma_f
         self._par = par

@@ -15,6 +15,7 @@ import pytest
 from engine import analysis
 from engine import channels as ch
 from engine.machine_config import load_machine
+from engine.units import WRENCH_NAMES
 from server.outputs import run_figures
 from server.simulate import simulate
 
@@ -65,13 +66,19 @@ def test_case_5_1_square_edges_are_shaped() -> None:
 
     Unshaped, the nuts' set-points jump ~1.7 mm in one tick and every drive slews at its own
     0.25 m/s; shaped, the fastest set-point moves about half that speed (the feed-forward's cap,
-    plus the feedback's share) and the edge takes ~14 ticks instead of one.
+    plus the feedback's share) and the edge takes ~20 ticks instead of one. The move also
+    starts and stops under an acceleration limit (15 m/s² on the feed-forward): the set-points'
+    largest acceleration is 28 m/s² with it, 126 m/s² without (a full-speed start in one tick).
     """
     data, _ = _run("tension-bending-torsion", "square", "adaptive")
     machine = load_machine(None)
-    v_max_step = machine.actuator.velocity_limit_m_s * machine.dt_s
-    steps = np.abs(np.diff(data[:, ch.span("leg_cmd")], axis=0))
+    dt = machine.dt_s
+    v_max_step = machine.actuator.velocity_limit_m_s * dt
+    q = data[:, ch.span("leg_cmd")]
+    steps = np.abs(np.diff(q, axis=0))
     assert steps.max() < 0.75 * v_max_step, f"{steps.max() * 1e6:.0f} µm per tick"
+    accel = np.abs(np.diff(q, 2, axis=0)).max() / dt**2
+    assert accel < 50.0, f"set-point acceleration {accel:.0f} m/s²"
     # and the edges are really there: the set-points travel ≥ 1 mm on each of them
     assert np.ptp(data[:, ch.span("leg_cmd")], axis=0).max() > 1e-3
 
@@ -82,16 +89,13 @@ def test_case_5_1_square_overshoot_5x_stiffer() -> None:
         assert f["overshoot"] < 0.05, f"{name}: overshoot {f['overshoot']:.2%}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: 5× softer square-wave overshoot Fz 0.5 %, Mx 2.5 %, Mz 7.4 % (target "
-    "< 5 %): each edge is a 40 ms shaped move on this specimen, and Mz, the softest axis, rings "
-    "on arrival",
-)
 def test_case_5_1_square_overshoot_5x_softer() -> None:
+    """Measured 0.4 / 1.3 / 2.1 % (Fz/Mx/Mz); 0.5 / 1.5 / 6.5 % without the shaping's
+    acceleration limit (each edge is a ~40 ms move on this specimen, and the full-speed start and
+    stop rang Mz, the softest axis)."""
     _, figs = _run("tension-bending-torsion", "square", "adaptive", "paper-steel-5x-softer")
-    for f in _dofs(figs).values():
-        assert f["overshoot"] < 0.05
+    for name, f in _dofs(figs).items():
+        assert f["overshoot"] < 0.05, f"{name}: overshoot {f['overshoot']:.2%}"
 
 
 # -- case 5.2: six-component, stiffness falls to 10 % between 0.7 and 0.8 s ---------------------
@@ -141,8 +145,8 @@ def test_case_5_2_triangle_adaptive_stiffness_and_gains() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: triangle after the drop 0.97–2.04× the pre-drop error (Fx 1.36, Fy 1.59, "
-    "Fz 0.97, Mx 2.04, My 1.39, Mz 1.36; target < 1.5×; over seeds 0-4 Fy 1.54-1.64, Mx "
+    reason="measured: triangle after the drop 0.98–2.06× the pre-drop error (Fx 1.33, Fy 1.59, "
+    "Fz 0.98, Mx 2.06, My 1.40, Mz 1.26; target < 1.5×; over seeds 0-4 Fy 1.54-1.64, Mx "
     "1.78-2.04): the excess is in the transients after each channel's corners on the tenfold "
     "softer specimen (the stiffness estimate is within 1 % and the ramps' lag is unchanged)",
 )
@@ -152,14 +156,29 @@ def test_case_5_2_triangle_adaptive_recovers() -> None:
         assert d["ratio"] < 1.5
 
 
-@pytest.mark.xfail(
+RECT_AFTER_XFAIL = pytest.mark.xfail(
     strict=True,
-    reason="measured: rectangular variant after the drop, overshoot Fx 1.7 %, Fy 0.0 %, Fz "
-    "1.1 %, Mx 4.7 %, My 4.6 %, Mz 45 % (before the drop 4.6/5.4/2.4/6.0/4.4/3.1 %): the shaped "
-    "edges move the platform along a straight line, but each Mz plateau is knocked ~65 ms after "
-    "its edge, when the Fy/My pair steps, on the tenfold softer torsion (it was 274/559/136/12/"
-    "22/29 % with each drive slewing on its own)",
+    reason="measured: rectangular variant after the drop, overshoot Fx 0.9 %, Fy 0.0 %, Fz "
+    "0.8 %, Mx 2.8 %, My 1.7 %, Mz 11.7 % (45 % before the shaping's acceleration limit): the "
+    "shaped edges move the platform along a straight line, but the Mz plateau that starts at "
+    "0.867 s, at the end of the softening, is knocked ~65 ms after its edge, when the Fy/My pair "
+    "steps, on the tenfold softer torsion (it was 274/559/136/12/22/29 % with each drive "
+    "slewing on its own)",
 )
+
+
+def test_case_5_2_rectangular_adaptive_no_overshoot_before_drop() -> None:
+    """Measured 3.3 / 3.5 / 2.2 / 3.1 / 4.1 / 3.4 % (Fx..Mz); 4.6 / 5.4 / 2.4 / 6.0 / 4.4 /
+    3.1 % without the shaping's acceleration limit."""
+    data, figs = _run("six-component", "rectangular", "adaptive")
+    amps = np.array([f["amplitude"] for f in figs["dofs"]])
+    before = data[data[:, 0] < 0.7]
+    for i, a in enumerate(amps):
+        over = analysis.overshoot(before, i, a)
+        assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
+
+
+@RECT_AFTER_XFAIL
 def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
     data, figs = _run("six-component", "rectangular", "adaptive")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
