@@ -239,7 +239,13 @@ def _wait_program_time(
     next_sample = samples[-1]["wall_s"] + SAMPLE_EVERY_S
     deadline = time.monotonic() + (t + 120.0)
     while _program_time(live_server, run_id) < t:
-        assert time.monotonic() < deadline, f"the run did not reach {t} s of program time"
+        if time.monotonic() >= deadline:  # say why: the run's state, end reason and last events
+            run = live_server.api(f"/api/runs/{run_id}")
+            events = live_server.api(f"/api/runs/{run_id}/events")
+            raise AssertionError(
+                f"the run did not reach {t} s of program time: {run.get('state')}, "
+                f"{run.get('end_reason')!r}; last events {str(events)[-2000:]}"
+            )
         if time.monotonic() >= next_sample:
             samples.append(sample())
             next_sample += SAMPLE_EVERY_S
