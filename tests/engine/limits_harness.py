@@ -42,7 +42,6 @@ class SpyMachine:
         self.inner, self.config = inner, inner.config
         self.loop: RunLoop | None = None
         self.writes: list[tuple[RunState, Array, Array]] = []
-        self.tare_writes = 0
         self.disables = 0
         self.nan = False
         self.spike_n = 0.0
@@ -64,9 +63,7 @@ class SpyMachine:
 
     def write(self, command: LegCommand) -> None:
         state = self.loop.state if self.loop is not None else S.IDLE
-        if state is S.IDLE:  # the tare's holds, before the first tick: ``writes`` is per tick
-            self.tare_writes += 1
-        else:
+        if state is not S.IDLE:  # not the tare's holds before the first tick: one per tick
             self.writes.append((state, command.position_m.copy(), command.velocity_m_s.copy()))
         self.inner.write(command)
 
