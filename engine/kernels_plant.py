@@ -115,12 +115,18 @@ def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
     leg_force: Array,
     delta: Array,
 ) -> bool:
-    """The linearly implicit Euler step of eq. (4) (see engine.plant), then the new pose's IK.
+    """The implicit Euler step of eq. (4) (see engine.plant), then the new pose's IK.
 
     (M/h + J_lᵀ(h k_s + c_s)J_l + h K_t + D) v⁺ = M θ̇/h + J_lᵀ f_known − F_e − C θ̇ − G + D θ̇,
     f_known = k_s (q − l) + c_s q̇; θ⁺ = θ ⊕ h v⁺; the legs (eq. 1–2), their forces
     f = k_s (q − l⁺) + c_s (q̇ − J_l⁺ v⁺) and the specimen deformation δ⁺ at the new pose.
-    Returns False if the step matrix is singular.
+
+    The solve linearises the leg lengths, l(θ ⊕ h v) ≈ l + h J_l v. What it leaves out is
+    second order in the step (½h² vᵀ∇²l v, ~1e-8 m at 0.5 rad/s), but the legs' 2.6e8 N/m make
+    that several newtons per leg, and the load cells read the exact f⁺ while the platform moved
+    under the linearised one: eq. (4) evaluated on the sampled state was off by 1.4 N·m on the
+    softened case-5.2 specimen. One Newton correction with the same matrix, for the residual
+    J_l⁺ᵀ f⁺ − J_lᵀ f_lin, takes it to ~0.03 N·m. Returns False if the step matrix is singular.
     """
     w = h * k_s + c_s
     lhs = np.empty((6, 6))
@@ -139,17 +145,95 @@ def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
             jf += jac[j, i] * f_known[j]
             d_v += d_spec[i, j] * twist[j]
         rhs[i] = m_v / h + jf - f_spec[i] + d_v - bias[i]
-    if not solve_into(lhs, rhs, v_new, np.empty((6, 6))):
+    scratch = np.empty((6, 6))
+    if not solve_into(lhs, rhs, v_new, scratch):
         return False
+    _advance_pose(
+        p,
+        R,
+        h,
+        v_new,
+        A,
+        B,
+        q,
+        qd,
+        k_s,
+        c_s,
+        p_new,
+        R_new,
+        lengths_new,
+        units_new,
+        arms_new,
+        jac_new,
+        leg_force,
+    )
+    # Newton correction: the residual of the force balance at the new pose (the rest of the
+    # equation is linear in v⁺ and already satisfied).
+    res = np.empty(6)
+    for j in range(6):
+        acc = 0.0
+        for i in range(6):
+            jv = 0.0
+            for k in range(6):
+                jv += jac[i, k] * v_new[k]
+            acc += jac_new[i, j] * leg_force[i] - jac[i, j] * (f_known[i] - w * jv)
+        res[j] = acc
+    dv = np.empty(6)
+    if not solve_into(lhs, res, dv, scratch):
+        return False
+    for i in range(6):
+        v_new[i] += dv[i]
+    _advance_pose(
+        p,
+        R,
+        h,
+        v_new,
+        A,
+        B,
+        q,
+        qd,
+        k_s,
+        c_s,
+        p_new,
+        R_new,
+        lengths_new,
+        units_new,
+        arms_new,
+        jac_new,
+        leg_force,
+    )
+    displacement(p_new, R_new, p_ref, R_ref, delta)
+    return True
+
+
+@njit(cache=True)
+def _advance_pose(  # noqa: PLR0917 - numba kernels take positional arguments
+    p: Array,
+    R: Array,
+    h: float,
+    v: Array,
+    A: Array,
+    B: Array,
+    q: Array,
+    qd: Array,
+    k_s: float,
+    c_s: float,
+    p_new: Array,
+    R_new: Array,
+    lengths_new: Array,
+    units_new: Array,
+    arms_new: Array,
+    jac_new: Array,
+    leg_force: Array,
+) -> None:
+    """θ⁺ = θ ⊕ h v, its legs (eq. 1–2) and their forces f = k_s (q − l⁺) + c_s (q̇ − J_l⁺ v)."""
     step = np.empty(6)
     for i in range(6):
-        step[i] = h * v_new[i]
+        step[i] = h * v[i]
     displaced(p, R, step, p_new, R_new)
     leg_state(A, B, p_new, R_new, lengths_new, units_new, arms_new, jac_new)
     for i in range(6):
         jv = 0.0
         for j in range(6):
-            jv += jac_new[i, j] * v_new[j]
+            jv += jac_new[i, j] * v[j]
         leg_force[i] = k_s * (q[i] - lengths_new[i]) + c_s * (qd[i] - jv)
-    displacement(p_new, R_new, p_ref, R_ref, delta)
-    return True

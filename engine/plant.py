@@ -9,7 +9,11 @@ Per integration step h (the control period divided by ``plant_substeps``):
        f⁺   = k_s (q⁺ − l(θ) − h J_l v⁺) + c_s (q̇⁺ − J_l v⁺),
        F_e⁺ = F_e(δ, θ̇) + h K_t v⁺ + D (v⁺ − θ̇),   (F_e includes the damping D θ̇)
 
-   i.e. one 6×6 solve of (M/h + J_lᵀ(h k_s + c_s)J_l + h K_t + D) v⁺ = rhs.
+   i.e. one 6×6 solve of (M/h + J_lᵀ(h k_s + c_s)J_l + h K_t + D) v⁺ = rhs, and one Newton
+   correction with the same matrix for what linearising l(θ) left out (the step is second
+   order in the leg lengths, but the stiff legs make that newtons; see
+   :func:`engine.kernels_plant.implicit_step`): the sampled forces and motion then satisfy
+   eq. (4) to ~0.02 N·m.
 
 Why implicit: with legs of ~2.6e8 N/m and the paper's 2e8 N/m specimen the platform modes sit
 near 1 kHz, so an explicit scheme at the 1 ms control period would blow up and one that resolves

@@ -14,6 +14,7 @@ or the softening one for the six-component case. Figures checked:
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,8 +27,9 @@ from engine import channels as ch
 from engine.actuators import ActuatorBank
 from engine.analysis import dof_figures
 from engine.build import ControllerSettings, build_hexapod, build_machine, build_run
+from engine.kinematics import Hexapod
 from engine.machine_config import ActuatorConfig, MachineConfig
-from engine.plant import Plant
+from engine.plant import Plant, PlantTruth
 from engine.profile import load_profile
 from engine.specimens import SpecimenConfig, build_specimen, load_specimen
 from engine.units import GRAVITY_M_S2, WRENCH_NAMES
@@ -250,6 +252,58 @@ def test_servo_obeys_the_stroke(machine_config: MachineConfig) -> None:
     assert rec_down.at_end_stop[-1].all()
 
 
+# -- the sampled state satisfies eq. (4) ---------------------------------------------------------
+def swing_truth(plant: Plant, hexapod: Hexapod, seconds: float) -> list[PlantTruth]:
+    """Drive the nuts open loop along a 4 Hz swing of 0.05 rad about x and z (the rotations of
+    case 5.2's softened specimen at full moment; ~3 rad/s², 1.3 rad/s) and sample the truth."""
+    plant.actuators.enabled = True
+    home = hexapod.home
+    omega = 2 * math.pi * 4.0
+    dt = plant.machine.dt_s
+    out = []
+    for k in range(round(seconds / dt)):
+        t = (k + 1) * dt
+
+        def lengths(tt: float) -> Array:
+            phi = 0.05 * math.sin(omega * tt)
+            return hexapod.leg_lengths(home.displaced(np.array([0, 0, 0, phi, 0, 0.8 * phi])))
+
+        q = lengths(t)
+        plant.advance(q, (lengths(t + 1e-6) - lengths(t - 1e-6)) / 2e-6)
+        out.append(plant.truth())
+    return out
+
+
+def test_sampled_state_satisfies_eq_4(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    """What the load cells read at a tick and how the platform moves agree with eq. (4):
+    J_lᵀ f − M θ̈ − C θ̇ − G = F_e on the sampled truth, θ̈ the velocity difference over the tick.
+
+    The implicit step linearises the leg lengths over the step; at ~1 rad/s the second-order
+    remainder is ~1e-8 m, several newtons in the 2.6e8 N/m legs. Without the step's Newton
+    correction the residual's rms on this swing was 10 / 1.2 / 64 N and 0.05 / 4.2 / 0.07 N·m
+    (1.4 N·m on Mx over case 5.2's softened specimen), which the estimator cannot tell from a
+    wrench; with it ≤ 0.06 N and ≤ 0.02 N·m.
+    """
+    soft = paper_steel.model_copy(update={"stiffness": [k * 0.1 for k in paper_steel.stiffness]})
+    hexapod, dynamics = build_hexapod(machine_config)
+    plant = Plant(machine_config, hexapod, dynamics, build_specimen(soft))
+    truth = swing_truth(plant, hexapod, 0.5)
+    dt = machine_config.dt_s
+    res = []
+    for prev, now in itertools.pairwise(truth[100:]):  # after the start transient
+        accel = (now.twist - prev.twist) / dt
+        mass, bias = dynamics.terms(now.pose, now.twist)
+        jac = hexapod.legs(now.pose).jacobian
+        res.append(jac.T @ now.leg_force_n - mass @ accel - bias - now.wrench)
+    rms = np.sqrt(np.mean(np.square(res), axis=0))
+    moments = np.array([np.max(np.abs(t.wrench[3:])) for t in truth]).max()
+    assert moments > 50.0  # N·m: the swing loads the softened specimen well
+    assert np.all(rms[:3] < 1.0), f"force residual rms {rms[:3]} N"
+    assert np.all(rms[3:] < 0.1), f"moment residual rms {rms[3:]} N·m"
+
+
 # -- step halving ---------------------------------------------------------------------------------
 # Paper case 5.2 (profiles/six-component.yaml, sine variant, 2 s, adaptive controller, specimen
 # paper-softening). The plant integrates with h = dt / plant_substeps; halving h must not change
@@ -348,7 +402,9 @@ HALVING_XFAIL = pytest.mark.xfail(
         "feedback through the estimator is what still needs rework. With the nut-referenced "
         "feedback and set-point shaping (PidGains.reference_from_nuts, setpoint_shaping) the "
         "2-substep run still goes unstable after the softening and trips the machine's Mz "
-        "limit (4.14 kN·m beyond 4 kN·m) before the end"
+        "limit (4.14 kN·m beyond 4 kN·m) before the end. Session 6: unchanged by the step's "
+        "Newton correction, the estimator's damped strut law and the inertia compression (2 "
+        "substeps, sine: still unstable after the softening, Mz limit tripped at 0.90 s)"
     ),
 )
 
