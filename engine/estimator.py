@@ -4,8 +4,11 @@ The machine has no sensor on the platform (paper, section 4): everything comes f
 load cells and the six motor encoders.
 
 - Leg length: the encoder gives the nut position; the leg between nut and platform joint is
-  compressed by f/k_s, so l = q − f/k_s (strut-compliance correction; genhexkins does the same for
-  its screw actuators).
+  compressed by f/k_s, so statically l = q − f/k_s (strut-compliance correction; genhexkins does
+  the same for its screw actuators). The leg is a spring with a damper, f = k_s (q − l) +
+  c_s (q̇ − l̇), so in motion the estimator solves that law with the drive's velocity q̇ and the
+  backward difference of l (:func:`engine.kernels_sensing.leg_lengths`): ignoring the damper
+  put ~0.4 µm of leg length error, twice differenced into M̂θ̈, wherever a nut accelerated.
 - Pose θ: Newton–Raphson forward kinematics, eq. (3), warm-started from the previous tick.
 - Velocity θ̇: eq. (2) inverted, θ̇ = J_l⁻¹ l̇, low-pass filtered.
 - Acceleration θ̈ (``accel_source``): ``"difference"`` (default) differentiates θ̇ once more;
@@ -59,6 +62,8 @@ class MachineState:
     deformation: Array  # δ, pose displacement from the unloaded (tared) pose
     bias: Array  # C θ̇ + G
     platform_wrench: Array  # M θ̈ + C θ̇ + G: what the legs spend on the platform itself
+    mass: Array  # M(θ), the platform's generalised mass matrix at the pose (6×6)
+    nut_velocity_m_s: Array  # the drives' velocity q̇
 
 
 def _alpha(cutoff_hz: float, dt_s: float) -> float:
@@ -93,6 +98,7 @@ class StateEstimator:
         self.dynamics = dynamics
         self.dt_s = machine.dt_s
         self.k_s = machine.stiffness.series_stiffness_n_m
+        self.c_s = machine.stiffness.leg_damping_n_s_m
         self._a_v = _alpha(velocity_cutoff_hz, self.dt_s)
         self._a_a = _alpha(accel_cutoff_hz, self.dt_s)
         self.reset()
@@ -187,13 +193,25 @@ class StateEstimator:
             MachineFault: a load cell or encoder value is not finite.
         """
         nut = reading.nut_position_m
+        prev = self._prev_lengths
         force, lengths = np.empty(6), np.empty(6)
-        if not ks.leg_lengths(reading.leg_force_n, nut, self.offset_n, self.k_s, force, lengths):
+        if not ks.leg_lengths(
+            reading.leg_force_n,
+            nut,
+            reading.nut_velocity_m_s,
+            self.offset_n,
+            lengths if prev is None else prev,
+            prev is not None,
+            self.k_s,
+            self.c_s,
+            self.dt_s,
+            force,
+            lengths,
+        ):
             raise MachineFault("non-finite sensor value")
         fk = self._forward(lengths)
         legs = fk.state
         jac = legs.jacobian
-        prev = self._prev_lengths
         self._prev_lengths = lengths
         twist, accel = np.empty(6), np.empty(6)
         difference = self.accel_source == "difference"
@@ -248,4 +266,6 @@ class StateEstimator:
             deformation=deformation,
             bias=bias,
             platform_wrench=platform,
+            mass=mass,
+            nut_velocity_m_s=reading.nut_velocity_m_s,
         )

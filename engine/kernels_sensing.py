@@ -35,29 +35,53 @@ def load_cells(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
-def encoders(  # noqa: PLR0917 - numba kernels take positional arguments
-    nut: Array, quantum: float, last: Array, has_last: bool, dt: float, pos: Array, vel: Array
-) -> None:
-    """Encoder position to a count and the velocity as its difference over one period."""
+def encoders(nut: Array, nut_velocity: Array, quantum: float, pos: Array, vel: Array) -> None:
+    """Encoder position to a count; the drive's velocity actual value to a count per second."""
     for i in range(nut.shape[0]):
         pos[i] = np.rint(nut[i] / quantum) * quantum
-        vel[i] = (pos[i] - last[i]) / dt if has_last else 0.0
+        vel[i] = np.rint(nut_velocity[i] / quantum) * quantum
 
 
 # -- state estimator (engine.estimator) ----------------------------------------------------------
 @njit(cache=True)
 def leg_lengths(  # noqa: PLR0917 - numba kernels take positional arguments
-    raw: Array, nut: Array, offset: Array, k_s: float, force: Array, lengths: Array
+    raw: Array,
+    nut: Array,
+    nut_velocity: Array,
+    offset: Array,
+    prev_lengths: Array,
+    has_prev: bool,
+    k_s: float,
+    c_s: float,
+    dt: float,
+    force: Array,
+    lengths: Array,
 ) -> bool:
-    """Tared force f = f_raw − f_offset and leg length l = q − f/k_s (strut compliance).
+    """Tared force f = f_raw − f_offset and the leg length l from the strut's law.
 
+    The leg between nut and platform joint is a spring and a damper, f = k_s (q − l) +
+    c_s (q̇ − l̇). With l̇ the backward difference (l − l_prev)/Δt and q̇ the drive's velocity at
+    the sample:
+
+        l = (k_s q + c_s q̇ + (c_s/Δt) l_prev − f) / (k_s + c_s/Δt);
+
+    without a previous length (the first sample, a tare) the static l = q − f/k_s. The damper's
+    share matters where the nut accelerates: at 10 m/s² the drive's velocity at the sample and
+    its mean over the tick differ by 5 mm/s, which is 100 N in a 2e4 N·s/m leg, 0.4 µm of leg
+    length in l = q − f/k_s, and (twice differenced) tens of N·m in eq. (4) at a shaped edge.
     Returns False if a sensor value is not finite.
     """
+    c_h = c_s / dt if has_prev else 0.0
     for i in range(raw.shape[0]):
-        if not (math.isfinite(raw[i]) and math.isfinite(nut[i])):
+        if not (math.isfinite(raw[i]) and math.isfinite(nut[i]) and math.isfinite(nut_velocity[i])):
             return False
         force[i] = raw[i] - offset[i]
-        lengths[i] = nut[i] - force[i] / k_s
+        if has_prev:
+            lengths[i] = (
+                k_s * nut[i] + c_s * nut_velocity[i] + c_h * prev_lengths[i] - force[i]
+            ) / (k_s + c_h)
+        else:
+            lengths[i] = nut[i] - force[i] / k_s
     return True
 
 

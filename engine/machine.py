@@ -28,7 +28,7 @@ class Reading:
     t: float
     leg_force_n: Array  # load cells, raw (offset included; tare is the estimator's business)
     nut_position_m: Array  # motor encoders as leg length at the nut
-    nut_velocity_m_s: Array  # encoder velocity (difference over one period)
+    nut_velocity_m_s: Array  # the drive's velocity actual value at the sample
     enabled: bool
     fault: str | None = None
 
@@ -128,26 +128,21 @@ class LoadCells:
 
 
 class Encoders:
-    """Absolute motor encoders read as nut position (counts × lead / counts per rev)."""
+    """Absolute motor encoders read as nut position (counts × lead / counts per rev), and the
+    drive's velocity actual value (CiA 402 0x606C, in counts per second).
 
-    def __init__(self, counts_per_rev: int, lead_m: float, dt_s: float) -> None:
+    A servo drive estimates its velocity in its own loops at tens of kHz, so the velocity it
+    reports is the nut's at the sample, not the mean over the control period (the position
+    difference): the estimator's strut law (:func:`engine.kernels_sensing.leg_lengths`) needs
+    that instantaneous value where the nut accelerates.
+    """
+
+    def __init__(self, counts_per_rev: int, lead_m: float) -> None:
         self.quantum_m = lead_m / counts_per_rev
-        self._dt = dt_s
-        self._last: Array | None = None
 
-    def measure(self, nut_position_m: Array) -> tuple[Array, Array]:
+    def measure(self, nut_position_m: Array, nut_velocity_m_s: Array) -> tuple[Array, Array]:
         pos, vel = np.empty(6), np.empty(6)
-        last = self._last
-        ks.encoders(
-            nut_position_m,
-            self.quantum_m,
-            nut_position_m if last is None else last,
-            last is not None,
-            self._dt,
-            pos,
-            vel,
-        )
-        self._last = pos
+        ks.encoders(nut_position_m, nut_velocity_m_s, self.quantum_m, pos, vel)
         return pos, vel
 
 
@@ -166,12 +161,12 @@ class SimMachine:
         rng = np.random.default_rng(seed)
         self.load_cells = LoadCells(config.sensors, rng)
         self.encoders = Encoders(
-            config.sensors.encoder_counts_per_rev, config.actuator.screw_lead_m, config.dt_s
+            config.sensors.encoder_counts_per_rev, config.actuator.screw_lead_m
         )
 
     def read(self) -> Reading:
         p = self.plant
-        pos, vel = self.encoders.measure(p.actuators.q)
+        pos, vel = self.encoders.measure(p.actuators.q, p.actuators.qd)
         return Reading(
             t=p.t,
             leg_force_n=self.load_cells.measure(p.leg_force_n),

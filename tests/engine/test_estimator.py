@@ -197,11 +197,47 @@ def test_deformation_without_compression_correction_is_wrong(
     correction l = q − f/k_s misses the translations by tens of per cent."""
     est = estimator_for(sim_machine)
     _, _, _, true_d = load_statically(sim_machine, est, paper_steel)
-    est.k_s = np.inf  # l = q: correction off
+    est.k_s = 1e30  # l = q: correction off (the strut law then gives the nut position)
     state = est.update(sim_machine.read())
     rel = np.abs(state.deformation - true_d) / np.abs(true_d)
     assert rel[2] > 0.1  # z (seed 0: 22 %)
     assert np.max(rel[:3]) > 0.5  # x, y (seed 0: 219 %, 107 %)
+
+
+# -- in motion -------------------------------------------------------------------------------------
+def test_leg_lengths_in_motion_follow_the_damped_strut(quiet_sim_machine: SimMachine) -> None:
+    """Where the nuts accelerate, the legs' damper carries part of the load-cell force, and the
+    static correction l = q − f/k_s is off by c_s/k_s × the compression rate plus the gap
+    between the drive's velocity at the sample and the tick's mean (5 mm/s at 10 m/s²).
+
+    Nut set-points jump 20 µm every 25 ms (held, so the drives accelerate hard after each
+    jump): measured max 10.7 nm, rms 2.5 nm from the true lengths (the encoder's count is
+    9.5 nm), where the static law misses by up to 97 nm, rms 21 nm.
+    """
+    machine = quiet_sim_machine
+    est = estimator_for(machine)
+    est.tare(machine.read())
+    hexapod = machine.plant.hexapod
+    k_s = machine.config.stiffness.series_stiffness_n_m
+    q = machine.plant.actuators.q.copy()
+    pattern = np.array([1.0, -1.0, 0.5, -0.5, 1.0, -1.0])
+    err_damped, err_static = [], []
+    for k in range(400):
+        if k % 25 == 0:
+            q = q + 20e-6 * pattern * (1 if (k // 25) % 2 == 0 else -1)
+        machine.write(LegCommand(q, np.zeros(6)))
+        reading = machine.read()
+        state = est.update(reading)
+        true_lengths = hexapod.leg_lengths(machine.truth().pose)
+        err_damped.append(state.legs.lengths - true_lengths)
+        err_static.append(reading.nut_position_m - state.leg_force_n / k_s - true_lengths)
+    damped = np.max(np.abs(err_damped[1:]))
+    static = np.max(np.abs(err_static[1:]))
+    rms_damped = float(np.sqrt(np.mean(np.square(err_damped[1:]))))
+    rms_static = float(np.sqrt(np.mean(np.square(err_static[1:]))))
+    assert static > 50e-9 and rms_static > 10e-9, "the motion loads the dampers too little"
+    assert damped < 15e-9, f"damped strut law misses by {damped * 1e9:.1f} nm"
+    assert rms_damped < 4e-9, f"damped strut law: rms {rms_damped * 1e9:.1f} nm"
 
 
 # -- sensor faults --------------------------------------------------------------------------------
