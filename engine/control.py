@@ -38,6 +38,11 @@ Refinements over the paper (each switchable in :class:`PidGains`):
 - the fed-back wrench error passes a low-pass (80 Hz): the platform's leg modes (300–700 Hz,
   lightly damped) and the inertia compensation's one-tick lag would otherwise close an unstable
   loop once the specimen softens and M̂ω²/K grows tenfold;
+- inertia compression: the legs also carry the platform's own inertia force M̂θ̈, and their
+  task-space compliance is not diagonal, so the feed-forward adds C_legs J_l⁻ᵀ M̂ θ̈ for the
+  acceleration the drive model expects over the coming tick (not a measured one, which would
+  be positive feedback; ``inertia_feedforward``, see
+  :func:`engine.kernels_control.inertia_compression`);
 - derivative on the filtered measurement (no kick at square-wave edges);
 - anti-windup by conditional integration when a set-point hits the stroke;
 - bumpless start: the set-point starts at the present nut position.
@@ -123,6 +128,11 @@ class PidGains(BaseModel):
         description="acceleration limit of the fastest nut on a shaped command jump, m/s² "
         "(0 = off: the shaped move starts and stops at full speed)",
     )
+    inertia_feedforward: bool = Field(
+        True,
+        description="add the legs' compression under the platform's expected inertia force "
+        "to the feed-forward (needs feedforward)",
+    )
     displacement_ki: float = Field(
         20.0,
         ge=0,
@@ -201,6 +211,7 @@ class ForceController:
         self._flags[kc.BANDWIDTH] = gains.bandwidth_ratio > 0 and gains.ki > 0
         self._flags[kc.REF_NUTS] = gains.reference_from_nuts and gains.feedforward
         self._flags[kc.SHAPING] = gains.setpoint_shaping > 0 and gains.feedforward
+        self._flags[kc.INERTIA_FF] = gains.inertia_feedforward and gains.feedforward
 
     def set_stroke(self, q_min: Array, q_max: Array) -> None:
         """Nut positions the set-point may not leave (the limits layer is behind this)."""
@@ -302,6 +313,8 @@ class ForceController:
             state.wrench,
             state.leg_force_n,
             state.nut_position_m,
+            state.nut_velocity_m_s,
+            state.mass,
             state.deformation,
             c_e,
             self._mode,

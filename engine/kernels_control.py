@@ -64,8 +64,9 @@ N_PAR = 19
     BANDWIDTH,
     REF_NUTS,
     SHAPING,
-) = range(8)
-N_FLAGS = 8
+    INERTIA_FF,
+) = range(9)
+N_FLAGS = 9
 # Rows of the output ``out``.
 OUT_Q, OUT_QD, OUT_FD, OUT_E, OUT_KP = range(5)
 N_OUT = 5
@@ -160,6 +161,8 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     wrench: Array,
     f_a: Array,
     nut: Array,
+    nut_velocity: Array,
+    mass: Array,
     deformation: Array,
     c_e: Array,
     mode: IntArray,
@@ -253,6 +256,12 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
             step = True
         st[CMD_PREV, i] = cmd[i]
     flags[HAS_PREV] = 1
+    velocity = flags[VELOCITY_FF] != 0 and not step
+    inertia = flags[INERTIA_FF] != 0 and flags[FEEDFORWARD] != 0 and has_prev
+    if inertia and not inertia_compression(
+        q_ff, st, nut, nut_velocity, mass, jac, lu, piv, velocity, c_legs, par
+    ):
+        return SINGULAR
 
     # eq. (20): K̂_av⁻¹ = J_l K̂_e⁻¹ J_lᵀ + C_legs
     jc = np.empty((6, 6))
@@ -379,7 +388,6 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     smooth = np.empty(6)
     for i in range(6):
         smooth[i] = q_ff[i] + st[INTEGRAL, i] + integral_step[i]
-    velocity = flags[VELOCITY_FF] != 0 and not step
     for i in range(6):
         s = 0.0
         for k in range(6):
@@ -406,6 +414,59 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         st[SMOOTH_PREV, i] = smooth[i]
         out[OUT_KP, i] = kp * comp[i, i]
     return (SLEWING if slewing else 0) | (STEP if step else 0) | (SHAPED if shaped else 0)
+
+
+@njit(cache=True)
+def inertia_compression(  # noqa: PLR0917 - numba kernels take positional arguments
+    q_ff: Array,
+    st: Array,
+    nut: Array,
+    nut_velocity: Array,
+    mass: Array,
+    jac: Array,
+    lu_t: Array,
+    piv_t: IntArray,
+    velocity: bool,
+    c_legs: float,
+    par: Array,
+) -> bool:
+    """Add to ``q_ff`` the legs' compression under the platform's own inertia, C_legs J_l⁻ᵀ M̂ θ̈.
+
+    The feed-forward's C_legs f_d is the compression under the specimen's load (eq. 17); the
+    legs also carry M̂θ̈, and where the platform accelerates hard (a triangle's corner on a
+    softened specimen: ~300 rad/s², ~180 N·m on the torsion axis) that compression is µm per
+    leg. The legs' task-space compliance J_l⁻¹ C_legs J_l⁻ᵀ is not diagonal, so uncompensated it
+    moved the platform off its path on other axes: Mx corners put 1.7× the pre-drop error on Fy.
+    θ̈ is the *expected* acceleration, not a measured one (which here would be positive
+    feedback): the drive model x⁺ = Φx + Γ[q_c, q̇_c] from the nuts' measured position and
+    velocity towards this tick's set-point gives the nuts' mean acceleration over the coming
+    tick, and θ̈ = J_l⁻¹ q̈ (the legs are stiff below their modes). ``lu_t``/``piv_t`` factor J_lᵀ.
+    Returns False if J_l is singular.
+    """
+    dt = par[DT]
+    p10, p11 = par[PHI + 2], par[PHI + 3]
+    g10, g11 = par[GAMMA + 2], par[GAMMA + 3]
+    acc = np.empty(6)
+    for i in range(6):
+        q_c = q_ff[i] + st[INTEGRAL, i]
+        qd_c = (q_c - st[SMOOTH_PREV, i]) / dt if velocity else 0.0
+        qd_next = p10 * nut[i] + p11 * nut_velocity[i] + g10 * q_c + g11 * qd_c
+        acc[i] = (qd_next - nut_velocity[i]) / dt
+    lu, piv, theta = np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6)
+    if not lu_factor(jac, False, lu, piv):
+        return False
+    lu_solve(lu, piv, acc, theta)  # θ̈ = J_l⁻¹ q̈
+    inertia = np.empty(6)
+    for i in range(6):
+        s = 0.0
+        for k in range(6):
+            s += mass[i, k] * theta[k]
+        inertia[i] = s
+    f_in = np.empty(6)
+    lu_solve(lu_t, piv_t, inertia, f_in)  # f = J_l⁻ᵀ M̂ θ̈
+    for i in range(6):
+        q_ff[i] += c_legs * f_in[i]
+    return True
 
 
 @njit(cache=True)

@@ -7,19 +7,28 @@ test is marked xfail(strict=True) with the figure measured, so the gap is visibl
 
 from __future__ import annotations
 
+import itertools
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from engine import analysis
 from engine import channels as ch
+from engine.build import ControllerSettings, build_machine, build_run
+from engine.commands import Program, Triangle
+from engine.control import PidGains
 from engine.machine_config import load_machine
+from engine.profile import load_profile
+from engine.specimens import load_specimen
 from engine.units import WRENCH_NAMES
 from server.outputs import run_figures
 from server.simulate import simulate
 
 pytestmark = pytest.mark.slow
+
+PROFILES = Path(__file__).resolve().parents[2] / "profiles"
 
 
 @cache
@@ -143,32 +152,19 @@ def test_case_5_2_triangle_adaptive_stiffness_and_gains() -> None:
         assert 8.0 < d["gain_ratio"] < 12.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: triangle after the drop 0.98–2.06× the pre-drop error (Fx 1.33, Fy 1.59, "
-    "Fz 0.98, Mx 2.06, My 1.40, Mz 1.26; target < 1.5×; over seeds 0-4 Fy 1.54-1.64, Mx "
-    "1.78-2.04): the excess is in the transients after each channel's corners on the tenfold "
-    "softer specimen (the stiffness estimate is within 1 % and the ramps' lag is unchanged)",
-)
 def test_case_5_2_triangle_adaptive_recovers() -> None:
+    """Measured (seed 0) from 0.2 s after the drop: 0.98 / 1.25 / 0.94 / 1.06 / 0.91 / 0.94×
+    (Fx..Mz), from 0.1 s: ≤ 1.18×; seeds 1-4 ≤ 1.20×. It was up to 2.06× (Mx) before the plant's
+    Newton correction, the damped strut law of the estimator and the inertia compression of
+    the feed-forward (see engine.kernels_plant.implicit_step, engine.kernels_sensing.leg_lengths,
+    engine.kernels_control.inertia_compression)."""
     _, figs = _run("six-component", "triangle", "adaptive")
     for d in figs["drop"]:
-        assert d["ratio"] < 1.5
-
-
-RECT_AFTER_XFAIL = pytest.mark.xfail(
-    strict=True,
-    reason="measured: rectangular variant after the drop, overshoot Fx 0.9 %, Fy 0.0 %, Fz "
-    "0.8 %, Mx 2.8 %, My 1.7 %, Mz 11.7 % (45 % before the shaping's acceleration limit): the "
-    "shaped edges move the platform along a straight line, but the Mz plateau that starts at "
-    "0.867 s, at the end of the softening, is knocked ~65 ms after its edge, when the Fy/My pair "
-    "steps, on the tenfold softer torsion (it was 274/559/136/12/22/29 % with each drive "
-    "slewing on its own)",
-)
+        assert d["ratio"] < 1.5, f"{d['dof']}: {d['ratio']:.3f}× pre-drop error"
 
 
 def test_case_5_2_rectangular_adaptive_no_overshoot_before_drop() -> None:
-    """Measured 3.3 / 3.5 / 2.2 / 3.1 / 4.1 / 3.4 % (Fx..Mz); 4.6 / 5.4 / 2.4 / 6.0 / 4.4 /
+    """Measured 3.0 / 1.9 / 2.6 / 2.8 / 3.3 / 3.6 % (Fx..Mz); 4.6 / 5.4 / 2.4 / 6.0 / 4.4 /
     3.1 % without the shaping's acceleration limit."""
     data, figs = _run("six-component", "rectangular", "adaptive")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
@@ -178,10 +174,75 @@ def test_case_5_2_rectangular_adaptive_no_overshoot_before_drop() -> None:
         assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
 
 
-@RECT_AFTER_XFAIL
 def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
+    """Measured 0.8 / 1.0 / 1.5 / 1.6 / 0.6 / 1.8 % (Fx..Mz; seeds 1-4 ≤ 2.4 %). The measured
+    Mz was 11.7 % when the strut law ignored the legs' damper: at the end of each ~65 ms shaped
+    move on the tenfold softer torsion the nuts decelerate hard, and the damper's force put
+    0.4 µm into the estimated leg lengths, which eq. (4) differenced twice (the true Mz
+    overshot 0.5 %)."""
     data, figs = _run("six-component", "rectangular", "adaptive")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
     after = data[data[:, 0] > 0.8]
     for i, a in enumerate(amps):
-        assert analysis.overshoot(after, i, a) < 0.05
+        over = analysis.overshoot(after, i, a)
+        assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
+
+
+def test_case_5_2_rectangular_adaptive_settles() -> None:
+    """No sustained oscillation after the drop: every plateau has settled before the next edge.
+
+    Measured (mean |e|/A over a plateau's last 20 ms, after 0.8 s): ≤ 0.4 % on Fx, 1.3 % Fy,
+    0.1 % Fz, 0.8 % Mx, 1.6 % My, 0.6 % Mz; a ringing step would end its plateau with the
+    ringing's amplitude instead.
+    """
+    data, figs = _run("six-component", "rectangular", "adaptive")
+    amps = np.array([f["amplitude"] for f in figs["dofs"]])
+    t = data[:, 0]
+    for i, a in enumerate(amps):
+        cmd = data[:, ch.span("cmd")][:, i]
+        meas = data[:, ch.span("meas")][:, i]
+        edges = np.flatnonzero(np.abs(np.diff(cmd)) > 0.5 * a) + 1
+        ends = [(t[e0], e1) for e0, e1 in itertools.pairwise(edges) if t[e0] > 0.8]
+        assert len(ends) >= 4, WRENCH_NAMES[i]
+        for start, end in ends:
+            err = float(np.mean(np.abs(meas[end - 20 : end] - cmd[end - 20 : end]))) / a
+            assert err < 0.025, f"{WRENCH_NAMES[i]} plateau from {start:.3f} s ends {err:.2%} off"
+
+
+# -- what the inertia compression does ------------------------------------------------------------
+def _mx_fy_run(inertia_feedforward: bool) -> list[analysis.DropFigures]:
+    """Mx and Fy triangles of case 5.2 alone (phases 180° and 60°), softening specimen: the
+    cross-coupling the legs' compliance makes under the platform's inertia, isolated."""
+    profile = load_profile(PROFILES / "six-component.yaml")
+    specimen = load_specimen(PROFILES / "specimens" / "paper-softening.yaml")
+    program = Program(
+        {
+            "Fy": Triangle(amplitude=5000.0, frequency_hz=2.5, phase_deg=60.0),
+            "Mx": Triangle(amplitude=100.0, frequency_hz=2.5, phase_deg=180.0),
+        },
+        duration_s=profile.duration_s,
+    )
+    sim = build_machine("sim", load_machine(None), specimen=specimen, seed=0)
+    gains = PidGains(inertia_feedforward=inertia_feedforward)
+    loop = build_run(sim, program, ControllerSettings(kind="adaptive", gains=gains))
+    loop.submit("start")
+    assert loop.run().end_reason == "program completed"
+    data = np.concatenate(loop.recorder.drain())
+    amplitudes = np.zeros(6)
+    amplitudes[[1, 3]] = 5000.0, 100.0
+    # against the true wrench: the coupling is physical, not an estimation error
+    truth = data.copy()
+    truth[:, ch.span("meas")] = data[:, ch.span("true")]
+    return analysis.drop_figures(truth, amplitudes, 0.7, 0.8)
+
+
+def test_inertia_compression_removes_the_mx_to_fy_coupling() -> None:
+    """Measured (true wrench, after the drop vs before): Fy 1.09× with the inertia
+    compression, 1.67× without; Mx 1.04× and 1.02×. At each Mx corner the platform's
+    ~300 rad/s² loads the legs by ~1 kN, and their compression moves the platform sideways
+    through the legs' coupled task-space compliance."""
+    with_ff = {d.dof: d.ratio for d in _mx_fy_run(True)}
+    without = {d.dof: d.ratio for d in _mx_fy_run(False)}
+    assert without["Fy"] > 1.4, without
+    assert with_ff["Fy"] < 1.25, with_ff
+    assert with_ff["Mx"] < 1.2, with_ff

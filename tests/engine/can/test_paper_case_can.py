@@ -38,7 +38,7 @@ def test_case_5_1_triangle_over_can_matches_the_simulator() -> None:
         # the engine issue's acceptance figures, at the CAN rate
         assert f["error_p95"] < 0.04, f"{dof}: p95 {f['error_p95']:.2%}"
         assert f["stiffness_error_max"] < 0.02, f"{dof}: stiffness {f['stiffness_error_max']:.2%}"
-        # agreement with the simulator: measured 1.67/1.89/1.80 % vs 1.97/1.93/1.86 % (Fz/Mx/Mz);
+        # agreement with the simulator: measured 1.68/1.88/1.87 % vs 1.98/1.97/1.99 % (Fz/Mx/Mz);
         # the rest is the drive's velocity feed-forward from the set-point difference, 16-bit
         # force counts and another noise sequence (an exact mapping agrees to 0.002 points)
         assert abs(f["error_p95"] - sim_figs[dof]["error_p95"]) < 0.005, dof
@@ -47,7 +47,7 @@ def test_case_5_1_triangle_over_can_matches_the_simulator() -> None:
 def test_case_5_2_sine_over_can_stays_stable_after_the_drop() -> None:
     """At 510 Hz the 1 kHz gains went unstable after the softening (error 9–98× its pre-drop
     level); settings_for_rate keeps the feedback's shape per tick. Measured over the bus:
-    1.56/1.13/1.14/1.54/1.39/1.10× (Fx..Mz), gains ×10.0."""
+    1.03/1.04/1.05/0.98/0.99/1.03× (Fx..Mz), gains ×9.9."""
     figs, _ = _run("can-emulated", None, "six-component", "sine")
     drop = {d["dof"]: d for d in figs["drop"]}
     assert len(drop) == 6
@@ -56,12 +56,11 @@ def test_case_5_2_sine_over_can_stays_stable_after_the_drop() -> None:
         assert 8.0 < d["gain_ratio"] < 12.0, (dof, d["gain_ratio"])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured over the emulated bus at 510 Hz: Fx 1.56× its pre-drop error (Fy 1.13, Fz "
-    "1.14, Mx 1.54, My 1.39, Mz 1.10; target < 1.5×)",
-)
 def test_case_5_2_sine_over_can_recovers_like_the_simulator() -> None:
+    """Measured over the bus at 510 Hz: 1.03 / 1.04 / 1.05 / 0.98 / 0.99 / 1.03× (Fx..Mz); the
+    in-process simulator at the same rate 1.01 / 1.07 / 1.04 / 0.94 / 1.04 / 0.97×. (Before the
+    plant's Newton correction, the estimator's damped strut law and the inertia compression it
+    was up to 1.57× over the bus.)"""
     figs, _ = _run("can-emulated", None, "six-component", "sine")
     for d in figs["drop"]:
-        assert d["ratio"] < 1.5, d["dof"]
+        assert d["ratio"] < 1.5, f"{d['dof']}: {d['ratio']:.2f}× its pre-drop error"
