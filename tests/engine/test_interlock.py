@@ -81,16 +81,21 @@ class Interlock(RuleBasedStateMachine):
         self.tick += 1
         spy.spike_n, spy.nan = 0.0, False
         after, new = loop.state, spy.writes[n_writes:]
+        reset_in_tick = False
         for _, e in self.probe.events:
             if e.kind == "rejected":
                 assert e.data["command"] != "stop", "stop was refused"
+            # a reset and a resume or stop queued together are handled in one tick: the state
+            # passes through CLEARED within it (HELD → CLEARED → RUNNING), which is allowed
+            if e.kind == "state" and e.data.get("event") == "reset":
+                reset_in_tick = True
         self.probe.events.clear()
         if after in LATCHED and before not in LATCHED:
             # a trip on the very first tick: the frozen set-point is the one that tick wrote
             # (hold), or there is none (disable writes nothing)
             self.frozen = last if last is not None else (spy.writes[-1][1] if spy.writes else None)
             self.reset_since_trip = False
-        if before is S.HELD and after is S.CLEARED:  # only a reset does this (the table)
+        if (before is S.HELD and after is S.CLEARED) or reset_in_tick:  # only a reset does this
             self.reset_since_trip = True
         if not self.reset_since_trip or after is S.CLEARED:
             assert loop.program_time_s == t_prog, "the program advanced after a trip"
