@@ -30,6 +30,7 @@ from .runloop import Compensation, EndOfTestMonitor, RunLoop
 from .specimens import SpecimenConfig, build_specimen
 from .states import RunState
 from .stiffness import DiagonalStiffnessEstimator
+from .stiffness.common import DEFAULT_CHANGE_FORGETTING, DEFAULT_PEAK_DECAY, DETECTOR_DECAY
 
 if TYPE_CHECKING:
     from .can import CanConfig
@@ -46,6 +47,17 @@ class EstimatorSettings(BaseModel):
 
     forgetting: float = Field(0.98, gt=0.5, le=1.0, description="RLS forgetting factor λ")
     affine: bool = Field(False, description="estimate an offset too (tangent compliance)")
+    # The RLS's other per-sample constants (engine.stiffness.common); settings_for_rate carries
+    # them to another rate with their time constants, as λ.
+    change_forgetting: float = Field(
+        DEFAULT_CHANGE_FORGETTING, gt=0.0, le=1.0, description="λ while a change is detected"
+    )
+    detector_decay: float = Field(
+        DETECTOR_DECAY, gt=0.0, lt=1.0, description="per-sample decay of the change detector"
+    )
+    peak_decay: float = Field(
+        DEFAULT_PEAK_DECAY, gt=0.0, le=1.0, description="per-sample decay of the gate's peak |F|"
+    )
 
 
 class ControllerSettings(BaseModel):
@@ -163,10 +175,14 @@ def build_run(
     cfg = machine.config
     hexapod, dynamics = build_hexapod(cfg)
     estimator = StateEstimator(cfg, hexapod, dynamics)
+    est = settings.estimator
     rls = DiagonalStiffnessEstimator(
         np.array(settings.nominal_stiffness),
-        forgetting=settings.estimator.forgetting,
-        affine=settings.estimator.affine,
+        forgetting=est.forgetting,
+        affine=est.affine,
+        change_forgetting=est.change_forgetting,
+        detector_decay=est.detector_decay,
+        peak_decay=est.peak_decay,
     )
     stiffness = StiffnessObserver(rls, rate_hz=cfg.rates.control_rate_hz)
     controller = build_controller(cfg, settings, stiffness, hexapod, dynamics, modes=modes)
@@ -200,7 +216,11 @@ def build_run(
 def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> ControllerSettings:
     """The controller settings carried to ``rate_hz`` from the 1 kHz they were tuned at.
 
-    λ keeps its memory *time* (it is per sample, see :mod:`engine.can.rates`). Below the tuned
+    λ keeps its memory *time* (it is per sample, see :mod:`engine.can.rates`), and so do the
+    RLS's other per-sample constants: the forgetting while a change is detected, the change
+    detector's window and the gate's peak decay (at 510 Hz with their 1 kHz values the estimate
+    took twice as long after the case-5.2 softening: Fz and Mz 20 % off at 0.1 s after it,
+    ≤ 2.2 % with them carried). Below the tuned
     rate the feedback keeps its shape per tick: K_i keeps its step per tick, K_i Δt, and the
     wrench-error low-pass its cutoff per tick. The loop's margin is set by the integral and the
     filter against the one-tick delays, which grow with the period: at the CAN machine's 510 Hz
@@ -212,8 +232,13 @@ def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> Controlle
 
     if rate_hz == TUNED_AT_HZ:
         return settings
-    lam = forgetting_for_rate(settings.estimator.forgetting, rate_hz)
-    estimator = settings.estimator.model_copy(update={"forgetting": lam})
+    est = settings.estimator
+    estimator = est.model_copy(
+        update={
+            name: forgetting_for_rate(getattr(est, name), rate_hz)
+            for name in ("forgetting", "change_forgetting", "detector_decay", "peak_decay")
+        }
+    )
     update: dict[str, object] = {"estimator": estimator}
     if rate_hz < TUNED_AT_HZ:
         scale = rate_hz / TUNED_AT_HZ

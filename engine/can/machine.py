@@ -14,7 +14,9 @@ and, if mapped, a velocity offset) and sends a SYNC; the drives apply the set-po
 and answer with their TPDOs (statusword, position actual, velocity actual if mapped, the load
 cell on the analog input if so wired; load-cell nodes answer with theirs). ``read`` waits for
 those TPDOs and decodes them: the following ``read`` sees the machine one period after the
-``write``, as :class:`engine.machine.SimMachine` does.
+``write``, as :class:`engine.machine.SimMachine` does. What the default maps leave out (the
+velocity feed-forward, the velocity actual value) the master supplies from the machine file's
+model of the drives' position loop: :mod:`engine.can.drive_model`.
 
 Faults and the safe reaction to each: :mod:`engine.can.errors`.
 """
@@ -47,6 +49,7 @@ from .cia402 import (
     step_towards,
 )
 from .config import CanConfig, PdoMapConfig, Role
+from .drive_model import DriveModel
 from .errors import CanFault
 from .network import CanNetwork, node_id
 from .od import (
@@ -146,6 +149,15 @@ class CanMachine:
         self._vel = np.zeros(6)
         self._force_raw = np.zeros(6)
         self._zero_n = np.zeros(6)
+        mapped = {
+            e.role for p in can_config.drives.rpdo + can_config.drives.tpdo for e in p.entries
+        }
+        self._velocity_read = "velocity_actual" in mapped
+        self.drive_model = DriveModel(
+            machine,
+            velocity_sent="velocity_offset" in mapped,
+            velocity_read=self._velocity_read,
+        )
         self.network.connect()
 
     # -- wiring --------------------------------------------------------------------------------
@@ -279,6 +291,7 @@ class CanMachine:
 
     def _service_cycle(self, controlwords: Sequence[int]) -> None:
         """A cycle outside the control loop: hold the present position, read the answer."""
+        self.drive_model.reset()
         self._target = [round(p / self._unit_target) for p in self._pos]
         self._send_cycle(controlwords, self._target, None)
         self._collect()
@@ -289,6 +302,7 @@ class CanMachine:
         if self._fault is None:
             self._fault = fault
         self._enabled = False
+        self.drive_model.reset()
         if quick_stop:
             try:
                 self._send_cycle([CW_QUICK_STOP] * 6, self._target, None)
@@ -433,11 +447,13 @@ class CanMachine:
             self._home()
         self._walk_to("OPERATION ENABLED")
         self._check()
+        self.drive_model.reset()
         self._enabled = True
 
     def disable(self) -> None:
         """Disable Voltage to every drive (power stage off, brake on). Never raises."""
         self._enabled = False
+        self.drive_model.reset()
         try:
             self._send_cycle([CW_DISABLE_VOLTAGE] * 6, self._target, None)
             self._await_answer()
@@ -447,18 +463,24 @@ class CanMachine:
     def write(self, command: LegCommand) -> None:
         self._check()
         unit = self._unit_target
-        self._target = [round(float(q) / unit) for q in command.position_m]
+        model = self.drive_model
+        if not self._enabled:
+            model.reset()
+        self._target = [round(float(q) / unit) for q in model.setpoint(command)]
         cw = CW_ENABLE_OPERATION if self._enabled else CW_DISABLE_VOLTAGE
         self._send_cycle([cw] * 6, self._target, command.velocity_m_s)
+        if self._enabled:
+            model.sent(np.array(self._target, dtype=np.float64) * unit, command.velocity_m_s)
 
     def read(self) -> Reading:
         self._check()
         self._collect()
         self._check_drives()
         pos = self._pos.copy()
-        if not any(e.role == "velocity_actual" for p in self.can.drives.tpdo for e in p.entries):
+        if not self._velocity_read:
             last = self._last_pos
-            self._vel = np.zeros(6) if last is None else (pos - last) / self.dt_s
+            difference = np.zeros(6) if last is None else (pos - last) / self.dt_s
+            self._vel = self.drive_model.velocity(pos, difference)
         self._last_pos = pos
         return Reading(
             t=self._cycle * self.dt_s,

@@ -162,6 +162,7 @@ class DiagonalStiffnessEstimator:
         p_max: ArrayLike | None = None,
         change_threshold: float | None = DEFAULT_CHANGE_THRESHOLD,
         change_forgetting: float = DEFAULT_CHANGE_FORGETTING,
+        detector_decay: float = DETECTOR_DECAY,
         bound_ratio: float = DEFAULT_BOUND_RATIO,
     ) -> None:
         """Create the estimator.
@@ -180,6 +181,7 @@ class DiagonalStiffnessEstimator:
             change_threshold: relative compliance error taken as a change of the specimen;
                 ``None`` disables the detector.
             change_forgetting: forgetting factor used while a change is detected.
+            detector_decay: per-sample decay of the change detector's sums (its window).
             bound_ratio: θ is clamped to [θ0 / bound_ratio, θ0 · bound_ratio].
 
         Raises:
@@ -209,7 +211,9 @@ class DiagonalStiffnessEstimator:
         c[RATE] = 1.0 - self._lambda
         c[BOOST] = max(0.0, self._lambda - lam_c)
         c[THRESHOLD] = float(change_threshold or 0.0)
-        c[DETECTOR] = DETECTOR_DECAY
+        if not 0.0 < detector_decay < 1.0:
+            raise ConfigError(f"detector_decay must be in (0, 1), got {detector_decay}")
+        c[DETECTOR] = detector_decay
         c[THETA_LO], c[THETA_HI], c[P_MAX] = self._theta_lo, self._theta_hi, self._p_max
         # The affine offset is estimated as c = b · s with the regressor s = min_force, so that both
         # parameters see regressors in newtons and one covariance bound p_max makes sense for both.

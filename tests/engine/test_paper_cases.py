@@ -209,6 +209,30 @@ def test_case_5_2_rectangular_adaptive_settles() -> None:
             assert err < 0.025, f"{WRENCH_NAMES[i]} plateau from {start:.3f} s ends {err:.2%} off"
 
 
+@pytest.mark.parametrize("variant", ["sine", "triangle"])
+def test_case_5_2_holds_on_a_5x_stiffer_specimen(variant: str) -> None:
+    """The same controller, untuned, on a specimen five times the paper's falling to 10 %:
+    measured 1.01-1.03× (sine) and 0.89-1.06× (triangle), stiffness ≤ 2.6 % from 0.1 s after
+    the drop, gains ×9.7. (On a 5× *softer* one the paper's load levels leave the machine's
+    workspace after the drop, 0.25 rad: see the README's known gaps.)"""
+    _, figs = _run("six-component", variant, "adaptive", "paper-softening-5x-stiffer")
+    for d in figs["drop"]:
+        assert d["ratio"] < 1.5, f"{d['dof']}: {d['ratio']:.3f}× pre-drop error"
+        assert d["stiffness_error_after"] < 0.05, d
+        assert 8.0 < d["gain_ratio"] < 12.0, d["gain_ratio"]
+
+
+def test_case_5_2_rectangular_holds_on_a_5x_stiffer_specimen() -> None:
+    """Measured before the drop ≤ 3.7 %, after ≤ 3.2 %."""
+    data, figs = _run("six-component", "rectangular", "adaptive", "paper-softening-5x-stiffer")
+    amps = np.array([f["amplitude"] for f in figs["dofs"]])
+    t = data[:, 0]
+    for part in (data[t < 0.7], data[t > 0.8]):
+        for i, a in enumerate(amps):
+            over = analysis.overshoot(part, i, a)
+            assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
+
+
 # -- what the inertia compression does ------------------------------------------------------------
 def _mx_fy_run(inertia_feedforward: bool) -> list[analysis.DropFigures]:
     """Mx and Fy triangles of case 5.2 alone (phases 180° and 60°), softening specimen: the

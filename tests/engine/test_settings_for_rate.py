@@ -17,6 +17,11 @@ def test_at_the_can_rate_lambda_keeps_its_memory_time_and_ki_its_step_per_tick()
     at = settings_for_rate(s, 510.2)
     # λ^(samples per second) is the same: (1 − λ) per sample, twice the share per sample
     assert at.estimator.forgetting**510.2 == pytest.approx(s.estimator.forgetting**1000.0)
+    # and so do the RLS's other per-sample constants
+    for name in ("change_forgetting", "detector_decay", "peak_decay"):
+        here, tuned = getattr(at.estimator, name), getattr(s.estimator, name)
+        assert here < tuned, name
+        assert here**510.2 == pytest.approx(tuned**1000.0), name
     assert at.gains.ki / 510.2 == pytest.approx(s.gains.ki / 1000.0)
     assert at.gains.feedback_filter_hz / 510.2 == pytest.approx(s.gains.feedback_filter_hz / 1e3)
     # everything else in the gains stays

@@ -1,20 +1,40 @@
-"""The paper's cases over the emulated CAN path at the CAN rate (5.1 against the simulator)."""
+"""The paper's cases over the emulated CAN path at the CAN rate (510 Hz), against the engine
+issue's acceptance figures and against the in-process simulator at the same rate.
+
+Measured (seed 0), bus / simulator at 510 Hz:
+
+- 5.1 triangle p95 1.94/2.04/2.08 % / 1.98/1.97/1.97 % (Fz/Mx/Mz), stiffness error ≤ 0.40 %;
+- 5.1 square overshoot 3.7/2.9/3.0 % / 3.7/3.2/2.8 %; 5× softer ≤ 1.3 % / 1.4 %; 5× stiffer
+  ≤ 2.9 % / 2.7 % (18 % and 45 % over the bus before the drive model of engine.can.drive_model:
+  the drives derived a velocity feed-forward from the set-point difference on every edge);
+- 5.2 sine 1.03/1.03/1.05/0.98/1.01/1.00× / 1.02/1.06/1.04/0.94/1.04/0.96×, stiffness ≤ 1.04 %
+  / 1.17 % from 0.1 s after the drop (8.4 % on Fz before the RLS's per-sample constants were
+  carried to the rate); triangle ≤ 1.15× / 1.19×; rectangular overshoot before the drop
+  ≤ 3.7 % / 3.7 %, after ≤ 1.6 % / 1.6 %.
+"""
 
 from __future__ import annotations
 
+from functools import cache
+
+import numpy as np
 import pytest
 
+from engine import analysis
 from server.outputs import run_figures
 from server.simulate import simulate
 
 pytestmark = pytest.mark.slow
 
 
-def _run(kind: str, rate_hz: float | None, profile: str, variant: str) -> tuple[dict, float]:
+@cache
+def _run(
+    kind: str, rate_hz: float | None, profile: str, variant: str, specimen: str | None = None
+) -> tuple[dict, float]:
     data, summary, ctx = simulate(
         profile,
         variant=variant,
-        specimen_ref=None,
+        specimen_ref=specimen,
         controller="adaptive",
         machine_file=None,
         seed=0,
@@ -22,7 +42,13 @@ def _run(kind: str, rate_hz: float | None, profile: str, variant: str) -> tuple[
         control_rate_hz=rate_hz,
     )
     assert summary.end_reason == "program completed"
-    return run_figures(data, ctx["program"], ctx["specimen_schedule"]), ctx["control_rate_hz"]
+    figs = run_figures(data, ctx["program"], ctx["specimen_schedule"])
+    if variant == "rectangular":
+        amps = [f["amplitude"] for f in figs["dofs"]]
+        t = data[:, 0]
+        for key, part in (("before", data[t < 0.7]), ("after", data[t > 0.8])):
+            figs[f"overshoot_{key}"] = [analysis.overshoot(part, i, a) for i, a in enumerate(amps)]
+    return figs, ctx["control_rate_hz"]
 
 
 def _figures(kind: str, rate_hz: float | None) -> tuple[dict[str, dict], float]:
@@ -64,3 +90,54 @@ def test_case_5_2_sine_over_can_recovers_like_the_simulator() -> None:
     figs, _ = _run("can-emulated", None, "six-component", "sine")
     for d in figs["drop"]:
         assert d["ratio"] < 1.5, f"{d['dof']}: {d['ratio']:.2f}× its pre-drop error"
+
+
+CAN_RATE_HZ = 510.2
+SPECIMENS = [None, "paper-steel-5x-stiffer", "paper-steel-5x-softer"]
+
+
+@pytest.mark.parametrize("specimen", SPECIMENS)
+def test_case_5_1_square_over_can_overshoots_like_the_simulator(specimen: str | None) -> None:
+    bus, _ = _run("can-emulated", None, "tension-bending-torsion", "square", specimen)
+    sim, _ = _run("sim", CAN_RATE_HZ, "tension-bending-torsion", "square", specimen)
+    for b, m in zip(bus["dofs"], sim["dofs"], strict=True):
+        assert b["overshoot"] < 0.05, f"{b['dof']}: overshoot {b['overshoot']:.2%} over the bus"
+        assert abs(b["overshoot"] - m["overshoot"]) < 0.01, (
+            b["dof"],
+            b["overshoot"],
+            m["overshoot"],
+        )
+
+
+@pytest.mark.parametrize("specimen", SPECIMENS[1:])
+def test_case_5_1_triangle_over_can_holds_for_other_specimens(specimen: str) -> None:
+    bus, _ = _run("can-emulated", None, "tension-bending-torsion", "triangle", specimen)
+    for f in bus["dofs"]:
+        assert f["error_p95"] < 0.04, f"{f['dof']}: p95 {f['error_p95']:.2%}"
+        assert f["stiffness_error_max"] < 0.02, f"{f['dof']}: {f['stiffness_error_max']:.2%}"
+
+
+@pytest.mark.parametrize("variant", ["sine", "triangle"])
+def test_case_5_2_over_can_estimates_the_new_stiffness(variant: str) -> None:
+    """Estimate within 5 % of the new stiffness from 0.1 s after the drop, gains ~10×."""
+    bus, _ = _run("can-emulated", None, "six-component", variant)
+    for d in bus["drop"]:
+        assert d["stiffness_error_after"] < 0.05, (d["dof"], d["stiffness_error_after"])
+        assert 8.0 < d["gain_ratio"] < 12.0, (d["dof"], d["gain_ratio"])
+
+
+def test_case_5_2_triangle_over_can_recovers_like_the_simulator() -> None:
+    bus, _ = _run("can-emulated", None, "six-component", "triangle")
+    sim, _ = _run("sim", CAN_RATE_HZ, "six-component", "triangle")
+    for b, m in zip(bus["drop"], sim["drop"], strict=True):
+        assert b["ratio"] < 1.5, f"{b['dof']}: {b['ratio']:.2f}× its pre-drop error"
+        assert abs(b["ratio"] - m["ratio"]) < 0.15, (b["dof"], b["ratio"], m["ratio"])
+
+
+def test_case_5_2_rectangular_over_can_does_not_overshoot() -> None:
+    bus, _ = _run("can-emulated", None, "six-component", "rectangular")
+    sim, _ = _run("sim", CAN_RATE_HZ, "six-component", "rectangular")
+    for key in ("before", "after"):
+        b, m = np.array(bus[f"overshoot_{key}"]), np.array(sim[f"overshoot_{key}"])
+        assert np.all(b < 0.05), f"{key} the drop: {np.round(100 * b, 2)} %"
+        assert np.all(np.abs(b - m) < 0.01), f"{key}: bus {b}, simulator {m}"
