@@ -226,7 +226,9 @@ def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> Controlle
     filter against the one-tick delays, which grow with the period: at the CAN machine's 510 Hz
     the 1 kHz K_i = 120 /s and 80 Hz filter go unstable after the case-5.2 softening (error
     9–92× its pre-drop level), 61 /s and 41 Hz are stable (1.04–1.5× over the emulated bus).
-    Unchanged at the tuned rate.
+    The shaping's acceleration limit keeps its velocity step per tick, a·Δt, likewise: with
+    15 m/s² at 510 Hz the rectangular case 5.2 on the 5× stiffer specimen overshot 5.7 % after
+    the drop (Fz), with 7.7 m/s² ≤ 3.3 %. Unchanged at the tuned rate.
     """
     from .can.rates import TUNED_AT_HZ, forgetting_for_rate
 
@@ -244,6 +246,10 @@ def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> Controlle
         scale = rate_hz / TUNED_AT_HZ
         g = settings.gains
         update["gains"] = g.model_copy(
-            update={"ki": g.ki * scale, "feedback_filter_hz": g.feedback_filter_hz * scale}
+            update={
+                "ki": g.ki * scale,
+                "feedback_filter_hz": g.feedback_filter_hz * scale,
+                "setpoint_accel_m_s2": g.setpoint_accel_m_s2 * scale,
+            }
         )
     return settings.model_copy(update=update)

@@ -24,8 +24,13 @@ def test_at_the_can_rate_lambda_keeps_its_memory_time_and_ki_its_step_per_tick()
         assert here**510.2 == pytest.approx(tuned**1000.0), name
     assert at.gains.ki / 510.2 == pytest.approx(s.gains.ki / 1000.0)
     assert at.gains.feedback_filter_hz / 510.2 == pytest.approx(s.gains.feedback_filter_hz / 1e3)
+    assert at.gains.setpoint_accel_m_s2 / 510.2 == pytest.approx(s.gains.setpoint_accel_m_s2 / 1e3)
     # everything else in the gains stays
-    same = {"ki": s.gains.ki, "feedback_filter_hz": s.gains.feedback_filter_hz}
+    same = {
+        "ki": s.gains.ki,
+        "feedback_filter_hz": s.gains.feedback_filter_hz,
+        "setpoint_accel_m_s2": s.gains.setpoint_accel_m_s2,
+    }
     assert at.gains.model_copy(update=same) == s.gains
 
 

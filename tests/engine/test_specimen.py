@@ -442,7 +442,8 @@ def test_find_specimen_unknown_lists_names(tmp_path: Path) -> None:
     assert "mine" in available_specimens([tmp_path, SPECIMEN_DIR])
     with pytest.raises(ConfigError, match=r"'nope' is neither a file nor a built-in") as exc:
         find_specimen("nope", [SPECIMEN_DIR])
-    assert "available: coupled-example, paper-softening, paper-softening-5x-softer," in str(exc.value)
+    listed = "available: coupled-example, paper-softening, paper-softening-5x-softer,"
+    assert listed in str(exc.value)
 
 
 def test_load_specimen_reports_yaml_and_missing_files(tmp_path: Path) -> None:

@@ -4,13 +4,15 @@ issue's acceptance figures and against the in-process simulator at the same rate
 Measured (seed 0), bus / simulator at 510 Hz:
 
 - 5.1 triangle p95 1.94/2.04/2.08 % / 1.98/1.97/1.97 % (Fz/Mx/Mz), stiffness error ≤ 0.40 %;
-- 5.1 square overshoot 3.7/2.9/3.0 % / 3.7/3.2/2.8 %; 5× softer ≤ 1.3 % / 1.4 %; 5× stiffer
-  ≤ 2.9 % / 2.7 % (18 % and 45 % over the bus before the drive model of engine.can.drive_model:
+- 5.1 square overshoot 1.8/1.9/1.8 % / 1.8/1.9/1.5 %; 5× softer ≤ 1.2 % / 1.2 %; 5× stiffer
+  ≤ 2.3 % / 2.8 % (18 % and 45 % over the bus before the drive model of engine.can.drive_model:
   the drives derived a velocity feed-forward from the set-point difference on every edge);
-- 5.2 sine 1.03/1.03/1.05/0.98/1.01/1.00× / 1.02/1.06/1.04/0.94/1.04/0.96×, stiffness ≤ 1.04 %
+- 5.2 sine 1.04/1.03/1.04/1.01/1.01/1.02× / 1.02/1.06/1.04/0.94/1.03/0.97×, stiffness ≤ 1.05 %
   / 1.17 % from 0.1 s after the drop (8.4 % on Fz before the RLS's per-sample constants were
-  carried to the rate); triangle ≤ 1.15× / 1.19×; rectangular overshoot before the drop
-  ≤ 3.7 % / 3.7 %, after ≤ 1.6 % / 1.6 %.
+  carried to the rate); triangle ≤ 1.17× / 1.19×; rectangular overshoot before the drop
+  ≤ 4.2 % / 4.3 %, after ≤ 1.4 % / 1.5 %;
+- 5.2 on the 5× stiffer specimen over the bus: sine ≤ 1.02×, triangle ≤ 1.16×, rectangular
+  ≤ 3.8 % before and ≤ 3.0 % after the drop (5.7 % after with the 1 kHz shaping acceleration).
 """
 
 from __future__ import annotations
@@ -141,3 +143,20 @@ def test_case_5_2_rectangular_over_can_does_not_overshoot() -> None:
         b, m = np.array(bus[f"overshoot_{key}"]), np.array(sim[f"overshoot_{key}"])
         assert np.all(b < 0.05), f"{key} the drop: {np.round(100 * b, 2)} %"
         assert np.all(np.abs(b - m) < 0.01), f"{key}: bus {b}, simulator {m}"
+
+
+def test_case_5_2_over_can_holds_on_a_5x_stiffer_specimen() -> None:
+    stiff = "paper-softening-5x-stiffer"
+    for variant in ("sine", "triangle"):
+        bus, _ = _run("can-emulated", None, "six-component", variant, stiff)
+        for d in bus["drop"]:
+            assert d["ratio"] < 1.5, (variant, d["dof"], d["ratio"])
+            assert d["stiffness_error_after"] < 0.05, (
+                variant,
+                d["dof"],
+                d["stiffness_error_after"],
+            )
+    bus, _ = _run("can-emulated", None, "six-component", "rectangular", stiff)
+    for key in ("before", "after"):
+        over = np.array(bus[f"overshoot_{key}"])
+        assert np.all(over < 0.05), f"{key} the drop: {np.round(100 * over, 2)} %"
