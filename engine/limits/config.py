@@ -14,6 +14,7 @@ Actions form a ladder, ``indicate < hold < stop < disable`` (see :mod:`engine.li
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -180,6 +181,13 @@ def limits_from_dict(data: dict[str, Any], source: str = "<dict>") -> MachineLim
     return validate_config(LimitsFile, data, source, "limits file").limits
 
 
+LIMITS_FILE_ENV = "HEXATEST_LIMITS_FILE"
+
+
 def load_limits(path: str | Path | None = None) -> MachineLimits:
-    """Load a limits file, or the default shipped with the package when ``path`` is None."""
+    """Load a limits file; with ``path`` None the site's (``HEXATEST_LIMITS_FILE``, for the
+    console, its status bar and every run's engine process alike) or else the default shipped
+    with the package."""
+    if path is None:
+        path = os.environ.get(LIMITS_FILE_ENV) or None
     return load_config(LimitsFile, path, "limits-default.yaml", "limits file").limits

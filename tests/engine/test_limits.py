@@ -10,6 +10,7 @@ tick and a ``limit`` event naming the limit, the channel, the value and the thre
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ from engine.limits import (
     limits_from_dict,
     load_limits,
 )
+from engine.limits.config import LIMITS_FILE_ENV
 from engine.machine_config import MachineConfig
 from engine.profile import load_profile
 from engine.specimens import SpecimenConfig, specimen_from_dict
@@ -356,3 +358,18 @@ def test_reset_with_the_condition_standing_allows_only_the_unload(
     for _, pos, _ in spy.writes[trips[0] : 176]:  # held until the stop, resume or not
         np.testing.assert_array_equal(pos, frozen)
     assert abs(spy.writes[-1][1] - frozen).max() > 0  # then it unloaded
+
+
+def test_the_site_limits_file_replaces_the_shipped_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``HEXATEST_LIMITS_FILE`` names the machine limits the console and every run load."""
+    shipped = load_limits()
+    site = tmp_path / "site.yaml"
+    site.write_text("limits:\n  watchdog:\n    deadlines: {enabled: true, count: 200}\n")
+    monkeypatch.setenv(LIMITS_FILE_ENV, str(site))
+    assert load_limits().watchdog.deadlines.count == 200
+    assert shipped.watchdog.deadlines.count == 50
+    site.write_text("limits: {watchdog: {deadlines: {count: -1}}}\n")
+    with pytest.raises(ConfigError, match="count"):
+        load_limits()

@@ -85,3 +85,25 @@ def alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+def host_stall_tolerant_limits(folder: Path) -> Path:
+    """The shipped machine limits with the deadline watchdog at 2 s of missed deadlines in a row
+    instead of 50 ms, written to ``folder``; for ``HEXATEST_LIMITS_FILE``.
+
+    For tests that watch the console over a paced run (the live view, a 10-minute soak, the
+    load test), not the watchdog: this shared 2-vCPU VM is at times descheduled for 50 ms and
+    more (measured, session 6: SCHED_FIFO sleeps overshoot p99 1.5 ms, stalls up to 50 ms with
+    the garbage collector off, on the old tree and the new alike), and the watchdog then rightly
+    stops the run the test is watching. The watchdog's own reaction is tested in
+    tests/engine/test_limits.py and tests/engine/test_runloop.py with the shipped threshold.
+    """
+    from importlib import resources
+
+    import yaml
+
+    doc = yaml.safe_load(resources.files("engine.data").joinpath("limits-default.yaml").read_text())
+    doc["limits"]["watchdog"]["deadlines"]["count"] = 2000
+    path = folder / "limits-host-stall-tolerant.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
