@@ -148,60 +148,27 @@ def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
     scratch = np.empty((6, 6))
     if not solve_into(lhs, rhs, v_new, scratch):
         return False
-    _advance_pose(
-        p,
-        R,
-        h,
-        v_new,
-        A,
-        B,
-        q,
-        qd,
-        k_s,
-        c_s,
-        p_new,
-        R_new,
-        lengths_new,
-        units_new,
-        arms_new,
-        jac_new,
-        leg_force,
-    )
-    # Newton correction: the residual of the force balance at the new pose (the rest of the
-    # equation is linear in v⁺ and already satisfied).
-    res = np.empty(6)
-    for j in range(6):
-        acc = 0.0
-        for i in range(6):
-            jv = 0.0
-            for k in range(6):
-                jv += jac[i, k] * v_new[k]
-            acc += jac_new[i, j] * leg_force[i] - jac[i, j] * (f_known[i] - w * jv)
-        res[j] = acc
-    dv = np.empty(6)
-    if not solve_into(lhs, res, dv, scratch):
-        return False
-    for i in range(6):
-        v_new[i] += dv[i]
-    _advance_pose(
-        p,
-        R,
-        h,
-        v_new,
-        A,
-        B,
-        q,
-        qd,
-        k_s,
-        c_s,
-        p_new,
-        R_new,
-        lengths_new,
-        units_new,
-        arms_new,
-        jac_new,
-        leg_force,
-    )
+    for newton in range(2):
+        if newton:
+            # Newton correction: the residual of the force balance at the new pose (the rest of
+            # the equation is linear in v⁺ and already satisfied).
+            res, dv = np.empty(6), np.empty(6)
+            for j in range(6):
+                acc = 0.0
+                for i in range(6):
+                    jv = 0.0
+                    for k in range(6):
+                        jv += jac[i, k] * v_new[k]
+                    acc += jac_new[i, j] * leg_force[i] - jac[i, j] * (f_known[i] - w * jv)
+                res[j] = acc
+            if not solve_into(lhs, res, dv, scratch):
+                return False
+            for i in range(6):
+                v_new[i] += dv[i]
+        _advance_pose(
+            p, R, h, v_new, A, B, q, qd, k_s, c_s, p_new, R_new, lengths_new, units_new,
+            arms_new, jac_new, leg_force,
+        )  # fmt: skip
     displacement(p_new, R_new, p_ref, R_ref, delta)
     return True
 
