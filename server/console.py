@@ -8,6 +8,7 @@ the run manager. ``close`` stops the live run under control before anything else
 from __future__ import annotations
 
 import logging
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -19,6 +20,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from engine.build import build_hexapod
 from engine.kinematics import Hexapod
 from engine.limits import LimitMonitor, load_limits
+from engine.limits.config import LIMITS_FILE_ENV
 from engine.machine_config import MachineConfig, load_machine
 
 from . import paths
@@ -96,6 +98,11 @@ class Console:
         sessions = make_sessionmaker(db)
         machine, can = machine_for(settings)
         hexapod, _ = build_hexapod(machine)
+        if settings.limits_file is not None:
+            # the engine processes of the runs read it too (engine.limits.load_limits); a bad
+            # file stops the console here with a ConfigError naming the field
+            os.environ[LIMITS_FILE_ENV] = str(settings.limits_file)
+            load_limits(None)
         with sessions() as s:
             interrupted = run_store.mark_interrupted(s, settings.station)
             s.commit()

@@ -35,6 +35,9 @@ class Settings(BaseSettings):
         "sim", description="machine kind: sim, can-emulated (emulated drives) or can (real)"
     )
     can_file: Path | None = Field(None, description="CAN YAML for CAN kinds (default: built-in)")
+    limits_file: Path | None = Field(
+        None, description="the machine's limits and watchdog YAML (default: built-in)"
+    )
     machine_file: Path | None = Field(None, description="machine YAML (default: the built-in)")
     control_rate_hz: float | None = Field(
         None, gt=0, le=5000, description="override the machine file's control rate"
