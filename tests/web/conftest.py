@@ -155,3 +155,29 @@ def shot(page: Page, name: str) -> Path:
     path = ARTIFACTS / f"{name}.png"
     page.screenshot(path=str(path), full_page=True)
     return path
+
+
+_TERMINAL = {"finished", "aborted", "fault", "tripped", "interrupted", "failed"}
+
+
+@pytest.fixture(autouse=True)
+def _no_run_left_live(request: pytest.FixtureRequest) -> Iterator[None]:
+    """A test that fails while its run is live aborts that run on teardown, so the next test
+    finds the station free (the session shares one console: with the host-stall tolerant
+    watchdog a failed test's run would otherwise hold the machine for the rest of it)."""
+    yield
+    if "live_server" not in request.fixturenames:
+        return
+    server: LiveServer = request.getfixturevalue("live_server")
+    runs = httpx.get(server.url + "/api/runs", headers=server.headers, timeout=10).json()
+    for run in runs["items"]:
+        if run["state"] not in _TERMINAL:
+            httpx.post(
+                f"{server.url}/api/runs/{run['id']}/abort", headers=server.headers, timeout=10
+            )
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:
+                state = server.api(f"/api/runs/{run['id']}")["state"]
+                if state in _TERMINAL or state == "idle":
+                    break
+                time.sleep(0.2)
