@@ -72,6 +72,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from . import kernels_control as kc
+from . import kernels_layout as kl
 from . import kernels_target as kt
 from .actuators import second_order_discretization
 from .estimator import MachineState
@@ -194,24 +195,24 @@ class ForceController:
         # as arrays.
         self._A = np.array(hexapod.A, dtype=np.float64, order="C")
         self._B = np.array(hexapod.B, dtype=np.float64, order="C")
-        par = np.zeros(kc.N_PAR)
-        par[kc.DT], par[kc.C_LEGS], par[kc.V_MAX] = self.dt_s, self.c_legs, self.v_max
-        par[kc.A_D], par[kc.KP], par[kc.KI], par[kc.KD] = self._a_d, gains.kp, gains.ki, gains.kd
-        par[kc.BW_RATIO] = gains.bandwidth_ratio
-        par[kc.SHAPE_RATIO] = gains.setpoint_shaping
-        par[kc.KX] = gains.displacement_ki
-        par[kc.SHAPE_ACCEL] = gains.setpoint_accel_m_s2
-        par[kc.PHI : kc.PHI + 4] = self._phi_f
-        par[kc.GAMMA : kc.GAMMA + 4] = self._gamma_f
+        par = np.zeros(kl.N_PAR)
+        par[kl.DT], par[kl.C_LEGS], par[kl.V_MAX] = self.dt_s, self.c_legs, self.v_max
+        par[kl.A_D], par[kl.KP], par[kl.KI], par[kl.KD] = self._a_d, gains.kp, gains.ki, gains.kd
+        par[kl.BW_RATIO] = gains.bandwidth_ratio
+        par[kl.SHAPE_RATIO] = gains.setpoint_shaping
+        par[kl.KX] = gains.displacement_ki
+        par[kl.SHAPE_ACCEL] = gains.setpoint_accel_m_s2
+        par[kl.PHI : kl.PHI + 4] = self._phi_f
+        par[kl.GAMMA : kl.GAMMA + 4] = self._gamma_f
         self._par = par
-        self._flags = np.zeros(kc.N_FLAGS, dtype=np.int64)
-        self._flags[kc.REFERENCE_MODEL] = gains.reference_model
-        self._flags[kc.VELOCITY_FF] = gains.velocity_feedforward
-        self._flags[kc.FEEDFORWARD] = gains.feedforward
-        self._flags[kc.BANDWIDTH] = gains.bandwidth_ratio > 0 and gains.ki > 0
-        self._flags[kc.REF_NUTS] = gains.reference_from_nuts and gains.feedforward
-        self._flags[kc.SHAPING] = gains.setpoint_shaping > 0 and gains.feedforward
-        self._flags[kc.INERTIA_FF] = gains.inertia_feedforward and gains.feedforward
+        self._flags = np.zeros(kl.N_FLAGS, dtype=np.int64)
+        self._flags[kl.REFERENCE_MODEL] = gains.reference_model
+        self._flags[kl.VELOCITY_FF] = gains.velocity_feedforward
+        self._flags[kl.FEEDFORWARD] = gains.feedforward
+        self._flags[kl.BANDWIDTH] = gains.bandwidth_ratio > 0 and gains.ki > 0
+        self._flags[kl.REF_NUTS] = gains.reference_from_nuts and gains.feedforward
+        self._flags[kl.SHAPING] = gains.setpoint_shaping > 0 and gains.feedforward
+        self._flags[kl.INERTIA_FF] = gains.inertia_feedforward and gains.feedforward
 
     def set_stroke(self, q_min: Array, q_max: Array) -> None:
         """Nut positions the set-point may not leave (the limits layer is behind this)."""
@@ -277,20 +278,20 @@ class ForceController:
         filtered measurement derivative, the last leg forces and smooth set-point, the start
         position q0 and the feed-forward offset.
         """
-        st = np.zeros((kc.N_STATE_ROWS, 6))
-        st[kc.Q0] = state.nut_position_m
-        st[kc.F_PREV] = state.leg_force_n
-        st[kc.SMOOTH_PREV] = state.nut_position_m
-        st[kc.INERTIA] = self.inertia_diag
+        st = np.zeros((kl.N_STATE_ROWS, 6))
+        st[kl.Q0] = state.nut_position_m
+        st[kl.F_PREV] = state.leg_force_n
+        st[kl.SMOOTH_PREV] = state.nut_position_m
+        st[kl.INERTIA] = self.inertia_diag
         self._st = st
-        self._flags[kc.HAS_PREV] = 0
+        self._flags[kl.HAS_PREV] = 0
         self.slewing = False
         self._step = False
         self._pose0 = state.pose
         # _feedforward adds the offset: zero while it is measured.
-        st[kc.FF_OFFSET] = st[kc.Q0] - self._feedforward(np.zeros(6), state, self._compliance())
-        st[kc.W_PREV] = state.wrench
-        st[kc.Q_SHAPED] = st[kc.Q0]  # shaping starts from the unloaded command, fed forward to q0
+        st[kl.FF_OFFSET] = st[kl.Q0] - self._feedforward(np.zeros(6), state, self._compliance())
+        st[kl.W_PREV] = state.wrench
+        st[kl.Q_SHAPED] = st[kl.Q0]  # shaping starts from the unloaded command, fed forward to q0
         self._error_filter = Biquad(self.gains.feedback_filter_hz, 1.0 / self.dt_s)
         self._started = True
 
@@ -304,7 +305,7 @@ class ForceController:
         c_e = self._compliance()  # the specimen compliance K̂_e⁻¹, read once per tick
         if not c_e.flags.c_contiguous or c_e.dtype != np.float64:
             c_e = np.ascontiguousarray(c_e, dtype=np.float64)
-        out = np.empty((kc.N_OUT, 6))
+        out = np.empty((kl.N_OUT, 6))
         f = self._error_filter
         status = kc.control_step(
             np.asarray(wrench_cmd, dtype=np.float64),
@@ -332,16 +333,16 @@ class ForceController:
             self._flags,
             out,
         )
-        if status & kc.SINGULAR:
+        if status & kl.SINGULAR:
             raise np.linalg.LinAlgError("Singular matrix")
         f.primed = True
-        self.slewing = bool(status & kc.SLEWING)
-        self._step = bool(status & kc.STEP)
+        self.slewing = bool(status & kl.SLEWING)
+        self._step = bool(status & kl.STEP)
         return ControlOutput(
-            command=LegCommand(out[kc.OUT_Q], out[kc.OUT_QD]),
-            desired_leg_force_n=out[kc.OUT_FD],
-            error_n=out[kc.OUT_E],
-            kp_effective_m_n=out[kc.OUT_KP],
+            command=LegCommand(out[kl.OUT_Q], out[kl.OUT_QD]),
+            desired_leg_force_n=out[kl.OUT_FD],
+            error_n=out[kl.OUT_E],
+            kp_effective_m_n=out[kl.OUT_KP],
         )
 
     def measured(self, state: MachineState) -> Array:
@@ -371,7 +372,7 @@ class ForceController:
             self._pose0.p,
             self._pose0.R,
             self.c_legs,
-            self._st[kc.FF_OFFSET],
+            self._st[kl.FF_OFFSET],
             delta,
             force,
             q_ff,

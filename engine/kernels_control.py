@@ -17,140 +17,56 @@ from numba import njit
 from numpy.typing import NDArray
 
 from .kernels import biquad, lu_factor, lu_solve
+from .kernels_layout import (
+    A_D,
+    BANDWIDTH,
+    BW_RATIO,
+    C_LEGS,
+    CMD_PREV,
+    CMD_SHAPED,
+    DMEAS,
+    DT,
+    F_PREV,
+    FEEDFORWARD,
+    FF_OFFSET,
+    GAMMA,
+    HAS_PREV,
+    INERTIA,
+    INERTIA_FF,
+    INTEGRAL,
+    KD,
+    KI,
+    KP,
+    KX,
+    OUT_E,
+    OUT_FD,
+    OUT_KP,
+    OUT_Q,
+    OUT_QD,
+    PEAK,
+    PHI,
+    PRIMED,
+    Q0,
+    Q_SHAPED,
+    REF_NUTS,
+    REF_X,
+    REF_XD,
+    REFERENCE_MODEL,
+    SHAPED,
+    SHAPING,
+    SINGULAR,
+    SLEWING,
+    SMOOTH_PREV,
+    STEP,
+    V_MAX,
+    VELOCITY_FF,
+    W_PREV,
+)
+from .kernels_shaping import shape_command
 from .kernels_target import FORCE, command_feedforward, feedforward, task_target
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-
-# Rows of the controller's state array ``st`` (all 6-vectors).
-(
-    REF_X,
-    REF_XD,
-    PEAK,
-    CMD_PREV,
-    INTEGRAL,
-    DMEAS,
-    F_PREV,
-    SMOOTH_PREV,
-    Q0,
-    FF_OFFSET,
-    INERTIA,
-    W_PREV,
-    CMD_SHAPED,
-    Q_SHAPED,
-    SHAPE_MOVE,
-    Q_TARGET,
-    CMD_TARGET,
-) = range(17)
-N_STATE_ROWS = 17
-# Entries of the row SHAPE_MOVE: the fastest nut's step last tick (m), whether Q_TARGET and
-# CMD_TARGET hold last tick's target yet, whether a shaped move is under way.
-STEP_LAST, HAS_TARGET, MOVING = 0, 1, 2
-# Entries of the constants ``par``.
-DT, C_LEGS, V_MAX, A_D, KP, KI, KD, BW_RATIO = range(8)
-PHI = 8  # Φ00, Φ01, Φ10, Φ11 of the drive model (reference model), then Γ00 … Γ11
-GAMMA = 12
-SHAPE_RATIO = 16  # set-point shaping: the feed-forward nut speed cap, a fraction of V_MAX
-KX = 17  # integral gain of the displacement DOFs' correction on the measured deformation, 1/s
-SHAPE_ACCEL = 18  # set-point shaping: the fastest nut's acceleration on a shaped move, m/s²
-N_PAR = 19
-# Entries of the integer ``flags`` (HAS_PREV and PRIMED are state, set by the kernel).
-(
-    HAS_PREV,
-    PRIMED,
-    REFERENCE_MODEL,
-    VELOCITY_FF,
-    FEEDFORWARD,
-    BANDWIDTH,
-    REF_NUTS,
-    SHAPING,
-    INERTIA_FF,
-) = range(9)
-N_FLAGS = 9
-# Rows of the output ``out``.
-OUT_Q, OUT_QD, OUT_FD, OUT_E, OUT_KP = range(5)
-N_OUT = 5
-# Bits of the returned status.
-SLEWING, STEP, SINGULAR, SHAPED = 1, 2, 4, 8
-
-
-@njit(cache=True)
-def shape_command(cmd: Array, q_ff: Array, st: Array, par: Array) -> bool:
-    """Set-point shaping: slow a command jump down to a move all six drives can follow.
-
-    ``q_ff`` is the feed-forward of ``cmd``; ``st[Q_SHAPED]`` that of the last shaped command
-    ``st[CMD_SHAPED]``. If some nut would have to move faster than SHAPE_RATIO × V_MAX to get
-    there in one tick (a square-wave edge), ``cmd`` is moved back onto the straight line from
-    the last shaped command, to the fraction of the way that keeps the fastest nut at the cap
-    (the feed-forward is close to linear in the command over one tick). All nuts then move in
-    proportion and the platform along a straight line in wrench space; unshaped, each drive
-    slews at its own velocity limit, the legs arrive one after another, and on a soft specimen
-    the path's detour loads the stiff shear axes several times their amplitude.
-
-    With SHAPE_ACCEL > 0 the move also has an acceleration limit: the fastest nut's step grows
-    by a·Δt² a tick from its last step and shrinks to √(2 a·Δt²·d) + (the target's own move this
-    tick) with d the distance left, so the move starts and ends without a velocity jump (a
-    trapezoidal profile). Without it the shaped edge starts and stops at full speed in one tick,
-    and the platform's inertia then spikes the measured wrench (eq. 4, the M̂θ̈ estimate is
-    half a tick late): on the 5× softer specimen the square's Mz overshot 6.5 %. The limit only
-    acts on a move that needs shaping (a jump, until it has arrived): a continuous command
-    (sine, triangle, the unload ramp) is left as it is.
-    Returns whether it shaped.
-    """
-    cap = par[SHAPE_RATIO] * par[V_MAX] * par[DT]
-    worst = 0.0
-    for i in range(6):
-        d = abs(q_ff[i] - st[Q_SHAPED, i])
-        if d > worst:  # noqa: PLR1730 - a NaN distance is skipped, not divided by
-            worst = d
-    accel = par[SHAPE_ACCEL]
-    if accel > 0.0:
-        step = shaped_step(cmd, q_ff, worst, cap, accel * par[DT] * par[DT], st)
-        if step > 0.0:
-            cap = step
-    if not worst > cap:
-        st[SHAPE_MOVE, STEP_LAST] = worst if not math.isnan(worst) else 0.0
-        st[SHAPE_MOVE, MOVING] = 0.0
-        return False
-    st[SHAPE_MOVE, STEP_LAST] = cap
-    st[SHAPE_MOVE, MOVING] = 1.0
-    s = cap / worst
-    for i in range(6):
-        cmd[i] = st[CMD_SHAPED, i] + s * (cmd[i] - st[CMD_SHAPED, i])
-    return True
-
-
-@njit(cache=True)
-def shaped_step(  # noqa: PLR0917 - numba kernels take positional arguments
-    cmd: Array, q_ff: Array, worst: float, cap: float, du: float, st: Array
-) -> float:
-    """The fastest nut's step this tick on an acceleration-limited shaped move (0: no limit
-    applies, the move is not shaped). ``du`` is the step's change per tick, a·Δt²."""
-    moved = 0.0  # the target's own move this tick: zero on a plateau, large on a jump's tick
-    same = True
-    for i in range(6):
-        if cmd[i] != st[CMD_TARGET, i]:
-            same = False
-    if st[SHAPE_MOVE, HAS_TARGET] > 0.0 and not same:
-        for i in range(6):
-            d = abs(q_ff[i] - st[Q_TARGET, i])
-            if d > moved:  # noqa: PLR1730 - a NaN distance is skipped
-                moved = d
-    for i in range(6):
-        st[Q_TARGET, i] = q_ff[i]
-        st[CMD_TARGET, i] = cmd[i]
-    st[SHAPE_MOVE, HAS_TARGET] = 1.0
-    if not (worst > cap or st[SHAPE_MOVE, MOVING] > 0.0):
-        return 0.0
-    step = st[SHAPE_MOVE, STEP_LAST] + du
-    brake = moved + (math.sqrt(2.0 * du * worst) if worst > 0.0 else 0.0)
-    if brake < step:  # noqa: PLR1730
-        step = brake
-    if step > cap:  # noqa: PLR1730
-        step = cap
-    if step < du:  # noqa: PLR1730 - a move always progresses
-        step = du
-    return step
 
 
 @njit(cache=True)

@@ -42,7 +42,6 @@ from .cia402 import (
     CW_ENABLE_OPERATION,
     CW_QUICK_STOP,
     NMT_OPERATIONAL,
-    SDO_ERRORS,
     BusErrors,
     sdo_write,
     state_name,
@@ -53,23 +52,12 @@ from .drive_model import DriveModel
 from .errors import CanFault
 from .network import CanNetwork, node_id
 from .od import (
-    COMM_CYCLE_PERIOD,
-    CW_HOMING_START,
-    HEARTBEAT_PRODUCER,
-    HOME_OFFSET,
-    HOMING_METHOD,
-    MODE_CSP,
-    MODE_HOMING,
-    MODES_DISPLAY,
-    MODES_OF_OPERATION,
     SW_FAULT,
-    SW_HOMING_ATTAINED,
-    SW_HOMING_ERROR,
-    SW_TARGET_REACHED,
     FrameCodec,
     drive_dictionary,
     load_cell_dictionary,
 )
+from .startup import bring_up, home
 
 Array = NDArray[np.float64]
 
@@ -353,35 +341,7 @@ class CanMachine:
                 msg = f"left OPERATION ENABLED: {state_name(sw)} (statusword 0x{sw:04X})"
                 raise self._trip(CanFault("drive-fault", msg, node_id(node)))
 
-    # -- bring-up, homing, enable --------------------------------------------------------------
-    def _bring_up(self) -> None:
-        """NMT bring-up: heartbeats and PDO maps by SDO in PRE-OPERATIONAL, then start all."""
-        self._up = False
-        self.network.nmt.state = "PRE-OPERATIONAL"
-        period_us = round(self.dt_s * 1e6)
-        for node in self._all_nodes():
-            sdo_write(node, HEARTBEAT_PRODUCER, self.can.heartbeat.producer_ms)
-            if node in self.drives:
-                sdo_write(node, COMM_CYCLE_PERIOD, period_us)
-                sdo_write(node, MODES_OF_OPERATION, MODE_CSP)
-            try:
-                node.rpdo.save()
-                node.tpdo.save()
-            except SDO_ERRORS as err:
-                raise CanFault("bring-up", f"PDO mapping refused: {err}", node_id(node)) from err
-        self._heartbeat_at.clear()
-        self._nmt.clear()
-        self.network.nmt.state = "OPERATIONAL"
-        deadline = self._clock() + 2 * self.can.heartbeat.consumer_timeout_ms / 1000.0
-        ids = [node_id(n) for n in self._all_nodes()]
-        while any(self._nmt.get(i) != NMT_OPERATIONAL for i in ids):
-            if self._clock() > deadline:
-                missing = [i for i in ids if self._nmt.get(i) != NMT_OPERATIONAL]
-                raise CanFault("heartbeat", f"nodes {missing} not OPERATIONAL after start")
-            time.sleep(0.002)
-        self._up = True
-        self._homed = False
-
+    # -- the CiA 402 state walk (bring-up and homing: engine.can.startup) ---------------------
     def _walk_to(self, target: str, timeout_s: float = 1.0, extra_cw: int = 0) -> None:
         """Service cycles until every drive shows ``target`` (canopen's CiA 402 tables)."""
         deadline = self._clock() + timeout_s
@@ -402,35 +362,6 @@ class CanMachine:
             ]
             self._service_cycle(cws)
 
-    def _home(self) -> None:
-        """CiA 402 homing (mode 6) with the configured method; the home offset is the leg
-        length at the home pose, so position actual reads leg length at the nut."""
-        homing = self.can.drives.homing
-        for leg, node in enumerate(self.drives):
-            sdo_write(node, HOMING_METHOD, homing.method)
-            sdo_write(node, HOME_OFFSET, round(float(self._home_m[leg]) / self._unit_pos))
-            sdo_write(node, MODES_OF_OPERATION, MODE_HOMING)
-        self._walk_to("OPERATION ENABLED")
-        deadline = self._clock() + homing.timeout_s
-        done = SW_HOMING_ATTAINED | SW_TARGET_REACHED
-        while not all(sw & done == done for sw in self._statusword):
-            bad = [
-                node_id(n)
-                for n, sw in zip(self.drives, self._statusword, strict=True)
-                if sw & SW_HOMING_ERROR
-            ]
-            if bad or self._clock() > deadline:
-                why = f"homing error on {bad}" if bad else f"not homed in {homing.timeout_s} s"
-                raise CanFault("homing", why)
-            self._service_cycle([CW_ENABLE_OPERATION | CW_HOMING_START] * 6)
-        self._service_cycle([CW_ENABLE_OPERATION] * 6)  # the new position actual, held
-        for node in self.drives:
-            sdo_write(node, MODES_OF_OPERATION, MODE_CSP)
-            if int(node.sdo[MODES_DISPLAY].raw) != MODE_CSP:
-                raise CanFault("homing", "drive did not switch to CSP after homing", node_id(node))
-        self._service_cycle([CW_ENABLE_OPERATION] * 6)
-        self._homed = True
-
     # -- the Machine protocol ------------------------------------------------------------------
     def enable(self) -> None:
         """Recover from any latched fault, bring the bus up if needed, home once, enable."""
@@ -442,9 +373,9 @@ class CanMachine:
         if not self._up or any(
             self._nmt.get(node_id(n)) != NMT_OPERATIONAL for n in self._all_nodes()
         ):
-            self._bring_up()
+            bring_up(self)
         if self.can.drives.homing.required and not self._homed:
-            self._home()
+            home(self)
         self._walk_to("OPERATION ENABLED")
         self._check()
         self.drive_model.reset()

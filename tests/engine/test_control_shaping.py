@@ -1,21 +1,22 @@
-"""Set-point shaping (engine.kernels_control.shape_command): a command jump becomes a move of
+"""Set-point shaping (engine.kernels_shaping.shape_command): a command jump becomes a move of
 all nuts in proportion at the capped speed; a command the drives can follow passes unchanged."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from engine import kernels_control as kc
+from engine import kernels_layout as kl
+from engine import kernels_shaping as ksh
 
 V_MAX, DT, RATIO = 0.25, 1e-3, 0.5
 CAP = RATIO * V_MAX * DT  # 125 µm per tick
 
 
 def _state(last_cmd: np.ndarray, last_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    st = np.zeros((kc.N_STATE_ROWS, 6))
-    st[kc.CMD_SHAPED], st[kc.Q_SHAPED] = last_cmd, last_q
-    par = np.zeros(kc.N_PAR)
-    par[kc.V_MAX], par[kc.DT], par[kc.SHAPE_RATIO] = V_MAX, DT, RATIO
+    st = np.zeros((kl.N_STATE_ROWS, 6))
+    st[kl.CMD_SHAPED], st[kl.Q_SHAPED] = last_cmd, last_q
+    par = np.zeros(kl.N_PAR)
+    par[kl.V_MAX], par[kl.DT], par[kl.SHAPE_RATIO] = V_MAX, DT, RATIO
     return st, par
 
 
@@ -26,7 +27,7 @@ def test_a_jump_is_cut_to_the_fraction_that_keeps_the_fastest_nut_at_the_cap() -
     q_target = last_q + np.array([1.7e-3, -0.4e-3, 1.0e-3, -1.2e-3, 0.2e-3, 0.9e-3])
     st, par = _state(last_cmd, last_q)
     cmd = target.copy()
-    assert kc.shape_command(cmd, q_target, st, par)
+    assert ksh.shape_command(cmd, q_target, st, par)
     fraction = CAP / 1.7e-3
     np.testing.assert_allclose(cmd, last_cmd + fraction * (target - last_cmd), rtol=1e-12)
     # the direction in wrench space is kept: every channel moved by the same fraction
@@ -39,7 +40,7 @@ def test_a_command_the_drives_can_follow_is_left_alone() -> None:
     st, par = _state(last_cmd, np.full(6, 0.6))
     cmd = last_cmd + 50.0
     before = cmd.copy()
-    assert not kc.shape_command(cmd, np.full(6, 0.6) + 0.9 * CAP, st, par)
+    assert not ksh.shape_command(cmd, np.full(6, 0.6) + 0.9 * CAP, st, par)
     np.testing.assert_array_equal(cmd, before)
 
 
@@ -48,4 +49,4 @@ def test_a_non_finite_feedforward_is_not_divided_by() -> None:
     q = np.full(6, 0.6)
     q[3] = np.nan
     cmd = np.full(6, 10.0)
-    assert not kc.shape_command(cmd, q, st, par)  # the NaN is the watchdog's to catch
+    assert not ksh.shape_command(cmd, q, st, par)  # the NaN is the watchdog's to catch
