@@ -46,7 +46,7 @@ OBSERVER_GAIN = 0.2  # share of the encoder's position residual per period taken
 class DriveModel:
     """The drives' position loop as the machine file gives it, for one set of six drives."""
 
-    def __init__(self, machine: MachineConfig, *, velocity_sent: bool, velocity_read: bool) -> None:
+    def __init__(self, machine: MachineConfig, *, velocity_sent: bool) -> None:
         act = machine.actuator
         omega = 2 * math.pi * act.servo_bandwidth_hz
         self._w2 = omega * omega
@@ -54,7 +54,6 @@ class DriveModel:
         self.dt_s = machine.dt_s
         self._phi, self._gamma = second_order_discretization(omega, act.servo_damping, self.dt_s)
         self.velocity_sent = velocity_sent
-        self.velocity_read = velocity_read
         self.reset()
 
     def reset(self) -> None:

@@ -141,11 +141,7 @@ class CanMachine:
             e.role for p in can_config.drives.rpdo + can_config.drives.tpdo for e in p.entries
         }
         self._velocity_read = "velocity_actual" in mapped
-        self.drive_model = DriveModel(
-            machine,
-            velocity_sent="velocity_offset" in mapped,
-            velocity_read=self._velocity_read,
-        )
+        self.drive_model = DriveModel(machine, velocity_sent="velocity_offset" in mapped)
         self.network.connect()
 
     # -- wiring --------------------------------------------------------------------------------

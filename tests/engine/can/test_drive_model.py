@@ -59,7 +59,7 @@ def test_setpoints_make_a_difference_feedforward_drive_follow_as_commanded(
     intended, derived, raw = (ActuatorBank(machine.actuator, HOME, dt) for _ in range(3))
     for bank in (intended, derived, raw):
         bank.enabled = True
-    model = DriveModel(machine, velocity_sent=False, velocity_read=False)
+    model = DriveModel(machine, velocity_sent=False)
     prev_c, prev_raw = None, None
     worst, worst_raw = 0.0, 0.0
     for cmd in commands(160, dt):
@@ -86,7 +86,7 @@ def test_velocity_is_the_nuts_at_the_sample_not_the_periods_mean(machine: Machin
     quantum = machine.actuator.screw_lead_m / machine.sensors.encoder_counts_per_rev
     bank = ActuatorBank(machine.actuator, HOME, dt)
     bank.enabled = True
-    model = DriveModel(machine, velocity_sent=False, velocity_read=False)
+    model = DriveModel(machine, velocity_sent=False)
     last = None
     err_model, err_diff = [], []
     for k, cmd in enumerate(commands(160, dt)):
@@ -106,7 +106,7 @@ def test_velocity_is_the_nuts_at_the_sample_not_the_periods_mean(machine: Machin
 
 
 def test_mapped_velocity_switches_the_model_off(machine: MachineConfig) -> None:
-    model = DriveModel(machine, velocity_sent=True, velocity_read=True)
+    model = DriveModel(machine, velocity_sent=True)
     cmd = LegCommand(HOME + 1e-4, np.full(6, 0.01))
     model.sent(cmd.position_m, cmd.velocity_m_s)
     np.testing.assert_array_equal(model.setpoint(cmd), cmd.position_m)
