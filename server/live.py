@@ -3,9 +3,9 @@
 The host's reader thread hands every sample block to :class:`FrameBuilder`, which batches the
 rows since the last frame (decimated to ``sample_hz``) and emits a frame dict every
 ``1/frame_hz`` s. :class:`Hub` fans frames and events out to subscribers, each with a bounded
-asyncio queue filled from the producer thread through ``call_soon_threadsafe``; a full queue
-drops its oldest message (the subscriber is told how many it missed), so a slow client only
-loses its own frames.
+queue (:class:`Mailbox`) filled from the producer thread through ``call_soon_threadsafe``; a full
+queue drops its oldest frame (the subscriber is told how many it missed), so a slow client only
+loses its own frames, and never an event.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import itertools
 import json
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -85,9 +86,50 @@ class Message:
     text: str
 
 
+class Mailbox:
+    """A subscriber's bounded queue; used on its event loop only. Full, it drops its oldest
+    *frame*: events (faults, trips, state changes) and ``done`` are kept while there is a frame
+    to drop, so a slow client loses samples, never the news."""
+
+    def __init__(self, maxsize: int) -> None:
+        self._items: deque[Message] = deque()
+        self._max = maxsize
+        self._ready = asyncio.Event()
+
+    def qsize(self) -> int:
+        return len(self._items)
+
+    def full(self) -> bool:
+        return len(self._items) >= self._max
+
+    def put(self, message: Message) -> bool:
+        """Queue ``message``; False if a message had to be dropped for it."""
+        dropped = self.full()
+        if dropped:
+            frame = next((m for m in self._items if m.data.get("type") == "frame"), None)
+            if frame is not None:
+                self._items.remove(frame)
+            else:
+                self._items.popleft()
+        self._items.append(message)
+        self._ready.set()
+        return not dropped
+
+    def get_nowait(self) -> Message:
+        if not self._items:
+            raise asyncio.QueueEmpty
+        return self._items.popleft()
+
+    async def get(self) -> Message:
+        while not self._items:
+            self._ready.clear()
+            await self._ready.wait()
+        return self._items.popleft()
+
+
 @dataclass
 class Subscriber:
-    queue: asyncio.Queue[Message]
+    queue: Mailbox
     loop: asyncio.AbstractEventLoop
     run_id: int | None
     dropped: int = 0
@@ -108,9 +150,10 @@ class Hub:
     def clients(self) -> int:
         return len(self._subs)
 
-    def subscribe(self, run_id: int | None = None) -> Subscriber:
-        """A new subscriber on the calling event loop (``run_id`` None: whatever run is live)."""
-        sub = Subscriber(asyncio.Queue(self._max), asyncio.get_running_loop(), run_id)
+    def subscribe(self, run_id: int | None = None, max_queue: int | None = None) -> Subscriber:
+        """A new subscriber on the calling event loop (``run_id`` None: whatever run is live;
+        ``max_queue``: its queue's bound, the hub's by default)."""
+        sub = Subscriber(Mailbox(max_queue or self._max), asyncio.get_running_loop(), run_id)
         with self._lock:
             sub.id = next(self._ids)
             self._subs[sub.id] = sub
@@ -137,7 +180,5 @@ class Hub:
 
     @staticmethod
     def _put(sub: Subscriber, message: Message) -> None:
-        if sub.queue.full():
-            sub.queue.get_nowait()
+        if not sub.queue.put(message):
             sub.dropped += 1
-        sub.queue.put_nowait(message)

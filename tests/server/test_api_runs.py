@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 import json
+import time
 
 import numpy as np
 import pytest
@@ -170,9 +172,51 @@ def test_live_stream_carries_frames_events_and_done(client: TestClient, path: st
                     (frames if msg["type"] == "frame" else events).append(msg)
                     if msg["type"] == "done":
                         break
-    assert events[-1]["type"] == "done" and events[-1]["state"] == "finished"
+    assert events[-1]["type"] == "done" and events[-1]["state"] == "finished", events[-3:]
     assert len(frames) >= 30  # 2 s at ≥ 30 Hz ... less the spawn
     samples = [v for f in frames for v in f["samples"]["meas_Fz"]]
     assert max(samples) > 15e3  # the live values follow the load
     assert frames[-1]["status"]["percent"] > 90
     assert any(e.get("kind") == "state" for e in events)
+
+
+class _Acking:
+    """A live-socket reader that acknowledges every message it reads."""
+
+    def __init__(self, ws) -> None:
+        self.ws, self.received = ws, 0
+
+    def read(self) -> dict:
+        msg = self.ws.receive_json()
+        self.received += 1
+        self.ws.send_json({"type": "ack", "received": self.received})
+        return msg
+
+    def frames(self, n: int) -> tuple[list[list[float]], list[dict]]:
+        """The next ``n`` frames' sample times (and every message on the way)."""
+        times, seen = [], []
+        while len(times) < n:
+            seen.append(msg := self.read())
+            assert msg["type"] != "done", seen
+            if msg["type"] == "frame" and msg["n"] > 0:
+                times.append(msg["samples"]["t"])
+        return times, seen
+
+
+def test_a_flow_controlled_live_socket_reads_the_newest_frames_after_a_stall(
+    client: TestClient,
+) -> None:
+    """A client with ``window=`` has at most that many messages unacknowledged; while it does
+    not read, its oldest frames are dropped at the hub (not queued in the socket), so after a
+    1 s stall its next frame is ~1 s newer than its last, and says how many it missed."""
+    run = _start(client, pacing="realtime")
+    with client.websocket_connect(f"/ws/live?run_id={run['id']}&window=4") as ws:
+        reader = _Acking(ws)
+        before, _ = reader.frames(3)
+        time.sleep(1.0)  # the stall: the server sends at most 4 messages meanwhile
+        after, seen = reader.frames(8)
+        gaps = [b[0] - a[-1] for a, b in itertools.pairwise([before[-1], *after])]
+    # what was in flight (≤ 4 messages) comes first, then the newest: a jump of ≥ 0.6 s
+    assert max(gaps) >= 0.6, gaps
+    assert any(m.get("dropped", 0) > 0 for m in seen), seen
+    wait_for_end(client, run["id"])

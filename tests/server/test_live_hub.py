@@ -77,3 +77,18 @@ def test_frames_batch_decimated_samples_with_every_live_channel() -> None:
     t = [v for f in frames for v in f["samples"]["t"]]
     assert np.allclose(np.diff(t), 0.005)  # every 5th tick: 200 samples/s, none lost between frames
     json.dumps(frames[-1], allow_nan=False)
+
+
+def test_a_full_queue_drops_frames_and_keeps_events_and_done() -> None:
+    async def scenario() -> tuple[list[str], int]:
+        hub = Hub(max_queue=3)
+        slow = hub.subscribe()
+        for kind in ("frame", "event", "frame", "frame", "event", "frame", "done"):
+            hub.publish(1, {"type": kind})
+        await asyncio.sleep(0.01)
+        got = [slow.queue.get_nowait().data["type"] for _ in range(slow.queue.qsize())]
+        return got, slow.dropped
+
+    got, dropped = asyncio.run(scenario())
+    assert got == ["event", "event", "done"]  # the news, in order; every frame made way for it
+    assert dropped == 4

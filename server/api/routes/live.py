@@ -7,6 +7,8 @@ Origin (the console's own page or an origin listed in the settings).
 Both carry the same messages: ``frame`` (decimated samples since the last frame, run state and
 progress), ``event`` (state changes, faults, trips) and ``done``. A client that reads too slowly
 loses its oldest frames (``dropped`` counts them); it never slows the engine or other clients.
+A WebSocket client that acknowledges (``window=``) keeps its backlog in that bounded queue, not
+in the socket buffers: it always gets the newest frames (see :class:`_Credit`).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from ..deps import ConsoleDep, StreamViewerDep, authenticate
 
 router = APIRouter(tags=["live"])
 KEEPALIVE_S = 5.0
+WINDOWED_QUEUE = 8  # a flow-controlled client's hub queue: ~0.27 s of frames at 30 Hz, + events
 
 
 def _text(message: Message, channels: set[str] | None, sub: Subscriber) -> str:
@@ -101,21 +104,88 @@ async def live_sse(
         console.hub.unsubscribe(sub)
 
 
+class _Credit:
+    """Flow control of one WebSocket: at most ``window`` messages sent and not yet acknowledged.
+
+    Without it a page whose main thread is slower than the stream (software WebGL beside it on
+    a loaded host) has its frames queue in the loopback socket buffers, which hold megabytes:
+    measured, a reconnected live view fell 25 s behind and kept falling. With a window the
+    backlog stays in the hub's bounded queue, which drops the oldest, so the page gets the
+    newest frames. ``window`` None: no flow control (clients that never acknowledge).
+    """
+
+    def __init__(self, window: int | None) -> None:
+        self.window, self.sent, self.received, self.gone = window, 0, 0, False
+        self._changed = asyncio.Event()
+
+    def ack(self, received: int) -> None:
+        self.received = max(self.received, received)
+        self._changed.set()
+
+    def close(self) -> None:
+        self.gone = True
+        self._changed.set()
+
+    async def wait(self) -> None:
+        """Until the window has room or the client is gone."""
+        while self.window is not None and not self.gone:
+            if self.sent - self.received < self.window:
+                return
+            self._changed.clear()
+            await self._changed.wait()
+
+
+async def _read_acks(websocket: WebSocket, credit: _Credit) -> None:
+    """The client's messages: ``{"type": "ack", "received": n}``; the socket's close ends it."""
+    try:
+        while (message := await websocket.receive())["type"] != "websocket.disconnect":
+            try:
+                msg = json.loads(message.get("text") or "null")
+            except ValueError:
+                continue  # not an acknowledgement: ignored
+            if isinstance(msg, dict) and msg.get("type") == "ack":
+                received = msg.get("received")
+                if isinstance(received, int):
+                    credit.ack(received)
+    except (WebSocketDisconnect, RuntimeError):
+        pass
+    finally:
+        credit.close()
+
+
 @router.websocket("/ws/live")
 async def live_ws(
     websocket: WebSocket,
     run_id: Annotated[int | None, Query(ge=1, le=2**31 - 1)] = None,
     channels: Annotated[str | None, Query(max_length=2000)] = None,
+    window: Annotated[
+        int | None,
+        Query(ge=1, le=10_000, description="messages in flight; the client acknowledges them"),
+    ] = None,
 ) -> None:
+    """Live messages; with ``window`` the client sends ``{"type": "ack", "received": n}`` (n:
+    the messages it has received on this socket) and never has more than ``window`` unread;
+    while it is behind, its oldest frames are dropped (events never), so it reads the newest."""
     console = websocket.app.state.console
     subprotocol = await _admit(websocket, console)
     if subprotocol is False:
         return
     await websocket.accept(subprotocol=subprotocol or None)
-    sub = console.hub.subscribe(run_id)
+    sub = console.hub.subscribe(run_id, max_queue=WINDOWED_QUEUE if window else None)
     wanted = _channels(channels)
+    credit = _Credit(window)
+    reader = asyncio.create_task(_read_acks(websocket, credit))
+    messages = _messages(sub, console, run_id)
     try:
-        async for msg in _messages(sub, console, run_id):
+        while True:
+            await credit.wait()  # before taking a message: what waits is the hub's to drop
+            if credit.gone:
+                return
+            try:
+                msg = await anext(messages)
+            except StopAsyncIteration:
+                return
+            credit.sent += 1
             if msg is None:
                 await websocket.send_json({"type": "keepalive"})
                 continue
@@ -126,6 +196,8 @@ async def live_ws(
     except WebSocketDisconnect:
         pass
     finally:
+        reader.cancel()
+        await messages.aclose()
         console.hub.unsubscribe(sub)
 
 
