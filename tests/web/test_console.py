@@ -75,6 +75,31 @@ def test_stop_without_live_run_says_so(page: Page, live_server: LiveServer) -> N
     expect(page.locator("#toast")).to_contain_text("no run is live")
 
 
+def test_a_page_that_loads_late_never_shares_the_view(page: Page, live_server: LiveServer) -> None:
+    """The hash changes again while a page is still loading (a link followed at once after the
+    login): only the newest page is shown. Before, the late setup page was appended beside the
+    new one, and its Start button (the first in the view) started the alphabetically first
+    profile instead of the linked one."""
+    versions: list[str] = []
+    page.on("response", lambda r: versions.append(r.url) if r.url.endswith("/versions") else None)
+    page.goto(live_server.url + "/#/runs")
+    expect(page.get_by_test_id("history")).to_be_visible(timeout=30_000)
+    page.evaluate(
+        """() => {
+          location.hash = "#/setup";  // starts loading ...
+          setTimeout(() => { location.hash = "#/setup?profile=tension-bending-torsion"; }, 0);
+        }"""
+    )
+    expect(page.get_by_test_id("setup-profile")).to_have_value("tension-bending-torsion")
+    deadline = time.monotonic() + 30
+    while len(versions) < 2:  # both pages have fetched what they show (their last request)
+        assert time.monotonic() < deadline, versions
+        page.wait_for_timeout(100)
+    page.wait_for_timeout(200)  # ... and appended, had they been let
+    assert page.get_by_test_id("setup-profile").count() == 1
+    assert page.locator("#view > .page").count() == 1
+
+
 def _lag(page: Page, live_server: LiveServer, run_id: int) -> float:
     """Seconds of program time between the run (server) and what the live page shows."""
     shown = page.get_by_test_id("live-program-time").get_attribute("data-program-time")

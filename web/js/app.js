@@ -1,6 +1,7 @@
 // The single page: a hash router over the console's pages; the status bar is always shown.
 
 import { login, logout, openAuthed, session, whoami } from "./api.js";
+import { h } from "./dom.js";
 import { startStatusBar, toast } from "./status.js";
 import * as profiles from "./pages/profiles.js";
 import * as specimens from "./pages/specimens.js";
@@ -30,15 +31,21 @@ const routes = [
 ];
 
 let cleanup = null;
+let generation = 0;
 
+// Each page renders into its own container. Pages load asynchronously: when the hash changes
+// again before a page has loaded (a link followed at once after the login, a redirect), the
+// late page is left in its detached container and its timers are stopped — two pages never
+// share the view (a Start button of the one before would start the wrong profile).
 async function route() {
+  const mine = ++generation;
   const hash = location.hash || "#/setup";
-  const el = document.getElementById("view");
   if (cleanup) {
     cleanup();
     cleanup = null;
   }
-  el.innerHTML = "";
+  const el = h("div", { class: "page", "data-route": hash });
+  document.getElementById("view").replaceChildren(el);
   document.querySelectorAll(".nav a").forEach((a) => {
     a.classList.toggle("active", hash.startsWith(a.getAttribute("href")));
   });
@@ -46,7 +53,9 @@ async function route() {
     const m = hash.match(re);
     if (m) {
       try {
-        cleanup = (await show(m, el)) || null;
+        const done = (await show(m, el)) || null;
+        if (mine === generation) cleanup = done;
+        else if (done) done();
       } catch (err) {
         el.innerHTML = `<p class="error">Could not show this page: ${err.message}</p>`;
       }
