@@ -39,7 +39,9 @@ def test_fatigue_live_view_shows_cycles_and_trends(page: Page, live_server: Live
     try:
         page.goto(live_server.url + f"/#/live/{run_id}")
         expect(page.get_by_test_id("live-state")).to_have_text("running", timeout=30_000)
-        expect(page.get_by_test_id("live-cycles")).to_contain_text(f"runout {RUNOUT:,}")
+        expect(page.get_by_test_id("live-cycles")).to_contain_text(
+            f"runout {RUNOUT:,}", timeout=15_000
+        )
         trends = page.get_by_test_id("live-trends")
         expect(trends).to_be_visible(timeout=15_000)
         # the trend charts are refreshed every 2 s from the log-spaced cycle summaries

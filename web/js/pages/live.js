@@ -10,6 +10,8 @@ import * as u from "../units.js";
 
 const FAULTS = ["fault", "trip", "limit"];
 const TERMINAL = ["finished", "aborted", "fault", "tripped", "interrupted", "failed"];
+const WINDOW = 30; // live messages in flight (~1 s of frames)
+const ACK_EVERY = 5;
 
 function valuesTable() {
   const cell = (id) => h("td", { class: "num", "data-testid": `val-${id}` }, "—");
@@ -79,13 +81,14 @@ export async function page(el, runId) {
   const stateEl = h("span", { class: `pill state-${run.state}`, "data-testid": "live-state" }, run.state);
   const bar = h("div", { class: "bar-fill", style: "width:0%" });
   const pct = h("span", { "data-testid": "live-percent" }, "0 %");
-  const cycles = h("span", { "data-testid": "live-cycles" }, `${run.cycles_done} / ${run.cycles_target}`);
   const cyclesOf = (st) => {
     const f = st.fatigue;
     if (!f) return `${st.cycles_done} / ${st.cycles_target}`;
     const end = f.cycles_target ? `target ${f.cycles_target.toLocaleString()}` : `runout ${f.runout_cycles.toLocaleString()}`;
     return `${st.cycles_done.toLocaleString()} (${end})`;
   };
+  // a live run's progress (a fatigue run's runout with it) is shown before the first frame
+  const cycles = h("span", { "data-testid": "live-cycles" }, cyclesOf(run.progress || run));
   const trends = fatigueTrends(runId);
   const elapsed = h("span", { "data-testid": "live-elapsed" }, "—");
   const eta = h("span", { "data-testid": "live-eta" }, "—");
@@ -147,7 +150,6 @@ export async function page(el, runId) {
   const limitTimer = setInterval(limits.refresh, 1000);
   alarm(null);
 
-  const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/live?run_id=${runId}&token=${encodeURIComponent(token() || "")}`);
   // Messages only queue up here; drawing happens once per animation frame with whatever came
   // in since, so a busy page (e.g. software WebGL in the 3-D view) skips frames instead of
   // falling behind the machine.
@@ -178,7 +180,55 @@ export async function page(el, runId) {
       rolling.push([cat("t", (v) => v), cat(`cmd_${dof.value}`, (v) => u.wrench(v, i)), cat(`meas_${dof.value}`, (v) => u.wrench(v, i))]);
     }
   }
-  ws.onmessage = (e) => {
+
+  // The stream reconnects by itself when it drops while the run is live (a restarted proxy, a
+  // network blip, a missed ping on a starved host): the page says so and catches up.
+  const streamEl = h("span", { class: "muted", "data-testid": "live-stream", "data-stream": "connecting" }, "");
+  el.querySelector(".progress-figures").append(streamEl);
+  const streamState = (state, text) => {
+    streamEl.dataset.stream = state;
+    streamEl.textContent = text;
+  };
+  let ws = null;
+  let closed = false;
+  let retry = 0;
+  function connect() {
+    // flow control: the server keeps at most WINDOW messages unacknowledged, so a page slower
+    // than the stream gets the newest frames rather than a backlog from the socket buffers
+    const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/live?run_id=${runId}&window=${WINDOW}&token=${encodeURIComponent(token() || "")}`;
+    const sock = (ws = new WebSocket(url));
+    let received = 0;
+    sock.onopen = async () => {
+      const again = retry > 0 || streamEl.dataset.stream === "reconnecting";
+      retry = 0;
+      streamState("open", "");
+      if (!again) return;
+      // what happened while the stream was down: the event log from the store
+      const missed = await get(`/api/runs/${runId}/events?limit=200`).catch(() => null);
+      if (missed) {
+        events.replaceChildren();
+        for (const ev of missed.slice(-50)) addEvent(ev);
+      }
+    };
+    sock.onmessage = (e) => {
+      if (++received % ACK_EVERY === 0 && sock.readyState === WebSocket.OPEN) sock.send(JSON.stringify({ type: "ack", received }));
+      onMessage(e);
+    };
+    sock.onclose = async () => {
+      if (closed || sock !== ws) return;
+      streamState("reconnecting", "· live stream lost, reconnecting");
+      const r = await get(`/api/runs/${runId}`).catch(() => null);
+      if (closed) return;
+      if (r && TERMINAL.includes(r.state)) {
+        finish(r.state, r.end_reason);
+        return;
+      }
+      const wait = Math.min(5000, 500 * 2 ** retry++);
+      streamState("reconnecting", `· live stream lost, reconnecting in ${(wait / 1000).toFixed(1)} s`);
+      setTimeout(() => !closed && connect(), wait);
+    };
+  }
+  function onMessage(e) {
     const msg = JSON.parse(e.data);
     if (msg.type === "frame") {
       if (msg.status) pending.status = msg.status;
@@ -190,15 +240,18 @@ export async function page(el, runId) {
       }
     } else if (msg.type === "event") addEvent(msg);
     else if (msg.type === "done") {
+      closed = true;
       draw();
       finish(msg.state, msg.end_reason);
+      streamState("done", "");
     }
-  };
-  ws.onclose = () => get(`/api/runs/${runId}`).then((r) => TERMINAL.includes(r.state) && finish(r.state, r.end_reason)).catch(() => {});
+  }
+  connect();
   return () => {
     clearInterval(limitTimer);
     trends.stop();
-    ws.close();
+    closed = true;
+    if (ws) ws.close();
   };
 }
 
