@@ -16,11 +16,23 @@ from server.auth import Role
 from server.services import users as user_service
 from server.settings import Settings
 from server.store import users as user_store
+from tests.support.console import host_stall_tolerant_environment
 from tests.support.postgres import PostgresServer
 
 TERMINAL = {"finished", "aborted", "fault", "tripped", "interrupted", "failed"}
 PASSWORD = "correct horse battery"
 ROLES = ("viewer", "operator", "engineer", "admin")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _host_stall_tolerant_watchdog(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """Every console these tests start (in process or as ``hexatest serve``) runs with the
+    deadline watchdog at 2 s instead of 50 ms: they watch the console over paced runs, and on
+    this shared VM a 50 ms stall rightly stopped them (CI, stop 13: three live-stream runs
+    tripped, the crash test's run ended before 3 s). No server test is about the watchdog; its
+    reaction is tested in tests/engine with the shipped threshold."""
+    with host_stall_tolerant_environment(tmp_path_factory.mktemp("limits")):
+        yield
 
 
 @pytest.fixture(scope="session")

@@ -25,25 +25,36 @@ def _client(url: str) -> httpx.Client:
     return console.client(url, PASSWORD)
 
 
+def _run_until_3_s_are_committed(url: str) -> tuple[int, int, int]:
+    """A 60 s paced run, live with more than 3 s of committed samples: its id, its engine
+    process and the rows committed."""
+    with _client(url) as api:
+        doc = api.get("/api/profiles/tension-bending-torsion").json()["document"]
+        doc.update(name="tbt-60s", duration_s=60.0)
+        assert api.post("/api/profiles", json={"document": doc}).status_code == 201
+        body = {"profile": "tbt-60s", "variant": "triangle", "pacing": "realtime", "start": True}
+        rid = api.post("/api/runs", json=body).json()["id"]
+        deadline = time.monotonic() + 60
+        while (run := api.get(f"/api/runs/{rid}").json())["rows"] < 3000:  # > 3 s committed
+            assert run["state"] in ("starting", "running"), run
+            assert time.monotonic() < deadline, run
+            time.sleep(0.2)
+        engine_pid = next(e["data"]["pid"] for e in api.get(f"/api/runs/{rid}/events").json()
+                          if e["kind"] == "engine")  # fmt: skip
+        committed = api.get(f"/api/runs/{rid}").json()["rows"]
+    return rid, engine_pid, committed
+
+
 def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
     data, log, port = tmp_path / "data", tmp_path / "console.log", console.free_port()
     url, env = f"http://127.0.0.1:{port}", console.environment()
     console.create_admin(data, PASSWORD, env)
     proc = console.start(data, port, log, env)
-    api = _client(url)
-    doc = api.get("/api/profiles/tension-bending-torsion").json()["document"]
-    doc.update(name="tbt-60s", duration_s=60.0)
-    assert api.post("/api/profiles", json={"document": doc}).status_code == 201
-    body = {"profile": "tbt-60s", "variant": "triangle", "pacing": "realtime", "start": True}
-    rid = api.post("/api/runs", json=body).json()["id"]
-    deadline = time.monotonic() + 60
-    while api.get(f"/api/runs/{rid}").json()["rows"] < 3000:  # > 3 s of committed samples
-        assert time.monotonic() < deadline
-        time.sleep(0.2)
-    engine_pid = next(e["data"]["pid"] for e in api.get(f"/api/runs/{rid}/events").json()
-                      if e["kind"] == "engine")  # fmt: skip
-    committed = api.get(f"/api/runs/{rid}").json()["rows"]
-    api.close()
+    try:
+        rid, engine_pid, committed = _run_until_3_s_are_committed(url)
+    except BaseException:
+        proc.kill()
+        raise
 
     proc.send_signal(signal.SIGKILL)
     proc.wait(10)

@@ -15,17 +15,12 @@ from pathlib import Path
 import pytest
 
 from benchmarks.bench_load import Load, console, report, run_load
-from engine.limits.config import LIMITS_FILE_ENV
-from tests.support.console import host_stall_tolerant_limits
 
 pytestmark = pytest.mark.slow
 
 
-def test_api_and_live_streams_under_load_leave_the_engine_on_time(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    # the run must go on to be measured: see host_stall_tolerant_limits (the console inherits it)
-    monkeypatch.setenv(LIMITS_FILE_ENV, str(host_stall_tolerant_limits(tmp_path)))
+def test_api_and_live_streams_under_load_leave_the_engine_on_time(tmp_path: Path) -> None:
+    # the run goes on to be measured: the deadline watchdog is host-stall tolerant (conftest)
     load = Load(clients=10, streams=4, duration_s=10.0, export_every_s=2.0, quiet_s=5.0)
     with console(tmp_path / "data") as c:
         result = run_load(c, load)

@@ -12,6 +12,8 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
@@ -107,3 +109,21 @@ def host_stall_tolerant_limits(folder: Path) -> Path:
     path = folder / "limits-host-stall-tolerant.yaml"
     path.write_text(yaml.safe_dump(doc))
     return path
+
+
+@contextmanager
+def host_stall_tolerant_environment(folder: Path) -> Iterator[Path]:
+    """``HEXATEST_LIMITS_FILE`` set to :func:`host_stall_tolerant_limits` while inside (for a
+    console in this process and every console or engine process it starts); restored after."""
+    from engine.limits.config import LIMITS_FILE_ENV
+
+    limits = host_stall_tolerant_limits(folder)
+    saved = os.environ.get(LIMITS_FILE_ENV)
+    os.environ[LIMITS_FILE_ENV] = str(limits)
+    try:
+        yield limits
+    finally:
+        if saved is None:
+            os.environ.pop(LIMITS_FILE_ENV, None)
+        else:
+            os.environ[LIMITS_FILE_ENV] = saved

@@ -7,7 +7,6 @@ at /usr/bin/chromium (``make test`` installs it); without it the tests fail, the
 
 from __future__ import annotations
 
-import os
 import shutil
 import threading
 import time
@@ -21,13 +20,12 @@ import pytest
 import uvicorn
 from playwright.sync_api import BrowserContext, Page, sync_playwright
 
-from engine.limits.config import LIMITS_FILE_ENV
 from server.api import create_app
 from server.auth import Identity, Role
 from server.console import Console
 from server.services import users as user_service
 from server.settings import Settings
-from tests.support.console import free_port, host_stall_tolerant_limits
+from tests.support.console import free_port, host_stall_tolerant_environment
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -67,9 +65,11 @@ class LiveServer:
 @pytest.fixture(scope="session")
 def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     # the tests watch the console, not the deadline watchdog: see host_stall_tolerant_limits
-    limits = host_stall_tolerant_limits(tmp_path_factory.mktemp("limits"))
-    saved = os.environ.get(LIMITS_FILE_ENV)
-    os.environ[LIMITS_FILE_ENV] = str(limits)
+    with host_stall_tolerant_environment(tmp_path_factory.mktemp("limits")):
+        yield from _serve(tmp_path_factory)
+
+
+def _serve(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     settings = Settings(
         data_dir=tmp_path_factory.mktemp("web") / "data",
         default_pacing="realtime",
@@ -92,10 +92,6 @@ def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer
     yield LiveServer(f"http://127.0.0.1:{port}", app, server, key=_admin_key(app))
     server.should_exit = True
     thread.join(30)
-    if saved is None:
-        os.environ.pop(LIMITS_FILE_ENV, None)
-    else:
-        os.environ[LIMITS_FILE_ENV] = saved
 
 
 @pytest.fixture(scope="session")

@@ -252,6 +252,32 @@ def _wait_program_time(
         time.sleep(2.0)
 
 
+def _expect_finished(
+    page: Page, live_server: LiveServer, run_id: int, samples: list[dict[str, Any]]
+) -> None:
+    """The page shows the run finished within 2 minutes; if not, say where the run and the
+    page are (the server's state and program time, the page's, its stream) and keep the
+    figures so far in soak.json."""
+    try:
+        expect(page.get_by_test_id("live-state")).to_have_text("finished", timeout=120_000)
+    except AssertionError as err:
+        run = live_server.api(f"/api/runs/{run_id}")
+        where = {
+            "server_state": run.get("state"),
+            "end_reason": run.get("end_reason"),
+            "server_program_time_s": (run.get("progress") or {}).get("program_time_s"),
+            "page_program_time_s": page.get_by_test_id("live-program-time").get_attribute(
+                "data-program-time"
+            ),
+            "page_stream": page.get_by_test_id("live-stream").get_attribute("data-stream"),
+            "page_frames": page.evaluate("({...window.__soak})"),
+            "hub": _hub(live_server),
+        }
+        ARTIFACTS.mkdir(exist_ok=True)
+        (ARTIFACTS / "soak.json").write_text(json.dumps({"where": where, "samples": samples}))
+        raise AssertionError(f"the page did not show the run finished: {where}") from err
+
+
 @pytest.mark.slow
 def test_live_view_open_for_a_10_minute_run(page: Page, live_server: LiveServer) -> None:
     t_start = time.monotonic()
@@ -308,7 +334,7 @@ def test_live_view_open_for_a_10_minute_run(page: Page, live_server: LiveServer)
     shot(page, "soak-end")
 
     # the run ends on its own and the open page says so
-    expect(page.get_by_test_id("live-state")).to_have_text("finished", timeout=120_000)
+    _expect_finished(page, live_server, run_id, samples)
     expect(page.get_by_test_id("live-banner")).to_contain_text("finished")
     final = live_server.api(f"/api/runs/{run_id}")
 
