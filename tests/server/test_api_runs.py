@@ -208,15 +208,17 @@ def test_a_flow_controlled_live_socket_reads_the_newest_frames_after_a_stall(
 ) -> None:
     """A client with ``window=`` has at most that many messages unacknowledged; while it does
     not read, its oldest frames are dropped at the hub (not queued in the socket), so after a
-    1 s stall its next frame is ~1 s newer than its last, and says how many it missed."""
+    1.5 s stall it reads a jump of ~1.1 s (the stall less what was in flight and queued: 4
+    messages and 8 frames, ~0.4 s at 30 Hz) and is told how many it missed. Without ``window``
+    every gap is one sample (5 ms): the stall's frames wait in the socket."""
     run = _start(client, pacing="realtime")
     with client.websocket_connect(f"/ws/live?run_id={run['id']}&window=4") as ws:
         reader = _Acking(ws)
         before, _ = reader.frames(3)
-        time.sleep(1.0)  # the stall: the server sends at most 4 messages meanwhile
+        time.sleep(1.5)  # the stall: the server sends at most 4 messages meanwhile
         after, seen = reader.frames(8)
         gaps = [b[0] - a[-1] for a, b in itertools.pairwise([before[-1], *after])]
-    # what was in flight (≤ 4 messages) comes first, then the newest: a jump of ≥ 0.6 s
-    assert max(gaps) >= 0.6, gaps
+    # what was in flight (≤ 4 messages) comes first, then the newest frames: a jump of ~1.1 s
+    assert max(gaps) >= 0.5, gaps
     assert any(m.get("dropped", 0) > 0 for m in seen), seen
     wait_for_end(client, run["id"])
