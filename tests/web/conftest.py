@@ -7,6 +7,7 @@ at /usr/bin/chromium (``make test`` installs it); without it the tests fail, the
 
 from __future__ import annotations
 
+import logging
 import shutil
 import threading
 import time
@@ -19,6 +20,7 @@ import httpx
 import pytest
 import uvicorn
 from playwright.sync_api import BrowserContext, Page, sync_playwright
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from server.api import create_app
 from server.auth import Identity, Role
@@ -26,6 +28,8 @@ from server.console import Console
 from server.services import users as user_service
 from server.settings import Settings
 from tests.support.console import free_port, host_stall_tolerant_environment
+
+log = logging.getLogger(__name__)
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -145,11 +149,18 @@ def page(browser_context: BrowserContext, live_server: LiveServer) -> Iterator[P
     assert not errors, f"JavaScript errors in the page: {errors}"
 
 
-def shot(page: Page, name: str) -> Path:
-    """A full-page screenshot in test-artifacts/ (gitignored)."""
+def shot(page: Page, name: str) -> Path | None:
+    """A full-page screenshot in test-artifacts/ (gitignored); None if the page gave none in
+    30 s. Screenshots are for people reading the artifacts, not a check: on a starved host
+    the renderer (software WebGL in the viser iframe) once took longer, and a fatigue test
+    whose checks had all passed failed on its picture."""
     ARTIFACTS.mkdir(exist_ok=True)
     path = ARTIFACTS / f"{name}.png"
-    page.screenshot(path=str(path), full_page=True)
+    try:
+        page.screenshot(path=str(path), full_page=True)
+    except PlaywrightTimeout:
+        log.warning("no screenshot %s: the page gave none in 30 s", name)
+        return None
     return path
 
 

@@ -45,7 +45,12 @@ def test_factory_builds_an_enabled_machine_at_the_can_rate(
 def test_readings_match_the_simulator_under_the_same_commands(
     can_exact: CanConfig, machine_config: MachineConfig, paper_steel: SpecimenConfig
 ) -> None:
-    """Open loop, same set-points: the CAN path changes nothing but quantisation."""
+    """Open loop, same set-points: the CAN path changes nothing but quantisation.
+
+    The feedback wait is generous (400 ms, as the fault tests'): this compares the data, and
+    the shared test VM at times holds the emulator's thread past the 10 ms default (a late
+    cycle in a fresh clone while pip installed beside it). Timing is bench-can's."""
+    can_exact = can_exact.model_copy(update={"feedback_timeout_ms": 400.0})
     cfg = can_machine_config(_quiet(machine_config), can_exact)
     sim = build_machine("sim", cfg, specimen=paper_steel)
     assert isinstance(sim, SimMachine)
