@@ -199,7 +199,7 @@ export async function page(el, runId) {
     const sock = (ws = new WebSocket(url));
     let received = 0;
     sock.onopen = async () => {
-      const again = retry > 0 || streamEl.dataset.stream === "reconnecting";
+      const again = streamEl.dataset.stream === "reconnecting";
       retry = 0;
       streamState("open", "");
       if (!again) return;
