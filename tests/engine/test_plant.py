@@ -404,7 +404,15 @@ HALVING_XFAIL = pytest.mark.xfail(
         "2-substep run still goes unstable after the softening and trips the machine's Mz "
         "limit (4.14 kN·m beyond 4 kN·m) before the end. Session 6: unchanged by the step's "
         "Newton correction, the estimator's damped strut law and the inertia compression (2 "
-        "substeps, sine: still unstable after the softening, Mz limit tripped at 0.90 s)"
+        "substeps, sine: still unstable after the softening, Mz limit tripped at 0.90 s). "
+        "Session 8 (linear set-point interpolation): fed the simulator's true wrench instead "
+        "of eq. (4)'s (a diagnostic only), the loop is stable and converged at 1, 2 and 4 "
+        "substeps (classic PID tuned on a constant 10 % specimen: p95 1.65-1.72 %, 2 vs 4 "
+        "differences <= 0.1 %), also with the truth a tick late; with eq. (4) it goes unstable "
+        "at 2 substeps (Mz 1966 %). The residual of M̂θ̈ at the platform modes is the cause; "
+        "with 16 substeps the default estimator is unstable even on the nominal specimen (Mz "
+        "1412 %), a time-aligned eq. (4) (central difference at k-1 with that tick's forces) is "
+        "stable there (8 vs 16: p95 2.06/2.08 % Mz) but not after the softening"
     ),
 )
 
