@@ -411,8 +411,9 @@ HALVING_XFAIL = pytest.mark.xfail(
         "differences <= 0.1 %), also with the truth a tick late; with eq. (4) it goes unstable "
         "at 2 substeps (Mz 1966 %). The residual of M̂θ̈ at the platform modes is the cause; "
         "with 16 substeps the default estimator is unstable even on the nominal specimen (Mz "
-        "1412 %), a time-aligned eq. (4) (central difference at k-1 with that tick's forces) is "
-        "stable there (8 vs 16: p95 2.06/2.08 % Mz) but not after the softening"
+        "1412 %); the whole state at k-1 (central difference) with the feedback crossover capped "
+        "(bandwidth_ratio 0.3), 8 substeps and linear interpolation passes 18 of the 24 "
+        "paper-case tests: see docs/step-halving.md"
     ),
 )
 
