@@ -289,6 +289,7 @@ class RunLoop:
         self.machine.enable()
         readings = self._tare_readings()
         self.estimator.tare(readings)
+        self._record_tare(len(readings))
         self.machine.start_test_clock()
         state = self.estimator.update(readings[-1])
         self.controller.start(state)
@@ -297,6 +298,17 @@ class RunLoop:
             LegCommand(state.nut_position_m.copy(), _ZERO6), _ZERO6, _ZERO6, _ZERO6
         )
         self._transition("arm")
+
+    def _record_tare(self, readings: int) -> None:
+        """The tare as an event for the run's log and report: how long the cells were averaged
+        and each cell's offset (its zero error; the platform's own weight, J_l⁻ᵀ G, is not part
+        of it), so an operator sees a cell that drifted or a specimen preloaded in the grips."""
+        offsets = [round(float(v), 3) for v in self.estimator.offset_n]
+        duration = readings * self.dt_s
+        listed = ", ".join(f"{v:+.1f}" for v in offsets)
+        msg = f"load cells tared over {duration:.3f} s ({readings} readings): offsets {listed} N"
+        data = {"duration_s": duration, "readings": readings, "offsets_n": offsets}
+        self.events.put(Event(self._t, "tare", msg, data))
 
     def _tare_readings(self) -> list[Reading]:
         """``tare_ticks`` readings, one per control period, the drives holding the nuts where

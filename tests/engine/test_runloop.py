@@ -139,13 +139,32 @@ def test_one_row_per_tick_at_the_control_period(sim_machine: SimMachine, program
     )
     # the truth columns are filled on the simulator
     assert np.all(np.isfinite(data[:, ch.span("true")]))
-    kinds = [(e.kind, e.message) for e in events(loop)]
+    log = events(loop)
+    assert log[0].kind == "tare"  # before the program: test_tare_is_recorded_with_each_offset
+    kinds = [(e.kind, e.message) for e in log[1:]]
     assert kinds == [
         ("state", "idle → armed"),
         ("state", "armed → running"),
         ("state", "running → stopping"),
         ("state", "stopping → finished"),
     ]
+
+
+def test_tare_is_recorded_with_each_offset(sim_machine: SimMachine, program: Program) -> None:
+    """The run's log says how the cells were tared and what each one's zero error was: the
+    simulated cells' offsets, to the mean of 100 noisy readings (σ 3 N / √100 = 0.3 N)."""
+    loop = make_loop(sim_machine, program)
+    loop.submit("start")
+    loop.run()
+    tare = next(e for e in events(loop) if e.kind == "tare")
+    assert tare.t == 0.0
+    assert tare.data["readings"] == 100
+    assert tare.data["duration_s"] == pytest.approx(0.1)
+    offsets = np.array(tare.data["offsets_n"])
+    np.testing.assert_allclose(offsets, sim_machine.load_cells.offset_n, atol=1.5)
+    assert np.abs(offsets).max() > 1.5  # the cells' offsets are there to be taken out
+    assert tare.message.startswith("load cells tared over 0.100 s (100 readings): offsets ")
+    assert tare.message.count(",") == 5 and tare.message.endswith(" N")
 
 
 def test_program_is_followed(sim_machine: SimMachine, program: Program) -> None:

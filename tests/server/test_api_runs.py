@@ -43,6 +43,7 @@ def test_run_end_to_end_stores_every_tick(client: TestClient) -> None:
     assert all(abs(c["peak"] - 20e3) < 0.04 * 20e3 for c in cycles)
     kinds = [e["message"] for e in client.get(f"/api/runs/{run['id']}/events").json()]
     assert "armed → running" in kinds and "stopping → finished" in kinds
+    assert any(m.startswith("load cells tared over 0.100 s (100 readings): ") for m in kinds)
     audit = client.get(f"/api/runs/{run['id']}/audit").json()
     assert {a["action"] for a in audit} >= {"run.create", "run.start"}
 
