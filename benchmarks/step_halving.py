@@ -6,6 +6,8 @@ moves from one step size to the next.
     .venv/bin/python benchmarks/step_halving.py --substeps 4,8,16 --interpolation linear
     .venv/bin/python benchmarks/step_halving.py --specimen paper-steel --controller pid
     .venv/bin/python benchmarks/step_halving.py --gains '{"feedback_filter_hz": 40}'
+    .venv/bin/python benchmarks/step_halving.py --substeps 4,8,16 --interpolation linear \
+        --state-timing previous --gains '{"bandwidth_ratio": 0.3}'   # docs/step-halving.md's R
 
 It prints, per run, the end reason and p95 |cmd − meas| / A per wrench channel; then, for each
 pair of successive step counts, the RMS and p99 of |Δ| / A of the measured (``meas_*``, eq. 4)
@@ -26,7 +28,7 @@ import numpy as np
 
 from engine import channels as ch
 from engine.analysis import dof_figures
-from engine.build import ControllerSettings, build_machine, build_run
+from engine.build import ControllerSettings, EstimatorSettings, build_machine, build_run
 from engine.control import PidGains
 from engine.machine_config import load_machine
 from engine.profile import load_profile
@@ -48,7 +50,9 @@ def run(args: argparse.Namespace, substeps: int) -> tuple[str, np.ndarray, np.nd
     program = profile.program(args.variant)
     sim = build_machine("sim", machine, specimen=specimen, seed=0)
     gains = PidGains(**json.loads(args.gains))
-    loop = build_run(sim, program, ControllerSettings(kind=args.controller, gains=gains))
+    estimator = EstimatorSettings(state_timing=args.state_timing)
+    settings = ControllerSettings(kind=args.controller, gains=gains, estimator=estimator)
+    loop = build_run(sim, program, settings)
     loop.submit("start")
     summary = loop.run()
     amplitudes = np.zeros(6)
@@ -71,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--substeps", default="1,2,4", help="comma-separated plant substep counts")
     parser.add_argument("--interpolation", choices=("hold", "linear"), default="hold")
     parser.add_argument("--gains", default="{}", help="PidGains overrides as JSON")
+    parser.add_argument("--state-timing", choices=("present", "previous"), default="present")
     args = parser.parse_args(argv)
     counts = [int(n) for n in args.substeps.split(",")]
     runs: dict[int, tuple[np.ndarray, np.ndarray]] = {}

@@ -58,6 +58,11 @@ class EstimatorSettings(BaseModel):
     peak_decay: float = Field(
         DEFAULT_PEAK_DECAY, gt=0.0, le=1.0, description="per-sample decay of the gate's peak |F|"
     )
+    state_timing: Literal["present", "previous"] = Field(
+        "present",
+        description="experimental: 'previous' evaluates eq. (4) and the whole state at the "
+        "previous tick (central difference; see engine.estimator and docs/step-halving.md)",
+    )
 
 
 class ControllerSettings(BaseModel):
@@ -174,8 +179,8 @@ def build_run(
     modes = ControlModes(program.control, gauge_length_m)
     cfg = machine.config
     hexapod, dynamics = build_hexapod(cfg)
-    estimator = StateEstimator(cfg, hexapod, dynamics)
     est = settings.estimator
+    estimator = StateEstimator(cfg, hexapod, dynamics, timing=est.state_timing)
     rls = DiagonalStiffnessEstimator(
         np.array(settings.nominal_stiffness),
         forgetting=est.forgetting,

@@ -24,6 +24,14 @@ load cells and the six motor encoders.
   the default yet because the present PID tuning (done at one plant sub-step) is not stable with
   it after the case-5.2 stiffness drop — see the closing notes of issue #2.
 - External wrench: eq. (4), F_e = J_lᵀ f − M θ̈ − C θ̇ − G, with M, C, G from Pinocchio.
+- Timing (``timing``): ``"present"`` (default) pairs the forces of this tick with θ̈ from
+  backward differences, which is centred a tick earlier. That pairing is the implicit-Euler
+  plant's own step relation at one substep (M (v_k − v_{k−1})/h = Q(x_k)), and it works there
+  and nowhere else. ``"previous"`` returns the state of the previous tick, every quantity of that
+  instant: its forces, nuts, pose and Jacobian, θ̇ the mean of the two backward differences
+  around it and θ̈ their difference (the central second difference). It is one tick late and
+  consistent; on a plant whose modes are resolved it halves the residual of M̂θ̈ (see
+  docs/step-halving.md). Experimental: the controller's tuning assumes ``"present"``.
 """
 
 from __future__ import annotations
@@ -66,6 +74,16 @@ class MachineState:
     nut_velocity_m_s: Array  # the drives' velocity q̇
 
 
+@dataclass(frozen=True, slots=True)
+class _Sample:
+    """One tick's reading with what the estimator made of it (for ``timing='previous'``)."""
+
+    reading: Reading
+    force: Array  # tared
+    fk: FkResult
+    twist: Array  # the backward difference ending at this tick
+
+
 def _alpha(cutoff_hz: float, dt_s: float) -> float:
     """First-order low-pass coefficient for a discrete filter y += α (x − y)."""
     return 1.0 - math.exp(-2 * math.pi * cutoff_hz * dt_s)
@@ -73,6 +91,10 @@ def _alpha(cutoff_hz: float, dt_s: float) -> float:
 
 class StateEstimator:
     """From :class:`Reading` to :class:`MachineState`."""
+
+    # Class defaults: an estimator restored from a checkpoint taken before they existed.
+    timing = "present"
+    _previous: _Sample | None = None
 
     def __init__(
         self,
@@ -83,12 +105,18 @@ class StateEstimator:
         velocity_cutoff_hz: float = 1000.0,
         accel_cutoff_hz: float = 1000.0,
         accel_source: str = "difference",
+        timing: str = "present",
     ) -> None:
         if accel_source not in ("drive-model", "difference"):
             raise ValueError(
                 f"accel_source must be 'drive-model' or 'difference', not {accel_source!r}"
             )
+        if timing not in ("present", "previous"):
+            raise ValueError(f"timing must be 'present' or 'previous', not {timing!r}")
+        if timing == "previous" and accel_source != "difference":
+            raise ValueError("timing 'previous' needs accel_source 'difference'")
         self.accel_source = accel_source
+        self.timing = timing
         act = machine.actuator
         omega = 2 * math.pi * act.servo_bandwidth_hz
         self._omega2 = omega**2
@@ -114,6 +142,7 @@ class StateEstimator:
         self._command: LegCommand | None = None
         self._q_hat: Array | None = None
         self._qd_hat = np.zeros(6)
+        self._previous: _Sample | None = None
 
     def note_command(self, command: LegCommand) -> None:
         """The set-point just written to the drives (held until the next tick)."""
@@ -182,6 +211,7 @@ class StateEstimator:
         self._accel = np.zeros(6)
         self._prev_lengths = None
         self._q_hat = None
+        self._previous = None
 
     def update(self, reading: Reading) -> MachineState:
         """One tick: tared forces and leg lengths, FK, filtered θ̇ and θ̈, then eq. (4).
@@ -236,7 +266,14 @@ class StateEstimator:
             nut_accel = self._drive_acceleration(nut, reading.enabled)
             accel = solve(jac, nut_accel)  # θ̈ ≈ J_l⁻¹ q̈ (J̇θ̇ and leg compression neglected)
         self._accel = accel
-        pose = fk.pose
+        now = _Sample(reading, force, fk, twist)
+        at = now
+        if self.timing == "previous":
+            at, self._previous = self._previous or now, now
+            if at is not now:  # θ̇ at the previous instant: the mean of the differences around it
+                twist = 0.5 * (at.twist + now.twist)
+        reading, force, pose, legs = at.reading, at.force, at.fk.pose, at.fk.state
+        jac = legs.jacobian
         mass, bias = self.dynamics.terms(pose, twist)
         platform, wrench, deformation = np.empty(6), np.empty(6), np.empty(6)
         ref = self.unloaded_pose
@@ -261,7 +298,7 @@ class StateEstimator:
             twist=twist,
             accel=accel,
             leg_force_n=force,
-            nut_position_m=nut,
+            nut_position_m=reading.nut_position_m,
             wrench=wrench,
             deformation=deformation,
             bias=bias,

@@ -1,0 +1,104 @@
+"""The estimator's experimental ``timing='previous'``: eq. (4) and the whole state evaluated at the
+previous tick (central difference), see engine.estimator and docs/step-halving.md."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from engine.analysis import dof_figures
+from engine.build import (
+    ControllerSettings,
+    EstimatorSettings,
+    build_hexapod,
+    build_machine,
+    build_run,
+)
+from engine.estimator import StateEstimator
+from engine.machine import LegCommand, SimMachine
+from engine.machine_config import MachineConfig
+from engine.profile import load_profile
+from engine.specimens import SpecimenConfig, load_specimen
+
+PROFILES = Path(__file__).resolve().parents[2] / "profiles"
+
+
+def _estimators(machine: SimMachine) -> tuple[StateEstimator, StateEstimator]:
+    hexapod, dynamics = build_hexapod(machine.config)
+    present = StateEstimator(machine.config, hexapod, dynamics)
+    hexapod, dynamics = build_hexapod(machine.config)
+    return present, StateEstimator(machine.config, hexapod, dynamics, timing="previous")
+
+
+def test_previous_timing_returns_the_previous_ticks_state(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    machine = build_machine("sim", machine_config, specimen=paper_steel, seed=0)
+    assert isinstance(machine, SimMachine)
+    machine.enable()
+    present, previous = _estimators(machine)
+    rest = machine.read()
+    present.tare(rest)
+    previous.tare(rest)
+    q = machine.plant.actuators.q.copy()
+    pattern = np.array([1.0, -1.0, 0.5, -0.5, 1.0, -1.0])
+    now, late = [], []
+    for k in range(60):
+        q = q + 2e-7 * pattern * np.sin(0.2 * k)  # the nuts move, so the instants differ
+        machine.write(LegCommand(q, np.zeros(6)))
+        reading = machine.read()
+        now.append(present.update(reading))
+        late.append(previous.update(reading))
+    assert late[0].t == now[0].t  # nothing earlier after the tare: the present state
+    for k in range(1, len(now)):
+        a, b = late[k], now[k - 1]
+        assert a.t == b.t
+        np.testing.assert_array_equal(a.nut_position_m, b.nut_position_m)
+        np.testing.assert_array_equal(a.leg_force_n, b.leg_force_n)
+        np.testing.assert_allclose(a.pose.p, b.pose.p, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.twist, 0.5 * (now[k - 1].twist + now[k].twist), atol=1e-12)
+        np.testing.assert_array_equal(a.accel, now[k].accel)  # the difference centred at k − 1
+    moving = np.array([np.abs(s.twist).max() for s in now[1:]])
+    assert moving.max() > 1e-4  # the test moved the platform
+
+
+def test_timing_is_checked(machine_config: MachineConfig) -> None:
+    hexapod, dynamics = build_hexapod(machine_config)
+    with pytest.raises(ValueError, match="timing must be"):
+        StateEstimator(machine_config, hexapod, dynamics, timing="later")
+    with pytest.raises(ValueError, match="needs accel_source 'difference'"):
+        StateEstimator(
+            machine_config, hexapod, dynamics, timing="previous", accel_source="drive-model"
+        )
+
+
+def _six_component_p95(machine: MachineConfig, timing: str) -> np.ndarray:
+    profile = load_profile(PROFILES / "six-component.yaml")
+    specimen = load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
+    program = profile.program("sine")
+    sim = build_machine("sim", machine, specimen=specimen, seed=0)
+    settings = ControllerSettings(estimator=EstimatorSettings(state_timing=timing))
+    loop = build_run(sim, program, settings)
+    loop.submit("start")
+    assert loop.run().end_reason == "program completed"
+    data = np.concatenate(loop.recorder.drain())
+    amplitudes = np.zeros(6)
+    for info in program.channel_info():
+        amplitudes[info.dof_index] = info.amplitude
+    return np.array([f.error_p95 for f in dof_figures(data, amplitudes)])
+
+
+@pytest.mark.slow
+def test_previous_timing_keeps_a_resolved_plant_stable(machine_config: MachineConfig) -> None:
+    """Six-component sine on the paper's (constant) specimen, 16 substeps, drives interpolating:
+    with the present timing Mz goes unstable (measured p95 1,412 % of A), with the previous one
+    every channel follows (measured 3.2-3.6 %; ~1.6 % of it is the state's tick of lateness
+    against its command on the record)."""
+    actuator = machine_config.actuator.model_copy(update={"setpoint_interpolation": "linear"})
+    rates = machine_config.rates.model_copy(update={"plant_substeps": 16})
+    resolved = machine_config.model_copy(update={"actuator": actuator, "rates": rates})
+    assert _six_component_p95(resolved, "present")[5] > 1.0
+    late = _six_component_p95(resolved, "previous")
+    assert np.all(late < 0.05), late
