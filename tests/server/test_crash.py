@@ -36,7 +36,7 @@ def _run_until_3_s_are_committed(url: str) -> tuple[int, int, int]:
         rid = api.post("/api/runs", json=body).json()["id"]
         deadline = time.monotonic() + 60
         while (run := api.get(f"/api/runs/{rid}").json())["rows"] < 3000:  # > 3 s committed
-            assert run["state"] in ("starting", "running"), run
+            assert run["state"] in ("starting", "armed", "running"), run  # armed: the tare
             assert time.monotonic() < deadline, run
             time.sleep(0.2)
         engine_pid = next(e["data"]["pid"] for e in api.get(f"/api/runs/{rid}/events").json()
@@ -54,6 +54,7 @@ def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
         rid, engine_pid, committed = _run_until_3_s_are_committed(url)
     except BaseException:
         proc.kill()
+        proc.wait(10)  # reaped: a live Popen left to the collector fails the next test
         raise
 
     proc.send_signal(signal.SIGKILL)

@@ -59,6 +59,7 @@ def start(data: Path, port: int, log: Path, env: dict[str, str]) -> subprocess.P
             raise AssertionError(log.read_text())
         time.sleep(0.2)
     proc.kill()
+    proc.wait(10)  # reaped: a live Popen left to the collector fails the next test
     raise AssertionError("the console did not answer /api/health within 90 s")
 
 
