@@ -266,14 +266,14 @@ class StateEstimator:
             nut_accel = self._drive_acceleration(nut, reading.enabled)
             accel = solve(jac, nut_accel)  # θ̈ ≈ J_l⁻¹ q̈ (J̇θ̇ and leg compression neglected)
         self._accel = accel
-        now = _Sample(reading, force, fk, twist)
-        at = now
+        pose = fk.pose
         if self.timing == "previous":
+            now = _Sample(reading, force, fk, twist)
             at, self._previous = self._previous or now, now
-            if at is not now:  # θ̇ at the previous instant: the mean of the differences around it
+            if at is not now:  # the previous instant; θ̇ the mean of the differences around it
                 twist = 0.5 * (at.twist + now.twist)
-        reading, force, pose, legs = at.reading, at.force, at.fk.pose, at.fk.state
-        jac = legs.jacobian
+                reading, force, pose, legs = at.reading, at.force, at.fk.pose, at.fk.state
+                jac = legs.jacobian
         mass, bias = self.dynamics.terms(pose, twist)
         platform, wrench, deformation = np.empty(6), np.empty(6), np.empty(6)
         ref = self.unloaded_pose
