@@ -50,7 +50,9 @@ def run(args: argparse.Namespace, substeps: int) -> tuple[str, np.ndarray, np.nd
     program = profile.program(args.variant)
     sim = build_machine("sim", machine, specimen=specimen, seed=0)
     gains = PidGains(**json.loads(args.gains))
-    estimator = EstimatorSettings(state_timing=args.state_timing)
+    estimator = EstimatorSettings(
+        state_timing=args.state_timing, filtered_cells=not args.unfiltered_cells
+    )
     settings = ControllerSettings(kind=args.controller, gains=gains, estimator=estimator)
     loop = build_run(sim, program, settings)
     loop.submit("start")
@@ -76,6 +78,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--interpolation", choices=("hold", "linear"), default="hold")
     parser.add_argument("--gains", default="{}", help="PidGains overrides as JSON")
     parser.add_argument("--state-timing", choices=("present", "previous"), default="present")
+    parser.add_argument(
+        "--unfiltered-cells",
+        action="store_true",
+        help="with --state-timing previous: eq. (4) on the cell samples, not the filtered channel",
+    )
     args = parser.parse_args(argv)
     counts = [int(n) for n in args.substeps.split(",")]
     runs: dict[int, tuple[np.ndarray, np.ndarray]] = {}

@@ -63,6 +63,11 @@ class EstimatorSettings(BaseModel):
         description="experimental: 'previous' evaluates eq. (4) and the whole state at the "
         "previous tick (central difference; see engine.estimator and docs/step-halving.md)",
     )
+    filtered_cells: bool = Field(
+        True,
+        description="with state_timing 'previous': eq. (4) takes the load cells' "
+        "decimation-filtered channel where the machine gives one (the simulator does)",
+    )
 
 
 class ControllerSettings(BaseModel):
@@ -180,7 +185,9 @@ def build_run(
     cfg = machine.config
     hexapod, dynamics = build_hexapod(cfg)
     est = settings.estimator
-    estimator = StateEstimator(cfg, hexapod, dynamics, timing=est.state_timing)
+    estimator = StateEstimator(
+        cfg, hexapod, dynamics, timing=est.state_timing, filtered_cells=est.filtered_cells
+    )
     rls = DiagonalStiffnessEstimator(
         np.array(settings.nominal_stiffness),
         forgetting=est.forgetting,

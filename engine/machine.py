@@ -31,6 +31,10 @@ class Reading:
     nut_velocity_m_s: Array  # the drive's velocity actual value at the sample
     enabled: bool
     fault: str | None = None
+    # The same cells through the converter's sinc² decimation filter, a triangle over the last
+    # two periods centred about one period back (engine.plant.Plant.leg_force_filtered_n);
+    # None where the hardware delivers only the sample (the CAN drives).
+    leg_force_filtered_n: Array | None = None
 
 
 def mean_reading(readings: Sequence[Reading]) -> Reading:
@@ -41,6 +45,7 @@ def mean_reading(readings: Sequence[Reading]) -> Reading:
     last = readings[-1]
     if len(readings) == 1:
         return last
+    filtered = [r.leg_force_filtered_n for r in readings if r.leg_force_filtered_n is not None]
     return Reading(
         t=last.t,
         leg_force_n=np.mean([r.leg_force_n for r in readings], axis=0),
@@ -48,6 +53,7 @@ def mean_reading(readings: Sequence[Reading]) -> Reading:
         nut_velocity_m_s=np.mean([r.nut_velocity_m_s for r in readings], axis=0),
         enabled=last.enabled,
         fault=last.fault,
+        leg_force_filtered_n=np.mean(filtered, axis=0) if len(filtered) == len(readings) else None,
     )
 
 
@@ -101,15 +107,27 @@ class LoadCells:
         self._drawn_from: Mapping[str, Any] | None = None  # the RNG's state before this block
 
     def measure(self, force_n: Array) -> Array:
+        return self.measure_filtered(force_n, None)[0]
+
+    def measure_filtered(
+        self, force_n: Array, filtered_n: Array | None
+    ) -> tuple[Array, Array | None]:
+        """The sample and, given the decimation filter's input, the filtered channel: both carry
+        the cell's offset and this tick's noise, quantised and clipped alike."""
         if self._i >= len(self._noise):
             self._drawn_from = self._rng.bit_generator.state
             self._noise = self._rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
             self._i = 0
         out = np.empty(6)
+        noise = self._noise[self._i]
         # Quantised (np.rint, as np.round for 0 decimals) and clipped in one compiled call.
-        ks.load_cells(force_n, self.offset_n, self._noise[self._i], self._q, self._lim, out)
+        ks.load_cells(force_n, self.offset_n, noise, self._q, self._lim, out)
         self._i += 1
-        return out
+        if filtered_n is None:
+            return out, None
+        filtered = np.empty(6)
+        ks.load_cells(filtered_n, self.offset_n, noise, self._q, self._lim, filtered)
+        return out, filtered
 
     def __getstate__(self) -> dict[str, object]:
         """Pickled (a run's checkpoint) without the pre-drawn noise block (196 kB): the RNG's
@@ -167,9 +185,11 @@ class SimMachine:
     def read(self) -> Reading:
         p = self.plant
         pos, vel = self.encoders.measure(p.actuators.q, p.actuators.qd)
+        force, filtered = self.load_cells.measure_filtered(p.leg_force_n, p.leg_force_filtered_n)
         return Reading(
             t=p.t,
-            leg_force_n=self.load_cells.measure(p.leg_force_n),
+            leg_force_n=force,
+            leg_force_filtered_n=filtered,
             nut_position_m=pos,
             nut_velocity_m_s=vel,
             enabled=p.actuators.enabled,

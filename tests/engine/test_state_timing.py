@@ -29,7 +29,9 @@ def _estimators(machine: SimMachine) -> tuple[StateEstimator, StateEstimator]:
     hexapod, dynamics = build_hexapod(machine.config)
     present = StateEstimator(machine.config, hexapod, dynamics)
     hexapod, dynamics = build_hexapod(machine.config)
-    return present, StateEstimator(machine.config, hexapod, dynamics, timing="previous")
+    return present, StateEstimator(
+        machine.config, hexapod, dynamics, timing="previous", filtered_cells=False
+    )
 
 
 def test_previous_timing_returns_the_previous_ticks_state(
