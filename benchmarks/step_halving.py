@@ -51,7 +51,7 @@ def run(args: argparse.Namespace, substeps: int) -> tuple[str, np.ndarray, np.nd
     sim = build_machine("sim", machine, specimen=specimen, seed=0)
     gains = PidGains(**json.loads(args.gains))
     estimator = EstimatorSettings(
-        state_timing=args.state_timing, filtered_cells=not args.unfiltered_cells
+        state_timing=args.state_timing, oversampled_cells=not args.no_oversampling
     )
     settings = ControllerSettings(kind=args.controller, gains=gains, estimator=estimator)
     loop = build_run(sim, program, settings)
@@ -79,9 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--gains", default="{}", help="PidGains overrides as JSON")
     parser.add_argument("--state-timing", choices=("present", "previous"), default="present")
     parser.add_argument(
-        "--unfiltered-cells",
+        "--no-oversampling",
         action="store_true",
-        help="with --state-timing previous: eq. (4) on the cell samples, not the filtered channel",
+        help="with --state-timing previous: the strut law and eq. (4) on the tick's samples only",
     )
     args = parser.parse_args(argv)
     counts = [int(n) for n in args.substeps.split(",")]

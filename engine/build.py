@@ -63,10 +63,10 @@ class EstimatorSettings(BaseModel):
         description="experimental: 'previous' evaluates eq. (4) and the whole state at the "
         "previous tick (central difference; see engine.estimator and docs/step-halving.md)",
     )
-    filtered_cells: bool = Field(
+    oversampled_cells: bool = Field(
         True,
-        description="with state_timing 'previous': eq. (4) takes the load cells' "
-        "decimation-filtered channel where the machine gives one (the simulator does)",
+        description="with state_timing 'previous': where the machine oversamples its load cells "
+        "(the simulator with plant substeps), the strut law and eq. (4) use every sample",
     )
 
 
@@ -186,7 +186,7 @@ def build_run(
     hexapod, dynamics = build_hexapod(cfg)
     est = settings.estimator
     estimator = StateEstimator(
-        cfg, hexapod, dynamics, timing=est.state_timing, filtered_cells=est.filtered_cells
+        cfg, hexapod, dynamics, timing=est.state_timing, oversampled_cells=est.oversampled_cells
     )
     rls = DiagonalStiffnessEstimator(
         np.array(settings.nominal_stiffness),

@@ -31,11 +31,17 @@ load cells and the six motor encoders.
   instant: its forces, nuts, pose and Jacobian, θ̇ the mean of the two backward differences
   around it and θ̈ their difference (the central second difference). It is one tick late and
   consistent; on a plant whose modes are resolved it halves the residual of M̂θ̈ (see
-  docs/step-halving.md). Where the reading carries the cells' decimation-filtered channel
-  (``Reading.leg_force_filtered_n``, a sinc² triangle centred about the previous tick, whose
-  weights are those of the central second difference) eq. (4) takes the forces from it
-  (``filtered_cells``): with 8-16 plant substeps that cuts the Mz residual at the platform
-  modes from 9.5 to 1.6 N·m RMS. Experimental: the controller's tuning assumes ``"present"``.
+  docs/step-halving.md). Experimental: the controller's tuning assumes ``"present"``.
+- Oversampled cells (``oversampled_cells``, with ``"previous"``): where the reading carries N
+  samples of each cell per period (``Reading.leg_force_oversampled_n``), two things that one
+  sample per period cannot give at the leg modes (220-1,000 Hz against the 1 kHz tick):
+  the strut deflection s by integrating f = k_s s + c_s ṡ over the samples (instead of the
+  tick's backward difference of l), and eq. (4)'s forces as the triangle (sinc²) mean of the
+  last 2N − 1 samples. That mean carries the central second difference's own weights:
+  implicit Euler advances the platform by M (v⁺ − v)/h = Q⁺ per substep, so
+  (θ_k − 2θ_(k−1) + θ_(k−2))/T² is exactly the mean of M⁻¹Q over the substep ends with weights
+  min(m+1, 2N−1−m)/N² (m = 0 the newest), and eq. (4) balances at every frequency. With 8-16
+  substeps the Mz residual falls from 9.5 to 0.5 N·m RMS (docs/step-halving.md).
 """
 
 from __future__ import annotations
@@ -98,7 +104,8 @@ class StateEstimator:
 
     # Class defaults: an estimator restored from a checkpoint taken before they existed.
     timing = "present"
-    filtered_cells = False
+    oversampled_cells = False
+    _cells: tuple[Array, Array, Array, float] | None = None  # tail, deflection, weights, a
     _previous: _Sample | None = None
 
     def __init__(
@@ -111,7 +118,7 @@ class StateEstimator:
         accel_cutoff_hz: float = 1000.0,
         accel_source: str = "difference",
         timing: str = "present",
-        filtered_cells: bool = True,
+        oversampled_cells: bool = True,
     ) -> None:
         if accel_source not in ("drive-model", "difference"):
             raise ValueError(
@@ -123,7 +130,7 @@ class StateEstimator:
             raise ValueError("timing 'previous' needs accel_source 'difference'")
         self.accel_source = accel_source
         self.timing = timing
-        self.filtered_cells = filtered_cells
+        self.oversampled_cells = oversampled_cells and timing == "previous"
         act = machine.actuator
         omega = 2 * math.pi * act.servo_bandwidth_hz
         self._omega2 = omega**2
@@ -150,6 +157,7 @@ class StateEstimator:
         self._q_hat: Array | None = None
         self._qd_hat = np.zeros(6)
         self._previous: _Sample | None = None
+        self._cells = None
 
     def note_command(self, command: LegCommand) -> None:
         """The set-point just written to the drives (held until the next tick)."""
@@ -185,6 +193,14 @@ class StateEstimator:
         # hold) the drive's instantaneous acceleration is a saw-tooth within the tick; the
         # platform, behind the legs, follows its mean.
         return (self._qd_hat - qd) / self.dt_s
+
+    def _cell_buffers(self, n: int) -> tuple[Array, Array, Array, float]:
+        """The oversampled cells' state for N samples per period (made on first use)."""
+        if self._cells is None or self._cells[0].shape[0] != n - 1:
+            weights = np.array([min(m + 1, 2 * n - 1 - m) for m in range(2 * n - 1)]) / n**2
+            a = self.c_s / (self.k_s * self.dt_s / n)  # τ/h, τ = c_s/k_s
+            self._cells = (np.zeros((n - 1, 6)), np.zeros(6), weights.astype(np.float64), a)
+        return self._cells
 
     def _forward(self, lengths: Array) -> FkResult:
         """FK warm-started from ``self.pose``, reusing the IK of the last solution when it is
@@ -232,19 +248,31 @@ class StateEstimator:
         nut = reading.nut_position_m
         prev = self._prev_lengths
         force, lengths = np.empty(6), np.empty(6)
-        if not ks.leg_lengths(
-            reading.leg_force_n,
-            nut,
-            reading.nut_velocity_m_s,
-            self.offset_n,
-            lengths if prev is None else prev,
-            prev is not None,
-            self.k_s,
-            self.c_s,
-            self.dt_s,
-            force,
-            lengths,
-        ):
+        block = reading.leg_force_oversampled_n if self.oversampled_cells else None
+        force_mean: Array | None = None
+        if block is not None:
+            force_mean = np.empty(6)
+            tail, deflection, weights, a = self._cell_buffers(block.shape[0])
+            ok = ks.oversampled_cells(
+                block, self.offset_n, nut, tail, deflection, weights, self.k_s, a,
+                prev is not None, force, force_mean, lengths,
+            )  # fmt: skip
+            ok = ok and math.isfinite(float(reading.nut_velocity_m_s.sum()))  # checked there too
+        else:
+            ok = ks.leg_lengths(
+                reading.leg_force_n,
+                nut,
+                reading.nut_velocity_m_s,
+                self.offset_n,
+                lengths if prev is None else prev,
+                prev is not None,
+                self.k_s,
+                self.c_s,
+                self.dt_s,
+                force,
+                lengths,
+            )
+        if not ok:
             raise MachineFault("non-finite sensor value")
         fk = self._forward(lengths)
         legs = fk.state
@@ -281,12 +309,8 @@ class StateEstimator:
                 twist = 0.5 * (at.twist + now.twist)
                 reading, force, pose, legs = at.reading, at.force, at.fk.pose, at.fk.state
                 jac = legs.jacobian
-                filtered = now.reading.leg_force_filtered_n
-                if self.filtered_cells and filtered is not None:
-                    # The cells' decimated channel is centred on that instant too, and its
-                    # weights are those of the second difference: eq. (4) then balances at
-                    # the leg modes as well (engine.plant.Plant.leg_force_filtered_n).
-                    force = filtered - self.offset_n
+                if force_mean is not None:  # centred on that instant (plus one sample)
+                    force = force_mean
         mass, bias = self.dynamics.terms(pose, twist)
         platform, wrench, deformation = np.empty(6), np.empty(6), np.empty(6)
         ref = self.unloaded_pose

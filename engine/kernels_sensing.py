@@ -86,6 +86,65 @@ def leg_lengths(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
+def oversampled_cells(  # noqa: PLR0917 - numba kernels take positional arguments
+    block: Array,
+    offset: Array,
+    nut: Array,
+    tail: Array,
+    deflection: Array,
+    weights: Array,
+    k_s: float,
+    a: float,
+    started: bool,
+    force: Array,
+    force_mean: Array,
+    lengths: Array,
+) -> bool:
+    """From the N samples of the period just ended (``block``, oldest first, raw):
+
+    - the tared forces of the tick (the last row) in ``force``;
+    - the strut deflection s at the tick: the leg is a spring and a damper, f = k_s s + c_s ṡ,
+      so s is f/k_s through a first-order lag of τ = c_s/k_s, integrated over the samples by
+      implicit Euler, s ← (f/k_s + a s)/(1 + a), a = τ/h (h the sample interval), from the
+      previous tick's ``deflection`` (updated); without one (``started`` False) the static
+      f/k_s. Then l = q − s in ``lengths``;
+    - the triangle (sinc²) mean of the last 2N − 1 samples, ``weights`` newest first, in
+      ``force_mean``: the central second difference's own weights (engine.estimator), from
+      this block and the N − 1 before it (``tail``, oldest first, updated).
+
+    Returns False if a sensor value is not finite.
+    """
+    n = block.shape[0]
+    for i in range(6):
+        if not math.isfinite(nut[i]):
+            return False
+        s = deflection[i]
+        for j in range(n):
+            f = block[j, i] - offset[i]
+            if not math.isfinite(f):
+                return False
+            if not started:
+                s = f / k_s
+                if j == 0:
+                    for m in range(n - 1):
+                        tail[m, i] = f  # nothing earlier: the period's first sample
+            else:
+                s = (f / k_s + a * s) / (1.0 + a)
+        deflection[i] = s
+        force[i] = block[n - 1, i] - offset[i]
+        lengths[i] = nut[i] - s
+        acc = 0.0
+        for m in range(n):  # m = 0 the newest sample
+            acc += weights[m] * (block[n - 1 - m, i] - offset[i])
+        for m in range(n, 2 * n - 1):  # the previous period's, newest first
+            acc += weights[m] * tail[2 * n - 2 - m, i]
+        force_mean[i] = acc
+        for m in range(n - 1):  # the last N − 1 samples of this block, for the next tick
+            tail[m, i] = block[m + 1, i] - offset[i]
+    return True
+
+
+@njit(cache=True)
 def estimate_motion(  # noqa: PLR0917 - numba kernels take positional arguments
     lengths: Array,
     prev_lengths: Array,

@@ -31,10 +31,10 @@ class Reading:
     nut_velocity_m_s: Array  # the drive's velocity actual value at the sample
     enabled: bool
     fault: str | None = None
-    # The same cells through the converter's sinc² decimation filter, a triangle over the last
-    # two periods centred about one period back (engine.plant.Plant.leg_force_filtered_n);
-    # None where the hardware delivers only the sample (the CAN drives).
-    leg_force_filtered_n: Array | None = None
+    # The same cells oversampled: N samples over the period just ended, oldest first (N × 6,
+    # the last row is leg_force_n), as an oversampling terminal delivers them per bus cycle;
+    # None where the hardware gives only the sample (the CAN drives).
+    leg_force_oversampled_n: Array | None = None
 
 
 def mean_reading(readings: Sequence[Reading]) -> Reading:
@@ -45,7 +45,8 @@ def mean_reading(readings: Sequence[Reading]) -> Reading:
     last = readings[-1]
     if len(readings) == 1:
         return last
-    filtered = [r.leg_force_filtered_n for r in readings if r.leg_force_filtered_n is not None]
+    blocks = [r.leg_force_oversampled_n for r in readings if r.leg_force_oversampled_n is not None]
+    same = len(blocks) == len(readings) and len({b.shape for b in blocks}) == 1
     return Reading(
         t=last.t,
         leg_force_n=np.mean([r.leg_force_n for r in readings], axis=0),
@@ -53,7 +54,7 @@ def mean_reading(readings: Sequence[Reading]) -> Reading:
         nut_velocity_m_s=np.mean([r.nut_velocity_m_s for r in readings], axis=0),
         enabled=last.enabled,
         fault=last.fault,
-        leg_force_filtered_n=np.mean(filtered, axis=0) if len(filtered) == len(readings) else None,
+        leg_force_oversampled_n=np.mean(blocks, axis=0) if same else None,
     )
 
 
@@ -107,27 +108,25 @@ class LoadCells:
         self._drawn_from: Mapping[str, Any] | None = None  # the RNG's state before this block
 
     def measure(self, force_n: Array) -> Array:
-        return self.measure_filtered(force_n, None)[0]
+        """One sample: (f + offset + noise) quantised and clipped."""
+        return self.measure_oversampled(force_n[np.newaxis])[-1]
 
-    def measure_filtered(
-        self, force_n: Array, filtered_n: Array | None
-    ) -> tuple[Array, Array | None]:
-        """The sample and, given the decimation filter's input, the filtered channel: both carry
-        the cell's offset and this tick's noise, quantised and clipped alike."""
+    def measure_oversampled(self, forces_n: Array) -> Array:
+        """N samples over one period (N × 6, oldest first; with one row, exactly
+        :meth:`measure`). The noise is drawn once per period and carried by every sample: the
+        amplifier's noise lies below the tick rate, and a run's noise is then the same whatever
+        the plant's substep count, so halving the step compares like with like."""
         if self._i >= len(self._noise):
             self._drawn_from = self._rng.bit_generator.state
             self._noise = self._rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
             self._i = 0
-        out = np.empty(6)
         noise = self._noise[self._i]
-        # Quantised (np.rint, as np.round for 0 decimals) and clipped in one compiled call.
-        ks.load_cells(force_n, self.offset_n, noise, self._q, self._lim, out)
         self._i += 1
-        if filtered_n is None:
-            return out, None
-        filtered = np.empty(6)
-        ks.load_cells(filtered_n, self.offset_n, noise, self._q, self._lim, filtered)
-        return out, filtered
+        out = np.empty_like(forces_n)
+        for row, force in zip(out, forces_n, strict=True):
+            # Quantised (np.rint, as np.round for 0 decimals) and clipped in one compiled call.
+            ks.load_cells(force, self.offset_n, noise, self._q, self._lim, row)
+        return out
 
     def __getstate__(self) -> dict[str, object]:
         """Pickled (a run's checkpoint) without the pre-drawn noise block (196 kB): the RNG's
@@ -185,11 +184,16 @@ class SimMachine:
     def read(self) -> Reading:
         p = self.plant
         pos, vel = self.encoders.measure(p.actuators.q, p.actuators.qd)
-        force, filtered = self.load_cells.measure_filtered(p.leg_force_n, p.leg_force_filtered_n)
+        samples = p.leg_force_samples_n
+        if samples is None:
+            force, block = self.load_cells.measure(p.leg_force_n), None
+        else:
+            block = self.load_cells.measure_oversampled(samples)
+            force = block[-1].copy()
         return Reading(
             t=p.t,
             leg_force_n=force,
-            leg_force_filtered_n=filtered,
+            leg_force_oversampled_n=block,
             nut_position_m=pos,
             nut_velocity_m_s=vel,
             enabled=p.actuators.enabled,

@@ -77,7 +77,8 @@ class Plant:
     """
 
     clock_origin_s = 0.0  # a class default: checkpoints from before it existed restore at 0
-    _cell_history: Array | None = None  # the same, for the cells' filter (None: not filtered)
+    _cell_samples: Array | None = None  # the same, for the oversampled cells (None: not kept)
+    _cell_next = 0
 
     def __init__(
         self,
@@ -96,9 +97,6 @@ class Plant:
         self.k_s = st.series_stiffness_n_m
         self.c_s = st.leg_damping_n_s_m
         self.actuators = ActuatorBank(machine.actuator, hexapod.home_lengths, self.h_s)
-        n = self.substeps
-        weights = [min(m + 1, 2 * n - 1 - m) for m in range(2 * n - 1)]  # newest first
-        self._cell_weights = np.array(weights, dtype=np.float64) / n**2
         self._interpolate = machine.actuator.setpoint_interpolation == "linear"
         self._A = np.array(hexapod.A, dtype=np.float64, order="C")  # for the compiled step
         self._B = np.array(hexapod.B, dtype=np.float64, order="C")
@@ -122,7 +120,8 @@ class Plant:
         self._wrench = np.zeros(6)
         self._evaluated: _Evaluated | None = None
         self._last_command: tuple[Array, Array] | None = None  # the drives' last set-point
-        self._cell_history = np.tile(f0, (2 * self.substeps - 1, 1))  # newest first
+        self._cell_samples = np.tile(f0, (self.substeps, 1))
+        self._cell_next = 0  # the row the next substep writes (wraps every period)
 
     def start_test_clock(self) -> None:
         """The program starts now: the specimen's clock (its schedule) counts from here."""
@@ -138,24 +137,13 @@ class Plant:
         return self._leg_force
 
     @property
-    def leg_force_filtered_n(self) -> Array | None:
-        """The leg forces through the cells' decimation filter: the sinc² (triangular) mean of
-        the substep samples over the last two control periods, centred a period back (plus one
-        substep: implicit Euler's forces act at the end of each substep).
-
-        Why this filter: implicit Euler advances the platform by M (v⁺ − v)/h = Q⁺ per substep,
-        so the central second difference of the pose over a period, (θ_k − 2θ_(k−1) + θ_(k−2))/T²,
-        is exactly the triangle-weighted (two boxcars convolved, weights min(m+1, 2N−1−m)/N²)
-        mean of M⁻¹Q over the substep ends. The same weights on the forces make eq. (4) hold
-        for the filtered forces and the differenced pose at every frequency, the leg modes
-        included (docs/step-halving.md). A sigma-delta converter's sinc² decimator is that
-        filter. With one substep it is the present sample itself, the pairing the present
-        timing of the estimator relies on. None in a plant restored from a
-        checkpoint taken before it existed."""
-        history = self._cell_history
-        if history is None:
-            return None
-        return self._cell_weights @ history
+    def leg_force_samples_n(self) -> Array | None:
+        """The leg forces at the end of each substep of the period just ended, oldest first
+        (N × 6; the last row is :attr:`leg_force_n`): what an oversampling converter delivers
+        per control period (engine.machine.Reading.leg_force_oversampled_n). None in a plant
+        restored from a checkpoint taken before it existed."""
+        samples = self._cell_samples
+        return None if samples is None else samples.copy()
 
     def leg_force(self, legs: LegState, twist: Array) -> Array:
         act = self.actuators
@@ -248,10 +236,9 @@ class Plant:
         self.t += h
         self._legs = LegState(lengths, units, arms, jac)
         self._leg_force = leg_force
-        history = self._cell_history
-        if history is not None:
-            history[1:] = history[:-1]  # numpy copies overlapping slices as if buffered
-            history[0] = leg_force
+        if self._cell_samples is not None:
+            self._cell_samples[self._cell_next] = leg_force
+            self._cell_next = (self._cell_next + 1) % self.substeps
         self.specimen.commit(self.test_time_s, delta, v_new)
         f_e, k_e = self.specimen.evaluate(self.test_time_s, delta, v_new)
         self._wrench = f_e

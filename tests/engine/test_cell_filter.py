@@ -1,7 +1,8 @@
-"""The load cells' decimation-filtered channel (engine.plant.Plant.leg_force_filtered_n) and the
-estimator's use of it with ``timing='previous'``: a triangle over the substep samples of the
-last two periods, whose weights are those of the central second difference, so eq. (4) balances
-at the platform's leg modes (docs/step-halving.md)."""
+"""The oversampled load cells (Reading.leg_force_oversampled_n: N samples per period from a plant
+with N substeps) and the estimator's use of them with ``timing='previous'``: the strut
+deflection integrated over the samples, and eq. (4)'s forces as the triangle mean of the last
+2N − 1 samples, whose weights are those of the central second difference, so eq. (4) balances
+at the platform's leg modes (engine.estimator, docs/step-halving.md)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from engine import kernels_sensing as ks
 from engine.build import build_hexapod, build_machine
 from engine.estimator import StateEstimator
 from engine.machine import LegCommand, Reading, SimMachine, mean_reading
@@ -16,12 +18,19 @@ from engine.machine_config import MachineConfig
 from engine.specimens import SpecimenConfig
 
 Array = NDArray[np.float64]
+YAW = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])  # alternating legs: the platform yaws
 
 
 def _resolved(machine: MachineConfig, substeps: int) -> MachineConfig:
     actuator = machine.actuator.model_copy(update={"setpoint_interpolation": "linear"})
     rates = machine.rates.model_copy(update={"plant_substeps": substeps})
     return machine.model_copy(update={"actuator": actuator, "rates": rates})
+
+
+def _sim(machine: MachineConfig, specimen: SpecimenConfig, substeps: int) -> SimMachine:
+    sim = build_machine("sim", _resolved(machine, substeps), specimen=specimen, seed=0)
+    assert isinstance(sim, SimMachine)
+    return sim
 
 
 def _recording(machine: SimMachine) -> list[Array]:
@@ -38,48 +47,78 @@ def _recording(machine: SimMachine) -> list[Array]:
 
 
 @pytest.mark.parametrize("substeps", [1, 3, 8])
-def test_filtered_channel_is_the_triangle_over_two_periods(
+def test_the_block_is_the_periods_substep_samples(
     machine_config: MachineConfig, paper_steel: SpecimenConfig, substeps: int
 ) -> None:
-    machine = build_machine(
-        "sim", _resolved(machine_config, substeps), specimen=paper_steel, seed=0
-    )
-    assert isinstance(machine, SimMachine)
+    machine = _sim(machine_config, paper_steel, substeps)
     machine.enable()
     samples = _recording(machine)
     q = machine.plant.actuators.q.copy()
-    # An independent construction of the weights: two boxcars of N samples convolved.
-    weights = np.convolve(np.ones(substeps), np.ones(substeps)) / substeps**2
-    pattern = np.array([1.0, -1.0, 0.5, -0.5, 1.0, -1.0])
-    for k in range(12):
-        machine.write(LegCommand(q + 1e-5 * pattern * (k % 3), np.zeros(6)))  # steps: modes ring
-        if len(samples) < len(weights):
-            continue
-        window = np.array(samples[-len(weights) :][::-1])  # newest first
-        filtered = machine.plant.leg_force_filtered_n
-        assert filtered is not None
-        np.testing.assert_allclose(filtered, weights @ window, rtol=0, atol=1e-9)
-        if substeps == 1:
-            np.testing.assert_array_equal(filtered, machine.plant.leg_force_n)
+    cells = machine.load_cells
+    for k in range(6):
+        machine.write(LegCommand(q + 2e-5 * YAW * (k % 3), np.zeros(6)))  # steps: modes ring
+        reading = machine.read()
+        noise = cells._noise[cells._i - 1]  # the row this read drew
+        block = reading.leg_force_oversampled_n
+        assert block is not None and block.shape == (substeps, 6)
+        truth = np.array(samples[-substeps:])
+        # each sample: the true force plus the cell's offset and this period's noise, to a count
+        step = machine.config.sensors.load_cell_quantum_n
+        expected = truth + cells.offset_n + noise
+        np.testing.assert_allclose(block, expected, rtol=0, atol=0.5 * step + 1e-9)
+        np.testing.assert_array_equal(block[-1], reading.leg_force_n)
     spread = np.ptp(np.array(samples), axis=0)
     assert spread.max() > 100.0  # the steps moved the leg forces by more than the cells' noise
 
 
-def test_filtered_channel_carries_the_cells_offset_and_noise(
+def test_one_substep_reads_as_before(
     machine_config: MachineConfig, paper_steel: SpecimenConfig
 ) -> None:
-    machine = build_machine("sim", _resolved(machine_config, 4), specimen=paper_steel, seed=0)
-    assert isinstance(machine, SimMachine)
+    """One sample per period: the block is the sample, and the noise stream is the one a
+    plain :meth:`LoadCells.measure` per tick draws (the default runs are unchanged)."""
+    a, b = _sim(machine_config, paper_steel, 1), _sim(machine_config, paper_steel, 1)
+    for _ in range(5):
+        r = a.read()
+        assert r.leg_force_oversampled_n is not None
+        np.testing.assert_array_equal(r.leg_force_oversampled_n[0], r.leg_force_n)
+        np.testing.assert_array_equal(r.leg_force_n, b.load_cells.measure(b.plant.leg_force_n))
+
+
+def test_mean_reading_keeps_the_blocks_only_when_all_have_one(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    machine = _sim(machine_config, paper_steel, 4)
     readings = [machine.read() for _ in range(3)]
-    for r in readings:  # at rest the triangle of a constant force is the force: same reading
-        assert r.leg_force_filtered_n is not None
-        np.testing.assert_array_equal(r.leg_force_filtered_n, r.leg_force_n)
     assert np.ptp([r.leg_force_n for r in readings], axis=0).max() > 0  # noise, drawn per tick
     tared = mean_reading(readings)
-    assert tared.leg_force_filtered_n is not None
-    np.testing.assert_allclose(tared.leg_force_filtered_n, tared.leg_force_n, atol=1e-12)
+    assert tared.leg_force_oversampled_n is not None
+    np.testing.assert_allclose(tared.leg_force_oversampled_n[-1], tared.leg_force_n, atol=1e-9)
     bare = Reading(0.0, np.zeros(6), np.zeros(6), np.zeros(6), True)
-    assert mean_reading([bare, readings[0]]).leg_force_filtered_n is None  # not all have it
+    assert mean_reading([bare, readings[0]]).leg_force_oversampled_n is None
+
+
+def test_the_triangle_mean_spans_two_periods() -> None:
+    """The kernel's mean, against an independent construction: two boxcars of N convolved."""
+    n = 3
+    weights = np.convolve(np.ones(n), np.ones(n)) / n**2  # symmetric: newest-first order alike
+    rng = np.random.default_rng(1)
+    blocks = [rng.normal(1e3, 50.0, (n, 6)) for _ in range(3)]
+    offset, nut = rng.normal(0, 5, 6), np.full(6, 0.7)
+    tail, deflection = np.zeros((n - 1, 6)), np.zeros(6)
+    force, mean, lengths = np.empty(6), np.empty(6), np.empty(6)
+    a = 0.6
+    for k, block in enumerate(blocks):
+        assert ks.oversampled_cells(
+            block, offset, nut, tail, deflection, weights, 2.6e8, a, k > 0, force, mean, lengths
+        )
+    stream = np.concatenate(blocks) - offset  # oldest first
+    window = stream[-(2 * n - 1) :][::-1]  # newest first
+    np.testing.assert_allclose(mean, weights @ window, rtol=1e-12)
+    np.testing.assert_array_equal(force, stream[-1])
+    s = stream[n - 1] / 2.6e8  # the static deflection at the first tick's last sample …
+    for f in stream[n:]:  # … then the strut's lag, f = k s + c ṡ, by implicit Euler
+        s = (f / 2.6e8 + a * s) / (1 + a)
+    np.testing.assert_allclose(lengths, nut - s, rtol=0, atol=1e-15)
 
 
 def _residual(machine: SimMachine, estimator: StateEstimator, ticks: int) -> Array:
@@ -88,39 +127,35 @@ def _residual(machine: SimMachine, estimator: StateEstimator, ticks: int) -> Arr
     machine.enable()
     estimator.tare(machine.read())
     q0 = machine.plant.actuators.q.copy()
-    pattern = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])  # alternating legs: yaw
     truths, estimates = [], []
     for k in range(ticks):
-        q = q0 + 1e-5 * pattern * ((k // 20) % 2)
-        machine.write(LegCommand(q, np.zeros(6)))
+        machine.write(LegCommand(q0 + 1e-5 * YAW * ((k // 20) % 2), np.zeros(6)))
         truths.append(machine.truth().wrench)
         estimates.append(estimator.update(machine.read()).wrench)
     # the previous timing's state at tick k is the instant of tick k − 1
     return np.abs(np.array(estimates[2:]) - np.array(truths[1:-1]))
 
 
-def test_eq_4_balances_at_the_leg_modes_with_the_filtered_cells(
+def test_eq_4_balances_at_the_leg_modes_with_oversampled_cells(
     machine_config: MachineConfig, paper_steel: SpecimenConfig
 ) -> None:
-    """16 substeps (the yaw mode resolved), the paper's specimen softened to 10 % in torsion
-    and bending so the legs carry mostly the platform's inertia: with the cells' samples the
-    Mz residual is the mode's inertia force that the 1 kHz difference misses; with the filtered
-    channel the two sides of eq. (4) carry the same weights (measured: Mz RMS 1.87 → 0.62
-    N·m, the rest the cells' noise). The stiff axes are left out: there the specimen's own
-    wrench rings at the axial modes and the filtered estimate is its triangle mean, not the
+    """16 substeps (the yaw mode resolved), the paper's specimen at 10 % in torsion and bending
+    so the legs carry mostly the platform's inertia: from the tick's sample the Mz residual is
+    the mode's inertia force that the 1 kHz difference misses; from the 16 samples the two sides
+    of eq. (4) carry the same weights (measured: Mz RMS 1.87 → 0.33 N·m; Mx, My 0.57/0.93 →
+    0.51/0.88 N·m, the cells' noise). The stiff axes are left out: there the specimen's own
+    wrench rings at the axial modes and the estimate is its triangle mean, not the
     instantaneous value the truth gives."""
-    cfg = _resolved(machine_config, 16)
     axial_shear = list(paper_steel.stiffness)[:3]
     soft = paper_steel.model_copy(update={"stiffness": [*axial_shear, 2e3, 2e3, 2e3]})
     rms = {}
-    for filtered in (False, True):
-        machine = build_machine("sim", cfg, specimen=soft, seed=0)
-        assert isinstance(machine, SimMachine)
-        hexapod, dynamics = build_hexapod(cfg)
+    for oversampled in (False, True):
+        machine = _sim(machine_config, soft, 16)
+        hexapod, dynamics = build_hexapod(machine.config)
         estimator = StateEstimator(
-            cfg, hexapod, dynamics, timing="previous", filtered_cells=filtered
+            machine.config, hexapod, dynamics, timing="previous", oversampled_cells=oversampled
         )
-        rms[filtered] = np.sqrt(np.mean(_residual(machine, estimator, 200) ** 2, axis=0))
-    assert rms[True][5] < 0.4 * rms[False][5], rms
-    assert rms[True][5] < 1.0, rms
-    assert np.all(rms[True][3:5] < 1.25 * rms[False][3:5]), rms  # the bending axes: noise
+        rms[oversampled] = np.sqrt(np.mean(_residual(machine, estimator, 200) ** 2, axis=0))
+    assert rms[True][5] < 0.25 * rms[False][5], rms
+    assert rms[True][5] < 0.5, rms
+    assert np.all(rms[True][3:5] < rms[False][3:5]), rms

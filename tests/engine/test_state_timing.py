@@ -30,7 +30,7 @@ def _estimators(machine: SimMachine) -> tuple[StateEstimator, StateEstimator]:
     present = StateEstimator(machine.config, hexapod, dynamics)
     hexapod, dynamics = build_hexapod(machine.config)
     return present, StateEstimator(
-        machine.config, hexapod, dynamics, timing="previous", filtered_cells=False
+        machine.config, hexapod, dynamics, timing="previous", oversampled_cells=False
     )
 
 
