@@ -159,3 +159,49 @@ def test_eq_4_balances_at_the_leg_modes_with_oversampled_cells(
     assert rms[True][5] < 0.25 * rms[False][5], rms
     assert rms[True][5] < 0.5, rms
     assert np.all(rms[True][3:5] < rms[False][3:5]), rms
+
+
+def test_the_triangle_mean_makes_eq_4_exact_on_the_substep_plant(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    """The identity behind the estimator, on the plant's own truth (no sensors): with N
+    substeps, M (θ_k − 2θ_(k−1) + θ_(k−2))/T² equals the triangle mean of J_lᵀ f − F_e − C θ̇ − G
+    over the substep ends, at the leg modes too. The tick's own sample in its place (what one
+    sample per period gives) leaves the modes' inertia force: measured Mz RMS 1.44 N·m from the
+    sample, 7e-10 N·m (rounding) from the mean, every channel below 2e-8."""
+    axial_shear = list(paper_steel.stiffness)[:3]
+    soft = paper_steel.model_copy(update={"stiffness": [*axial_shear, 2e3, 2e3, 2e3]})
+    n = 8
+    machine = _sim(machine_config, soft, n)
+    plant = machine.plant
+    _, dynamics = build_hexapod(machine.config)
+    balance: list[Array] = []  # J_lᵀ f − F_e − C θ̇ − G at every substep end
+    step = plant._substep
+
+    def recorded(*args: object) -> None:
+        step(*args)  # type: ignore[arg-type]
+        _, bias = dynamics.terms(plant.pose, plant.twist)
+        jac = plant._legs.jacobian
+        balance.append(jac.T @ plant.leg_force_n - plant._wrench - bias)
+
+    plant._substep = recorded  # type: ignore[method-assign,assignment]
+    machine.enable()
+    q0 = plant.actuators.q.copy()
+    poses = []
+    for k in range(120):
+        machine.write(LegCommand(q0 + 1e-5 * YAW * ((k // 20) % 2), np.zeros(6)))
+        poses.append(plant.pose)
+    weights = np.convolve(np.ones(n), np.ones(n)) / n**2
+    dt = machine.config.dt_s
+    hat, sample = [], []
+    for k in range(2, len(poses)):
+        d2 = poses[k].displacement_from(poses[k - 1]) - poses[k - 1].displacement_from(poses[k - 2])
+        mass, _ = dynamics.terms(poses[k - 1], np.zeros(6))
+        inertia = mass @ d2 / dt**2
+        window = np.array(balance[(k + 1) * n - (2 * n - 1) : (k + 1) * n][::-1])  # newest first
+        hat.append(weights @ window - inertia)
+        sample.append(balance[k * n - 1] - inertia)  # the tick k − 1 sample
+    rms_hat = np.sqrt(np.mean(np.square(hat[10:]), axis=0))
+    rms_sample = np.sqrt(np.mean(np.square(sample[10:]), axis=0))
+    assert rms_sample[5] > 1.0, rms_sample  # the steps rang the yaw mode
+    assert np.all(rms_hat < 1e-6), rms_hat  # N and N·m: exact to rounding
