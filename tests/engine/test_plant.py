@@ -413,7 +413,12 @@ HALVING_XFAIL = pytest.mark.xfail(
         "with 16 substeps the default estimator is unstable even on the nominal specimen (Mz "
         "1412 %); the whole state at k-1 (central difference) with the feedback crossover capped "
         "(bandwidth_ratio 0.3), 8 substeps and linear interpolation passes 18 of the 24 "
-        "paper-case tests: see docs/step-halving.md"
+        "paper-case tests. Session 9: with the cells oversampled (N samples per period, the "
+        "strut law integrated over them, eq. (4)'s forces their triangle mean: exact on the "
+        "plant's truth) the previous timing passes all 27 paper-case tests at 8 substeps with "
+        "the default gains, and 8 vs 16 differ by <= 0.18 % RMS measured, <= 0.15 % true, p99 "
+        "0.66 / 0.62 % (the start's 17 kN step and the end of the softening); not the default "
+        "yet, 8 substeps cost 2.8x the tick: see docs/step-halving.md"
     ),
 )
 
