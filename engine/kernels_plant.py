@@ -204,3 +204,102 @@ def _advance_pose(  # noqa: PLR0917 - numba kernels take positional arguments
         for j in range(6):
             jv += jac_new[i, j] * v[j]
         leg_force[i] = k_s * (q[i] - lengths_new[i]) + c_s * (qd[i] - jv)
+
+
+@njit(cache=True)
+def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
+    n: int,
+    h: float,
+    enabled: bool,
+    q_path: Array,
+    qd_path: Array,
+    ramp: bool,
+    mass: Array,
+    bias: Array,
+    k0: Array,
+    beta: float,
+    factors: Array,
+    A: Array,
+    B: Array,
+    p_ref: Array,
+    R_ref: Array,
+    k_s: float,
+    c_s: float,
+    q_min: Array,
+    q_max: Array,
+    const: Array,
+    q: Array,
+    qd: Array,
+    motor_force: Array,
+    saturated: BoolArray,
+    at_end_stop: BoolArray,
+    p: Array,
+    R: Array,
+    twist: Array,
+    lengths: Array,
+    units: Array,
+    arms: Array,
+    jac: Array,
+    leg_force: Array,
+    delta: Array,
+    samples: Array,
+) -> bool:
+    """One control period of ``n`` substeps for a linear specimen, F_e = m(t) K0 (δ + β δ̇),
+    in one call: per substep the drives (:func:`actuator_step`, or the brake when disabled),
+    the specimen at the substep's start (m = ``factors[j]``), :func:`implicit_step`.
+
+    The same arithmetic as engine.plant.Plant's Python substep, with M(θ) and C θ̇ + G taken
+    once for the period (``mass``, ``bias``) as that loop does. ``q_path``/``qd_path`` (n + 1, 6)
+    are the drives' set-points at the substep boundaries (row 0 the period's start; with
+    ``ramp`` False each substep holds its end's). Every state array is updated in place; the
+    legs' forces after each substep go to ``samples`` (n, 6). Returns False if a step matrix is
+    singular.
+    """
+    q_new, qd_new, f_m = np.empty(6), np.empty(6), np.empty(6)
+    sat, stop = np.empty(6, dtype=np.bool_), np.empty(6, dtype=np.bool_)
+    f_spec, k_tan, d_spec = np.empty(6), np.empty((6, 6)), np.empty((6, 6))
+    v_new, p_new, R_new = np.empty(6), np.empty(3), np.empty((3, 3))
+    l_new, u_new, a_new, j_new = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
+    f_new, d_new, rate = np.empty(6), np.empty(6), np.empty(6)
+    for j in range(n):
+        if enabled:
+            a = j if ramp else j + 1
+            actuator_step(
+                q, qd, q_path[a], qd_path[a], q_path[j + 1], qd_path[j + 1], leg_force,
+                q_min, q_max, const, q_new, qd_new, f_m, sat, stop,
+            )  # fmt: skip
+            for i in range(6):
+                q[i], qd[i], motor_force[i] = q_new[i], qd_new[i], f_m[i]
+                saturated[i], at_end_stop[i] = sat[i], stop[i]
+        else:  # the holding brake locks the screw
+            for i in range(6):
+                qd[i] = 0.0
+                motor_force[i] = leg_force[i]
+        m = factors[j]
+        for i in range(6):
+            rate[i] = delta[i] + beta * twist[i]
+        for i in range(6):
+            acc = 0.0
+            for k in range(6):
+                kik = m * k0[i, k]
+                k_tan[i, k] = kik
+                d_spec[i, k] = beta * kik
+                acc += kik * rate[k]
+            f_spec[i] = acc
+        if not implicit_step(
+            mass, bias, jac, lengths, q, qd, twist, f_spec, k_tan, d_spec, p, R, A, B, p_ref,
+            R_ref, h, k_s, c_s, v_new, p_new, R_new, l_new, u_new, a_new, j_new, f_new, d_new,
+        ):  # fmt: skip
+            return False
+        for i in range(6):
+            twist[i], lengths[i], leg_force[i], delta[i] = v_new[i], l_new[i], f_new[i], d_new[i]
+            samples[j, i] = f_new[i]
+            for k in range(3):
+                units[i, k], arms[i, k] = u_new[i, k], a_new[i, k]
+            for k in range(6):
+                jac[i, k] = j_new[i, k]
+        for i in range(3):
+            p[i] = p_new[i]
+            for k in range(3):
+                R[i, k] = R_new[i, k]
+    return True

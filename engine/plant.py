@@ -36,7 +36,7 @@ from .dynamics import PlatformDynamics
 from .kinematics import Hexapod, LegState, Pose
 from .linalg import solve
 from .machine_config import MachineConfig
-from .specimens import Specimen
+from .specimens import LinearSpecimen, Specimen
 
 Array = NDArray[np.float64]
 
@@ -155,24 +155,105 @@ class Plant:
 
         With ``setpoint_interpolation: linear`` the drives ramp their set-point from the last
         command to this one over the period (CSP interpolation); with ``hold`` they hold it.
+        M(θ) and C θ̇ + G are taken once for the period: within 1 ms the pose changes by
+        ~1e-4 rad at the fastest, and M with it by far less than the 0.5 % step halving
+        resolves. A linear specimen without a fracture criterion runs the period's substeps in
+        one compiled call (:func:`engine.kernels_plant.linear_substeps`, the same arithmetic).
         """
         prev = self._last_command
         interpolate = self._interpolate and prev is not None and self.actuators.enabled
         self._last_command = (q_cmd, qd_cmd) if self.actuators.enabled else None
+        n = self.substeps
+        mass, bias = self.dynamics.terms(self.pose, self.twist)
         if not interpolate or prev is None:
-            for _ in range(self.substeps):
-                self._substep(q_cmd, qd_cmd, None)
+            if n > 1 and self._compiled_specimen():
+                path = np.tile(q_cmd, (n + 1, 1)), np.tile(qd_cmd, (n + 1, 1))
+                self._advance_compiled(path, False, mass, bias)
+                return
+            for _ in range(n):
+                self._substep(q_cmd, qd_cmd, None, mass, bias)
             return
         q0, qd0 = prev
         dq, dqd = q_cmd - q0, qd_cmd - qd0
-        n = self.substeps
+        if n > 1 and self._compiled_specimen():
+            s = (np.arange(n + 1) / n)[:, np.newaxis]
+            path = q0 + dq * s, qd0 + dqd * s
+            path[0][n], path[1][n] = q_cmd, qd_cmd  # the end exactly, as the loop below
+            self._advance_compiled(path, True, mass, bias)
+            return
         start = (q0, qd0)
         for j in range(1, n + 1):
             end = (q_cmd, qd_cmd) if j == n else (q0 + dq * (j / n), qd0 + dqd * (j / n))
-            self._substep(end[0], end[1], start)
+            self._substep(end[0], end[1], start, mass, bias)
             start = end
 
-    def _substep(self, q_cmd: Array, qd_cmd: Array, start: tuple[Array, Array] | None) -> None:
+    def _compiled_specimen(self) -> bool:
+        spec = self.specimen
+        return isinstance(spec, LinearSpecimen) and not spec.watches_force
+
+    def _advance_compiled(
+        self, path: tuple[Array, Array], ramp: bool, mass: Array, bias: Array
+    ) -> None:
+        """The period's substeps in one compiled call (a linear specimen; see :meth:`advance`)."""
+        spec = self.specimen
+        assert isinstance(spec, LinearSpecimen)
+        n, h = self.substeps, self.h_s
+        start = self.test_time_s
+        factors = np.array([spec.stiffness_factor(start + j * h) for j in range(n)])
+        present = self._present_evaluation()
+        delta = (
+            self.pose.displacement_from(self.unloaded_pose)
+            if present is None
+            else present.delta.copy()
+        )
+        act, legs = self.actuators, self._legs
+        q, qd = act.q.copy(), act.qd.copy()
+        motor, saturated, stop = (
+            act.motor_force_n.copy(),
+            act.saturated.copy(),
+            act.at_end_stop.copy(),
+        )
+        p, rotation, twist = self.pose.p.copy(), self.pose.R.copy(), self.twist.copy()
+        lengths, units, arms, jac = (
+            legs.lengths.copy(),
+            legs.units.copy(),
+            legs.arms.copy(),
+            legs.jacobian.copy(),
+        )
+        leg_force = self._leg_force.copy()
+        samples = np.empty((n, 6))
+        ref = self.unloaded_pose
+        ok = kp.linear_substeps(
+            n, h, act.enabled, path[0], path[1], ramp, mass, bias, spec.elastic_stiffness,
+            spec.damping_s, factors, self._A, self._B, ref.p, ref.R, self.k_s, self.c_s,
+            act.q_min, act.q_max, act._const, q, qd, motor, saturated, stop, p, rotation,
+            twist, lengths, units, arms, jac, leg_force, delta, samples,
+        )  # fmt: skip
+        if not ok:
+            raise np.linalg.LinAlgError("Singular matrix")
+        act.q, act.qd, act.motor_force_n = q, qd, motor
+        if act.enabled:
+            act.saturated, act.at_end_stop = saturated, stop
+        for _ in range(n):
+            self.t += h  # as the substep loop accumulates it
+        self.pose = Pose(p, rotation)
+        self.twist = twist
+        self._legs = LegState(lengths, units, arms, jac)
+        self._leg_force = leg_force
+        self._cell_samples, self._cell_next = samples, 0
+        spec.commit(self.test_time_s, delta, twist)
+        f_e, k_e = spec.evaluate(self.test_time_s, delta, twist)
+        self._wrench = f_e
+        self._evaluated = _Evaluated(self.t, self.pose, twist, self.unloaded_pose, delta, f_e, k_e)
+
+    def _substep(
+        self,
+        q_cmd: Array,
+        qd_cmd: Array,
+        start: tuple[Array, Array] | None,
+        mass: Array,
+        bias: Array,
+    ) -> None:
         h = self.h_s
         legs = self._legs
         pose, twist = self.pose, self.twist
@@ -181,7 +262,6 @@ class Plant:
         else:
             self.actuators.step(q_cmd, qd_cmd, self._leg_force, start[0], start[1])
         act = self.actuators
-        mass, bias = self.dynamics.terms(pose, twist)
         present = self._present_evaluation()
         if present is None:
             delta = pose.displacement_from(self.unloaded_pose)

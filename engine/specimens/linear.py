@@ -68,6 +68,16 @@ class LinearSpecimen(SpecimenBase):
         super().__init__(k0, damping_s=damping_s, schedule=schedule, fracture=fracture)
         self._watch_force = fracture is not None and fracture.max_force is not None
 
+    @property
+    def watches_force(self) -> bool:
+        """A max-force crack criterion is armed: :meth:`commit` must see every substep."""
+        return self._watch_force and self._t_fracture is None
+
+    @property
+    def damping_s(self) -> float:
+        """β of D = β·K(t), s."""
+        return self._beta
+
     def evaluate(self, t: float, delta: ArrayIn, delta_dot: ArrayIn) -> tuple[Array, Array]:
         """F_e = K(t)(δ + βδ̇) (fresh array) and dF_e/dδ = K(t) (read-only, shared)."""
         k, _ = self._scaled(self.stiffness_factor(t))

@@ -34,8 +34,10 @@ def _sim(machine: MachineConfig, specimen: SpecimenConfig, substeps: int) -> Sim
 
 
 def _recording(machine: SimMachine) -> list[Array]:
-    """Every substep's true leg forces, in order (wraps the plant's step)."""
+    """Every substep's true leg forces, in order (wraps the plant's Python step, which the
+    compiled one agrees with to rounding: tests/engine/test_plant_compiled.py)."""
     plant, samples = machine.plant, []
+    plant._compiled_specimen = lambda: False  # type: ignore[method-assign]
     step = plant._substep
 
     def recorded(*args: object) -> None:
@@ -185,6 +187,7 @@ def test_the_triangle_mean_makes_eq_4_exact_on_the_substep_plant(
         balance.append(jac.T @ plant.leg_force_n - plant._wrench - bias)
 
     plant._substep = recorded  # type: ignore[method-assign,assignment]
+    plant._compiled_specimen = lambda: False  # type: ignore[method-assign]
     machine.enable()
     q0 = plant.actuators.q.copy()
     poses = []

@@ -1,0 +1,100 @@
+"""The plant's compiled substep loop (engine.kernels_plant.linear_substeps) against its Python one:
+the same arithmetic, so a linear specimen's run agrees to rounding whichever path integrates it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from engine.build import build_machine
+from engine.machine import SimMachine
+from engine.machine_config import MachineConfig
+from engine.plant import Plant
+from engine.specimens import SpecimenConfig, load_specimen
+from engine.specimens.config import FractureConfig
+
+from .conftest import PROFILES
+
+Array = NDArray[np.float64]
+YAW = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+
+
+def _drive(plant: Plant, ticks: int, compiled: bool) -> Array:
+    """Yaw sine plus an axial square on the nuts (the modes ring at each edge); per tick the
+    truth's wrench, the leg forces, the substep samples, the drives and the pose."""
+    if not compiled:
+        plant._compiled_specimen = lambda: False  # type: ignore[method-assign]
+    plant.start_test_clock()
+    q0, rows = plant.actuators.q.copy(), []
+    w = 2 * np.pi * 3.0
+    for k in range(ticks):
+        t = k * plant.machine.dt_s
+        plant.advance(
+            q0 + 2e-5 * YAW * np.sin(w * t) + 1e-5 * ((k // 50) % 2),
+            2e-5 * YAW * w * np.cos(w * t),
+        )
+        truth, samples = plant.truth(), plant.leg_force_samples_n
+        assert samples is not None
+        rows.append(
+            np.concatenate(
+                [
+                    truth.wrench,
+                    truth.leg_force_n,
+                    samples.ravel(),
+                    truth.nut_position_m,
+                    truth.nut_velocity_m_s,
+                    truth.pose.p,
+                    truth.twist,
+                ]
+            )
+        )
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("interpolation", ["hold", "linear"])
+@pytest.mark.parametrize("specimen", ["paper-softening", "coupled-example"])
+def test_compiled_substeps_agree_with_the_python_loop(
+    machine_config: MachineConfig, interpolation: str, specimen: str
+) -> None:
+    actuator = machine_config.actuator.model_copy(update={"setpoint_interpolation": interpolation})
+    rates = machine_config.rates.model_copy(update={"plant_substeps": 8})
+    config = machine_config.model_copy(update={"actuator": actuator, "rates": rates})
+    spec = load_specimen(PROFILES / "specimens" / f"{specimen}.yaml")
+    runs = {}
+    for compiled in (True, False):
+        machine = build_machine("sim", config, specimen=spec, seed=0)
+        assert isinstance(machine, SimMachine)
+        machine.enable()
+        runs[compiled] = _drive(machine.plant, 900, compiled)  # past the 0.7-0.8 s ramp
+    bounds = {
+        "wrench": 0,
+        "leg forces": 6,
+        "nuts": 60,
+        "nut rates": 66,
+        "position": 72,
+        "twist": 75,
+    }
+    ends = [*list(bounds.values())[1:], 81]
+    groups = {name: slice(a, b) for (name, a), b in zip(bounds.items(), ends, strict=True)}
+    assert np.abs(runs[False][:, :6]).max() > 1e3  # the run loads the specimen
+    for name, cols in groups.items():
+        a, b = runs[True][:, cols], runs[False][:, cols]
+        scale = np.abs(b).max()
+        assert np.abs(a - b).max() <= 1e-9 * scale, f"{name}: {np.abs(a - b).max()} of {scale}"
+
+
+def test_a_force_watching_specimen_takes_the_python_loop(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    """A max-force crack criterion must see every substep's force: no compiled period."""
+    criterion = FractureConfig(max_force=[1e9] * 6)
+    cracking = paper_steel.model_copy(update={"fracture": criterion})
+    rates = machine_config.rates.model_copy(update={"plant_substeps": 4})
+    config = machine_config.model_copy(update={"rates": rates})
+    machine = build_machine("sim", config, specimen=cracking, seed=0)
+    assert isinstance(machine, SimMachine)
+    assert not machine.plant._compiled_specimen()
+    plain = build_machine("sim", config, specimen=paper_steel, seed=0)
+    assert isinstance(plain, SimMachine)
+    assert plain.plant._compiled_specimen()
