@@ -199,7 +199,7 @@ class Plant:
         assert isinstance(spec, LinearSpecimen)
         n, h = self.substeps, self.h_s
         start = self.test_time_s
-        factors = np.array([spec.stiffness_factor(start + j * h) for j in range(n)])
+        factors = spec.stiffness_factors(start, h, n)
         present = self._present_evaluation()
         delta = (
             self.pose.displacement_from(self.unloaded_pose)

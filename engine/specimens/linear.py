@@ -73,6 +73,16 @@ class LinearSpecimen(SpecimenBase):
         """A max-force crack criterion is armed: :meth:`commit` must see every substep."""
         return self._watch_force and self._t_fracture is None
 
+    def stiffness_factors(self, start: float, h: float, n: int) -> Array:
+        """m(start + j h) for j = 0 … n − 1: from the ends alone where m(t) is linear there
+        (a schedule without a ramp's start or end inside and no crack), else one by one."""
+        end = start + n * h
+        schedule = self._schedule
+        if self._t_fracture is None and (schedule is None or schedule.linear_on(start, end)):
+            m0, m1 = self.stiffness_factor(start), self.stiffness_factor(end)
+            return m0 + (m1 - m0) * (np.arange(n) / n)
+        return np.array([self.stiffness_factor(start + j * h) for j in range(n)])
+
     @property
     def damping_s(self) -> float:
         """β of D = β·K(t), s."""

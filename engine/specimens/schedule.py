@@ -52,6 +52,10 @@ class StiffnessSchedule:
     def __bool__(self) -> bool:
         return bool(self._ramps)
 
+    def linear_on(self, a: float, b: float) -> bool:
+        """s(t) is linear on [a, b]: no ramp starts or ends strictly inside it."""
+        return not any(a < x < b for x in self._starts + self._ends)
+
     def factor(self, t: float) -> float:
         """s(t): the stiffness multiplier at time ``t`` (s)."""
         if t < self._first_start_s:

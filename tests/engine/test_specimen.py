@@ -456,3 +456,14 @@ def test_load_specimen_reports_yaml_and_missing_files(tmp_path: Path) -> None:
     bad.write_text("- 1\n- 2\n")
     with pytest.raises(ConfigError, match="a specimen file is a mapping"):
         load_specimen(bad)
+
+
+@pytest.mark.parametrize("start", [0.6995, 0.7, 0.7502, 0.7996, 0.95])
+def test_stiffness_factors_over_a_period_match_the_pointwise_ones(start: float) -> None:
+    """The compiled plant's per-substep multipliers (engine.plant): from the period's ends where
+    m(t) is linear, pointwise where a ramp starts or ends inside the period."""
+    spec = LinearSpecimen(np.full(6, 2e7), schedule=StiffnessSchedule([(0.7, 0.8, 0.1)]))
+    h, n = 1.25e-4, 8
+    pointwise = [spec.stiffness_factor(start + j * h) for j in range(n)]
+    np.testing.assert_allclose(spec.stiffness_factors(start, h, n), pointwise, rtol=1e-12)
+    assert spec.stiffness_factors(0.6995, h, n)[0] == 1.0  # before the ramp: exactly 1
