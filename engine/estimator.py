@@ -194,6 +194,17 @@ class StateEstimator:
         # platform, behind the legs, follows its mean.
         return (self._qd_hat - qd) / self.dt_s
 
+    @property
+    def lag_ticks(self) -> int:
+        """How many ticks before the reading the returned wrench is of: 0 for the present
+        timing; 1 for the previous one, except with one oversampled cell sample per period,
+        where the triangle mean is the present sample (implicit Euler's own pairing) and the
+        wrench is of the present instant (its pose, δ, still of the previous one)."""
+        if self.timing != "previous":
+            return 0
+        cells = self._cells
+        return 0 if cells is not None and cells[0].shape[0] == 0 else 1
+
     def _cell_buffers(self, n: int) -> tuple[Array, Array, Array, float]:
         """The oversampled cells' state for N samples per period (made on first use)."""
         if self._cells is None or self._cells[0].shape[0] != n - 1:

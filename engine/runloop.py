@@ -41,6 +41,7 @@ from .limits.kernel import all_finite
 from .machine import LegCommand, Machine, Reading, TruthSource
 from .observer import StiffnessObserver
 from .pacing import Pacer, SimulatedTime
+from .plant import PlantTruth
 from .recorder import SampleRecorder
 from .rows import fill_row
 from .states import (
@@ -113,6 +114,11 @@ class RunLoop:
             the drives holding their position (at least one reading).
     """
 
+    # With the estimator's previous timing: the last tick's (command, truth), recorded with the
+    # next tick's state, which is of that instant. A class default: checkpoints from before it
+    # existed restore with None.
+    _lagged_record: tuple[Array, PlantTruth | None] | None = None
+
     def __init__(
         self,
         machine: Machine,
@@ -167,6 +173,7 @@ class RunLoop:
         self._drives_off = False
         self.ticks = 0  # ticks run, over every process that ran this run (see restore)
         self._resumed = False
+        self._lagged_record = None
 
     # -- the thread boundary -------------------------------------------------------------------
     def submit(self, command: str) -> None:
@@ -384,7 +391,9 @@ class RunLoop:
                 self.on_tick(tick, self.state)
             return
         recording = self.state in _RECORDED
-        truth = self._truth.truth() if (recording and self._truth is not None) else None
+        lagged = self.estimator.timing == "previous"  # its state may be of the previous tick
+        wanted = recording or lagged
+        truth = self._truth.truth() if (wanted and self._truth is not None) else None
         state = self.estimator.update(reading)  # estimate
         self._meas_wrench = self.controller.measured(state)  # in the command's units
         if recording:
@@ -411,6 +420,10 @@ class RunLoop:
                 self._trip([Trip("watchdog.non_finite", "command", nan, nan, act)])
                 out = self._hold_output()
         self._write(out)  # write
+        if lagged:  # record the command and the truth of the state's own instant
+            lag, self._lagged_record = self._lagged_record, (wrench_cmd, truth)
+            if lag is not None and self.estimator.lag_ticks == 1:
+                wrench_cmd, truth = lag
         if recording:
             fill_row(
                 self.recorder.row(),

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from engine import channels as ch
 from engine.analysis import dof_figures
 from engine.build import (
     ControllerSettings,
@@ -104,3 +105,48 @@ def test_previous_timing_keeps_a_resolved_plant_stable(machine_config: MachineCo
     assert _six_component_p95(resolved, "present")[5] > 1.0
     late = _six_component_p95(resolved, "previous")
     assert np.all(late < 0.05), late
+
+
+def _six_component_record(machine: MachineConfig, timing: str) -> np.ndarray:
+    profile = load_profile(PROFILES / "six-component.yaml")
+    specimen = load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
+    sim = build_machine("sim", machine, specimen=specimen, seed=0)
+    settings = ControllerSettings(estimator=EstimatorSettings(state_timing=timing))
+    loop = build_run(sim, profile.program("sine"), settings)
+    loop.submit("start")
+    assert loop.run().end_reason == "program completed"
+    return np.concatenate(loop.recorder.drain())
+
+
+def _matches(record: np.ndarray) -> dict[int, np.ndarray]:
+    """RMS of meas[r] − true[r + s] per channel, for s = −1, 0, 1."""
+    meas, true = record[:, ch.span("meas")], record[:, ch.span("true")]
+    n = len(record)
+    return {
+        s: np.sqrt(
+            np.mean(
+                (meas[max(0, -s) : n - max(0, s)] - true[max(0, s) : n + min(0, s)]) ** 2, axis=0
+            )
+        )
+        for s in (-1, 0, 1)
+    }
+
+
+@pytest.mark.parametrize("substeps", [1, 8])
+def test_previous_timing_records_the_command_and_truth_of_its_instant(
+    machine_config: MachineConfig, substeps: int
+) -> None:
+    """The previous timing's wrench is of the previous tick (of the present one with a single
+    substep, where the cells' triangle mean is the present sample): its row carries the
+    command and the simulator's truth of that instant, so the record's following error is not
+    a tick's slope."""
+    actuator = machine_config.actuator.model_copy(update={"setpoint_interpolation": "linear"})
+    rates = machine_config.rates.model_copy(update={"plant_substeps": substeps})
+    machine = machine_config.model_copy(update={"actuator": actuator, "rates": rates})
+    present = _six_component_record(machine, "present") if substeps == 1 else None
+    late = _six_component_record(machine, "previous")
+    match = _matches(late)
+    assert np.all(match[0] < match[1]) and np.all(match[0] < match[-1]), match
+    if present is not None:  # one substep: no lag, the command rows are the present run's
+        cmd = ch.span("cmd")
+        np.testing.assert_array_equal(late[:, cmd], present[:, cmd])
