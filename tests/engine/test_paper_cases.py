@@ -188,6 +188,32 @@ def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
         assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "engine: on the plateaus whose edge comes while the stiffness falls or where it stops "
+        "the adaptive loop overshoots, true wrench: Fy 40 % and My 27 % (edges at 0.734 s), "
+        "Fx 176 % (edge at 0.800 s); Fz 23 % and Mz 26 % on the plateaus from 0.667 s, which "
+        "straddle the softening's start and are in neither this test nor the one before it. "
+        "Fx's spike (13.8 kN for ~5 ms at 0.87 s, the platform 0.4 mm out in x) comes when "
+        "Fz's edge at 0.867 s starts a new shaped move while Fx's 65-ms shaped move on the "
+        "softened shear axis is still under way; the classic PID does not spike. The test "
+        "above leaves these plateaus out (edges strictly after 0.8 s); found in session 9"
+    ),
+)
+def test_case_5_2_rectangular_adaptive_no_overshoot_from_the_drop_on() -> None:
+    """Every plateau whose edge comes at or after the softening's start (0.7 s): overshoot of
+    the simulator's true wrench below 5 % of A (the specimen sees it, whatever eq. (4) says)."""
+    data, figs = _run("six-component", "rectangular", "adaptive")
+    amps = np.array([f["amplitude"] for f in figs["dofs"]])
+    true_as_meas = data.copy()
+    true_as_meas[:, ch.span("meas")] = data[:, ch.span("true")]
+    start = int(np.searchsorted(data[:, 0], 0.7 - 0.5e-3)) - 1  # one row before: the edge
+    for i, a in enumerate(amps):
+        over = analysis.overshoot(true_as_meas[start:], i, a)
+        assert over < 0.05, f"{WRENCH_NAMES[i]}: true overshoot {over:.2%}"
+
+
 def test_case_5_2_rectangular_adaptive_settles() -> None:
     """No sustained oscillation after the drop: every plateau has settled before the next edge.
 
