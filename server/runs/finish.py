@@ -91,6 +91,7 @@ def finish_run(sessions: sessionmaker[Session], a: ActiveRun, done: dict[str, An
             missed_deadlines=int(done.get("missed_deadlines", 0) or 0),
             duration_s=float(done.get("duration_s", 0.0) or 0.0),
             cycles_done=cycles_done,
+            cycles_target=a.counter.target,  # the live status had it; the row must keep it
             summary=json_safe(summary),
         )
         if _end_state(done) != "interrupted":

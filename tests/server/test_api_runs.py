@@ -27,8 +27,10 @@ def _start(client: TestClient, **body) -> dict:
 def test_run_end_to_end_stores_every_tick(client: TestClient) -> None:
     run = _start(client, operator="alice")
     assert run["profile_version"] == 1
+    # live, or already finished on a fast database (the row keeps the target: seen 0 once)
     assert run["cycles_target"] == 5
     done = wait_for_end(client, run["id"])
+    assert done["cycles_target"] == 5
     assert done["state"] == "finished", done["end_reason"]
     assert done["end_reason"] == "program completed"
     assert done["ticks"] > 0
