@@ -41,7 +41,7 @@ load cells and the six motor encoders.
   implicit Euler advances the platform by M (v⁺ − v)/h = Q⁺ per substep, so
   (θ_k − 2θ_(k−1) + θ_(k−2))/T² is exactly the mean of M⁻¹Q over the substep ends with weights
   min(m+1, 2N−1−m)/N² (m = 0 the newest), and eq. (4) balances at every frequency. With 8-16
-  substeps the Mz residual falls from 9.5 to 0.5 N·m RMS (docs/step-halving.md).
+  substeps the Mz residual falls from 9.5 to 0.4 N·m RMS (docs/step-halving.md).
 """
 
 from __future__ import annotations
