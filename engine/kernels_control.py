@@ -284,9 +284,15 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         for k in range(6):
             s += fb[i, k] * ki_e[k]
         integral_step[i] = s
-        # Slewing: a set-point more than two ticks of full drive speed from the nuts (a square
-        # edge) cannot be followed at the modelled response; the drives run at their limit.
-        if abs(q_ff[i] + st[INTEGRAL, i] - nut[i]) > 2.0 * v_max * dt:
+        # Slewing: a set-point more than two ticks of full drive speed from the nuts (an
+        # unshaped square edge) cannot be followed at the modelled response; the drives run at
+        # their limit. A shaped move never slews: its fastest nut runs at SHAPE_RATIO × V_MAX,
+        # which the drives follow, and its lag (no velocity feed-forward on a shaped tick:
+        # ~470 µm at 0.125 m/s) sits near the threshold. Resting there switched the whole P
+        # action on and off from tick to tick (±5–7 mrad on the three rotations) and froze
+        # every other DOF's feedback for the move: on the softened case 5.2 square, a 13.8 kN
+        # Fx spike (176 % of A) and My 27 % over target.
+        if abs(q_ff[i] + st[INTEGRAL, i] - nut[i]) > 2.0 * v_max * dt and not shaped:
             slewing = True
     if held > 0 and par[KX] > 0.0:
         held_correction(

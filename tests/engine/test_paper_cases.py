@@ -175,7 +175,8 @@ def test_case_5_2_rectangular_adaptive_no_overshoot_before_drop() -> None:
 
 
 def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
-    """Measured 0.8 / 1.0 / 1.5 / 1.6 / 0.6 / 1.8 % (Fx..Mz; seeds 1-4 ≤ 2.4 %). The measured
+    """Measured 0.7 / 0.0 / 0.3 / 1.9 / 0.5 / 2.0 % (Fx..Mz; 0.8 / 1.0 / 1.5 / 1.6 / 0.6 / 1.8 %
+    while shaped moves rested the feedback). The measured
     Mz was 11.7 % when the strut law ignored the legs' damper: at the end of each ~65 ms shaped
     move on the tenfold softer torsion the nuts decelerate hard, and the damper's force put
     0.4 µm into the estimated leg lengths, which eq. (4) differenced twice (the true Mz
@@ -188,30 +189,58 @@ def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
         assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
 
 
+def _true_overshoots(data: np.ndarray, amps: np.ndarray) -> np.ndarray:
+    """Largest overshoot of the simulator's true wrench over every plateau of the run, /A
+    (the specimen sees it, whatever eq. (4) says)."""
+    true_as_meas = data.copy()
+    true_as_meas[:, ch.span("meas")] = data[:, ch.span("true")]
+    return np.array([analysis.overshoot(true_as_meas, i, a) for i, a in enumerate(amps)])
+
+
+def test_case_5_2_rectangular_adaptive_true_overshoot_is_bounded_through_the_drop() -> None:
+    """Every plateau, the ones that straddle the softening included: true overshoot below
+    12 % of A. Measured 2.9 / 6.6 / 6.2 / 2.3 / 8.6 / 6.6 % (Fx..Mz), the worst at 0.82 s, as
+    the estimate catches up with the ramp's end. Before shaped moves stopped resting the
+    feedback (engine.kernels_control, the slewing rest) Fx reached 176 % (a 13.8 kN spike at
+    0.87 s), Fy 40 %, My 27 %, Fz 23 %, Mz 26 %."""
+    data, figs = _run("six-component", "rectangular", "adaptive")
+    amps = np.array([f["amplitude"] for f in figs["dofs"]])
+    over = _true_overshoots(data, amps)
+    assert np.all(over < 0.12), dict(zip(WRENCH_NAMES, np.round(over * 100, 1), strict=True))
+
+
+@pytest.mark.parametrize("specimen", [None, "paper-softening-5x-stiffer"])
+def test_case_5_2_rectangular_set_point_does_not_chatter(specimen: str | None) -> None:
+    """The legs' set-point has no tick-to-tick alternation: |Δ²q| below 0.5 mm (two ticks of
+    the shaped speed cap; measured 0.20 mm nominal, 0.05 mm on the 5× stiffer). With the
+    slewing rest on shaped moves the nominal's alternated by 2.2 mm at 0.86 s: the nuts' lag
+    on a shaped move sat at the rest's threshold, which switched the P action on and off."""
+    data, _ = _run("six-component", "rectangular", "adaptive", specimen)
+    q = data[data[:, 0] < 2.0][:, ch.span("leg_cmd")]
+    worst = float(np.abs(np.diff(q, 2, axis=0)).max())
+    assert worst < 0.5e-3, f"|Δ²q| {worst * 1e3:.2f} mm"
+
+
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "engine: on the plateaus whose edge comes while the stiffness falls or where it stops "
-        "the adaptive loop overshoots, true wrench: Fy 40 % and My 27 % (edges at 0.734 s), "
-        "Fx 176 % (edge at 0.800 s); Fz 23 % and Mz 26 % on the plateaus from 0.667 s, which "
-        "straddle the softening's start and are in neither this test nor the one before it. "
-        "Fx's spike (13.8 kN for ~5 ms at 0.87 s, the platform 0.4 mm out in x) comes when "
-        "Fz's edge at 0.867 s starts a new shaped move while Fx's 65-ms shaped move on the "
-        "softened shear axis is still under way; the classic PID does not spike. The test "
-        "above leaves these plateaus out (edges strictly after 0.8 s); found in session 9"
+        "engine: the plateaus that straddle the softening's end overshoot as the stiffness "
+        "estimate catches up (it lags the 0.1-s ramp by ~12 ms, 2× the true stiffness at "
+        "0.8 s): true wrench 2.9 / 6.6 / 6.2 / 2.3 / 8.6 / 6.6 % (Fx..Mz) nominal, 8.8 / 5.7 / "
+        "7.1 / 16.6 / 8.9 / 7.9 % on the 5× stiffer specimen (Mx's plateau from 0.8 s), the "
+        "worst at 0.82-0.83 s. The tests before and after the drop judge neither the plateaus "
+        "from 0.667 and 0.734 s nor those whose edge is at 0.8 s"
     ),
 )
-def test_case_5_2_rectangular_adaptive_no_overshoot_from_the_drop_on() -> None:
-    """Every plateau whose edge comes at or after the softening's start (0.7 s): overshoot of
-    the simulator's true wrench below 5 % of A (the specimen sees it, whatever eq. (4) says)."""
-    data, figs = _run("six-component", "rectangular", "adaptive")
+@pytest.mark.parametrize("specimen", [None, "paper-softening-5x-stiffer"])
+def test_case_5_2_rectangular_adaptive_no_true_overshoot_on_any_plateau(
+    specimen: str | None,
+) -> None:
+    """The issue's "< 5 % before and after the drop", as the specimen sees it: every plateau."""
+    data, figs = _run("six-component", "rectangular", "adaptive", specimen)
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
-    true_as_meas = data.copy()
-    true_as_meas[:, ch.span("meas")] = data[:, ch.span("true")]
-    start = int(np.searchsorted(data[:, 0], 0.7 - 0.5e-3)) - 1  # one row before: the edge
-    for i, a in enumerate(amps):
-        over = analysis.overshoot(true_as_meas[start:], i, a)
-        assert over < 0.05, f"{WRENCH_NAMES[i]}: true overshoot {over:.2%}"
+    over = _true_overshoots(data, amps)
+    assert np.all(over < 0.05), dict(zip(WRENCH_NAMES, np.round(over * 100, 1), strict=True))
 
 
 def test_case_5_2_rectangular_adaptive_settles() -> None:
@@ -249,7 +278,7 @@ def test_case_5_2_holds_on_a_5x_stiffer_specimen(variant: str) -> None:
 
 
 def test_case_5_2_rectangular_holds_on_a_5x_stiffer_specimen() -> None:
-    """Measured before the drop ≤ 3.7 %, after ≤ 3.2 %."""
+    """Measured before the drop ≤ 3.7 %, after ≤ 3.1 %."""
     data, figs = _run("six-component", "rectangular", "adaptive", "paper-softening-5x-stiffer")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
     t = data[:, 0]
