@@ -129,6 +129,13 @@ class PidGains(BaseModel):
         description="acceleration limit of the fastest nut on a shaped command jump, m/s² "
         "(0 = off: the shaped move starts and stops at full speed)",
     )
+    setpoint_rate_limit: float = Field(
+        1.0,
+        ge=0,
+        le=1,
+        description="cap the set-point's move per tick at this fraction of the drives' velocity "
+        "limit, all legs in proportion, integration paused meanwhile (0 = off)",
+    )
     inertia_feedforward: bool = Field(
         True,
         description="add the legs' compression under the platform's expected inertia force "
@@ -202,6 +209,7 @@ class ForceController:
         par[kl.SHAPE_RATIO] = gains.setpoint_shaping
         par[kl.KX] = gains.displacement_ki
         par[kl.SHAPE_ACCEL] = gains.setpoint_accel_m_s2
+        par[kl.RATE_RATIO] = gains.setpoint_rate_limit
         par[kl.PHI : kl.PHI + 4] = self._phi_f
         par[kl.GAMMA : kl.GAMMA + 4] = self._gamma_f
         self._par = par
@@ -282,6 +290,7 @@ class ForceController:
         st[kl.Q0] = state.nut_position_m
         st[kl.F_PREV] = state.leg_force_n
         st[kl.SMOOTH_PREV] = state.nut_position_m
+        st[kl.Q_OUT_PREV] = state.nut_position_m
         st[kl.INERTIA] = self.inertia_diag
         self._st = st
         self._flags[kl.HAS_PREV] = 0

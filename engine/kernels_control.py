@@ -4,9 +4,9 @@ One call: the task-space target of the (mixed force/displacement) command, the m
 feed-forward (exact IK of the target pose, eq. 1) and the set-point shaping of command jumps,
 eq. (17), the reference response (from the measured nuts, or a model of the drives), the
 filtered wrench error of the force DOFs, the compliance matrix of eq. (19)–(20), the PID with
-anti-windup, the outer correction of the displacement DOFs on the measured deformation and the
-stroke clip. The 6×6 products and solves are plain loops. Conventions as in
-:mod:`engine.kernels`."""
+anti-windup, the outer correction of the displacement DOFs on the measured deformation, the
+set-point's coherent rate limit (:func:`rate_limit`) and the stroke clip. The 6×6 products
+and solves are plain loops. Conventions as in :mod:`engine.kernels`."""
 
 from __future__ import annotations
 
@@ -47,7 +47,10 @@ from .kernels_layout import (
     PHI,
     PRIMED,
     Q0,
+    Q_OUT_PREV,
     Q_SHAPED,
+    RATE_LIMITED,
+    RATE_RATIO,
     REF_NUTS,
     REF_X,
     REF_XD,
@@ -62,7 +65,7 @@ from .kernels_layout import (
     VELOCITY_FF,
     W_PREV,
 )
-from .kernels_shaping import shape_command
+from .kernels_shaping import clamp_to_step, shape_command
 from .kernels_target import FORCE, command_feedforward, feedforward, task_target
 
 Array = NDArray[np.float64]
@@ -142,6 +145,8 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
                 q_ff,
             ):
                 return SINGULAR
+            if shaped:
+                clamp_to_step(q_ff, st)
             for i in range(6):
                 st[CMD_SHAPED, i] = cmd[i]
                 st[Q_SHAPED, i] = q_ff[i]
@@ -310,19 +315,25 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     smooth = np.empty(6)
     for i in range(6):
         smooth[i] = q_ff[i] + st[INTEGRAL, i] + integral_step[i]
+    q_out = np.empty(6)
     for i in range(6):
         s = 0.0
         for k in range(6):
             s += fb[i, k] * action[k]
-        q_cmd = smooth[i] + s
+        q_out[i] = smooth[i] + s
+    limited = rate_limit(q_out, st[Q_OUT_PREV], par[RATE_RATIO] * v_max * dt)
+    for i in range(6):
+        q_cmd = q_out[i]
         clipped = q_cmd
         if clipped < q_min[i]:  # noqa: PLR1730 - a NaN passes, as through np.clip
             clipped = q_min[i]
         if clipped > q_max[i]:  # noqa: PLR1730 - a NaN passes, as through np.clip
             clipped = q_max[i]
         out[OUT_Q, i] = clipped
-        # Conditional integration: not for a leg whose set-point is held at the stroke.
-        if clipped == q_cmd:
+        st[Q_OUT_PREV, i] = clipped
+        # Conditional integration: not for a leg whose set-point is held at the stroke, nor
+        # while the set-point's rate is limited.
+        if clipped == q_cmd and not limited:
             st[INTEGRAL, i] += integral_step[i]
         if velocity:
             v = (smooth[i] - st[SMOOTH_PREV, i]) / dt
@@ -335,7 +346,38 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
             out[OUT_QD, i] = 0.0
         st[SMOOTH_PREV, i] = smooth[i]
         out[OUT_KP, i] = kp * comp[i, i]
-    return (SLEWING if slewing else 0) | (STEP if step else 0) | (SHAPED if shaped else 0)
+    return (
+        (SLEWING if slewing else 0)
+        | (STEP if step else 0)
+        | (SHAPED if shaped else 0)
+        | (RATE_LIMITED if limited else 0)
+    )
+
+
+@njit(cache=True)
+def rate_limit(q: Array, prev: Array, cap: float) -> bool:
+    """Scale the set-point's move from ``prev`` so that its fastest nut moves at most ``cap``
+    (all in proportion: the platform keeps its direction). Returns whether it limited.
+
+    What the feed-forward and the feedback ask together can exceed what the drives deliver:
+    at the end of case 5.2's softening the torsion's compliance rises 9 % a tick, and holding
+    Mz would turn the platform at ~4 rad/s. Each drive then slews at its own velocity limit,
+    the legs fall behind by different amounts, and the platform's detour loads the soft shear
+    axes: with an exact, lag-free compliance (a diagnostic) true Fy reached 82 % over its
+    target, 5.5 % with this limit at the drives' velocity. The integral pauses meanwhile."""
+    if not cap > 0.0:
+        return False
+    worst = 0.0
+    for i in range(6):
+        d = abs(q[i] - prev[i])
+        if d > worst:  # noqa: PLR1730 - a NaN distance is skipped
+            worst = d
+    if not worst > cap:
+        return False
+    s = cap / worst
+    for i in range(6):
+        q[i] = prev[i] + s * (q[i] - prev[i])
+    return True
 
 
 @njit(cache=True)

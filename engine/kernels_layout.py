@@ -25,10 +25,12 @@ from __future__ import annotations
     SHAPE_MOVE,
     Q_TARGET,
     CMD_TARGET,
-) = range(17)
-N_STATE_ROWS = 17
+    Q_OUT_PREV,
+) = range(18)
+N_STATE_ROWS = 18
 # Entries of the row SHAPE_MOVE: the fastest nut's step last tick (m), whether Q_TARGET and
-# CMD_TARGET hold last tick's target yet, whether a shaped move is under way.
+# CMD_TARGET hold last tick's target yet, whether a shaped move is under way. Q_OUT_PREV is the
+# last set-point sent (the rate limit's origin).
 STEP_LAST, HAS_TARGET, MOVING = 0, 1, 2
 # Entries of the constants ``par``.
 DT, C_LEGS, V_MAX, A_D, KP, KI, KD, BW_RATIO = range(8)
@@ -37,7 +39,8 @@ GAMMA = 12
 SHAPE_RATIO = 16  # set-point shaping: the feed-forward nut speed cap, a fraction of V_MAX
 KX = 17  # integral gain of the displacement DOFs' correction on the measured deformation, 1/s
 SHAPE_ACCEL = 18  # set-point shaping: the fastest nut's acceleration on a shaped move, m/s²
-N_PAR = 19
+RATE_RATIO = 19  # the set-point's coherent rate limit, a fraction of V_MAX (0 = off)
+N_PAR = 20
 # Entries of the integer ``flags`` (HAS_PREV and PRIMED are state, set by the kernel).
 (
     HAS_PREV,
@@ -55,4 +58,4 @@ N_FLAGS = 9
 OUT_Q, OUT_QD, OUT_FD, OUT_E, OUT_KP = range(5)
 N_OUT = 5
 # Bits of the returned status.
-SLEWING, STEP, SINGULAR, SHAPED = 1, 2, 4, 8
+SLEWING, STEP, SINGULAR, SHAPED, RATE_LIMITED = 1, 2, 4, 8, 16

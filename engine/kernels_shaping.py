@@ -105,3 +105,22 @@ def shaped_step(  # noqa: PLR0917 - numba kernels take positional arguments
     if step < du:  # noqa: PLR1730 - a move always progresses
         step = du
     return step
+
+
+@njit(cache=True)
+def clamp_to_step(q_ff: Array, st: Array) -> None:
+    """Hold a shaped tick's feed-forward to the move's step: ``q_ff`` is moved back onto the
+    straight line from the last shaped one (``st[Q_SHAPED]``) so that its fastest nut moves
+    ``st[SHAPE_MOVE, STEP_LAST]``. A command jump is already there (to first order); what is
+    not is the move of the compliance K̂_e⁻¹ under a constant command, which the shaping's
+    wrench-space interpolation cannot slow."""
+    step = st[SHAPE_MOVE, STEP_LAST]
+    worst = 0.0
+    for i in range(6):
+        d = abs(q_ff[i] - st[Q_SHAPED, i])
+        if d > worst:  # noqa: PLR1730 - a NaN distance is skipped
+            worst = d
+    if worst > step > 0.0:
+        s = step / worst
+        for i in range(6):
+            q_ff[i] = st[Q_SHAPED, i] + s * (q_ff[i] - st[Q_SHAPED, i])

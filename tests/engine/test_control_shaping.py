@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from engine import kernels_control as kc
 from engine import kernels_layout as kl
 from engine import kernels_shaping as ksh
 
@@ -50,3 +51,34 @@ def test_a_non_finite_feedforward_is_not_divided_by() -> None:
     q[3] = np.nan
     cmd = np.full(6, 10.0)
     assert not ksh.shape_command(cmd, q, st, par)  # the NaN is the watchdog's to catch
+
+
+def test_a_shaped_tick_holds_a_moving_compliance_to_the_step() -> None:
+    """Under a constant command the feed-forward moves with K̂_e⁻¹ (a specimen softening fast):
+    the shaping's wrench-space interpolation cannot slow that, so the shaped tick's
+    feed-forward is pulled back onto its straight line to the move's step."""
+    last_q = np.full(6, 0.6)
+    st, _ = _state(np.zeros(6), last_q)
+    st[kl.SHAPE_MOVE, kl.STEP_LAST] = CAP
+    move = np.array([3.0, -1.5, 0.6, 0.0, 2.0, -0.3]) * CAP  # the fastest nut 3 steps away
+    q_ff = last_q + move
+    ksh.clamp_to_step(q_ff, st)
+    np.testing.assert_allclose(q_ff, last_q + move / 3.0, rtol=0, atol=1e-15)
+    within = last_q + 0.5 * move / 3.0  # already within the step: left alone
+    q_ff = within.copy()
+    ksh.clamp_to_step(q_ff, st)
+    np.testing.assert_array_equal(q_ff, within)
+
+
+def test_the_set_point_rate_limit_keeps_the_direction() -> None:
+    prev = np.full(6, 0.6)
+    move = np.array([1.0, -4.0, 0.5, 2.0, 0.0, -1.0]) * 1e-4  # the fastest 400 µm
+    q = prev + move
+    assert kc.rate_limit(q, prev, 250e-6)
+    np.testing.assert_allclose(q, prev + move * 250e-6 / 400e-6, rtol=0, atol=1e-15)
+    q = prev + 0.5 * move
+    assert not kc.rate_limit(q, prev, 250e-6)
+    np.testing.assert_array_equal(q, prev + 0.5 * move)
+    q = prev + move
+    assert not kc.rate_limit(q, prev, 0.0)  # 0 = off
+    np.testing.assert_array_equal(q, prev + move)

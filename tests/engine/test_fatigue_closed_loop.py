@@ -66,7 +66,14 @@ def test_fatigue_specimen_softens_and_breaks_under_force_control(
     medians = [float(np.median(k[i : i + 10])) for i in range(20, n_break - 15, 10)]
     stable = float(np.median(medians))
     assert max(abs(m / stable - 1) for m in medians) < 0.15  # level for most of the life
-    assert float(np.median(k[n_break - 4 : n_break])) < 0.85 * stable  # then it softens
+    # then it softens: the last four cycles read below every 10-cycle window of the life and
+    # 10 % below its level (measured 0.87 of it, the windows ≥ 0.93; seeds 1-3 0.66-0.76, the
+    # windows ≥ 0.90. It read 0.63 before session 10 held a shaped tick's feed-forward to its
+    # step, engine.kernels_shaping.clamp_to_step: near the break the estimate hits its bounds
+    # every cycle and the shaping acts; the end of this strongly nonlinear run moves with it)
+    last = float(np.median(k[n_break - 4 : n_break]))
+    assert last < min(medians), (last / stable, min(medians) / stable)
+    assert last < 0.9 * stable, last / stable
     assert abs(rows[-200:, ch.span("meas").start + 2]).max() < 0.02 * AMPLITUDE_N  # broken
 
     criteria = EndCriteria(

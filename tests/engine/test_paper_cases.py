@@ -175,7 +175,7 @@ def test_case_5_2_rectangular_adaptive_no_overshoot_before_drop() -> None:
 
 
 def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
-    """Measured 0.7 / 0.0 / 0.3 / 1.9 / 0.5 / 2.0 % (Fx..Mz; 0.8 / 1.0 / 1.5 / 1.6 / 0.6 / 1.8 %
+    """Measured 0.6 / 0.0 / 0.5 / 1.9 / 0.3 / 1.7 % (Fx..Mz; 0.8 / 1.0 / 1.5 / 1.6 / 0.6 / 1.8 %
     while shaped moves rested the feedback). The measured
     Mz was 11.7 % when the strut law ignored the legs' damper: at the end of each ~65 ms shaped
     move on the tenfold softer torsion the nuts decelerate hard, and the damper's force put
@@ -199,20 +199,21 @@ def _true_overshoots(data: np.ndarray, amps: np.ndarray) -> np.ndarray:
 
 def test_case_5_2_rectangular_adaptive_true_overshoot_is_bounded_through_the_drop() -> None:
     """Every plateau, the ones that straddle the softening included: true overshoot below
-    12 % of A. Measured 2.9 / 6.6 / 6.2 / 2.3 / 8.6 / 6.6 % (Fx..Mz), the worst at 0.82 s, as
+    10 % of A. Measured 2.9 / 4.7 / 4.3 / 2.3 / 6.1 / 4.2 % (Fx..Mz), the worst at 0.82 s, as
     the estimate catches up with the ramp's end. Before shaped moves stopped resting the
     feedback (engine.kernels_control, the slewing rest) Fx reached 176 % (a 13.8 kN spike at
-    0.87 s), Fy 40 %, My 27 %, Fz 23 %, Mz 26 %."""
+    0.87 s), Fy 40 %, My 27 %, Fz 23 %, Mz 26 %; before the shaped feed-forward was held to
+    its step while the compliance moves (engine.kernels_shaping.clamp_to_step), My 8.6 %."""
     data, figs = _run("six-component", "rectangular", "adaptive")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
     over = _true_overshoots(data, amps)
-    assert np.all(over < 0.12), dict(zip(WRENCH_NAMES, np.round(over * 100, 1), strict=True))
+    assert np.all(over < 0.10), dict(zip(WRENCH_NAMES, np.round(over * 100, 1), strict=True))
 
 
 @pytest.mark.parametrize("specimen", [None, "paper-softening-5x-stiffer"])
 def test_case_5_2_rectangular_set_point_does_not_chatter(specimen: str | None) -> None:
     """The legs' set-point has no tick-to-tick alternation: |Δ²q| below 0.5 mm (two ticks of
-    the shaped speed cap; measured 0.20 mm nominal, 0.05 mm on the 5× stiffer). With the
+    the shaped speed cap; measured 0.22 mm nominal, 0.05 mm on the 5× stiffer). With the
     slewing rest on shaped moves the nominal's alternated by 2.2 mm at 0.86 s: the nuts' lag
     on a shaped move sat at the rest's threshold, which switched the P action on and off."""
     data, _ = _run("six-component", "rectangular", "adaptive", specimen)
@@ -221,15 +222,30 @@ def test_case_5_2_rectangular_set_point_does_not_chatter(specimen: str | None) -
     assert worst < 0.5e-3, f"|Δ²q| {worst * 1e3:.2f} mm"
 
 
+@pytest.mark.parametrize("variant", ["rectangular", "sine", "triangle"])
+def test_case_5_2_set_point_never_outruns_the_drives(variant: str) -> None:
+    """No leg's set-point moves more than the drives' velocity limit in a tick (the coherent
+    rate limit, engine.kernels_control.rate_limit). Without it the softening's end asked for
+    285 / 363 / 386 µm a tick (rectangular / sine / triangle, 250 µm the drives' limit): each
+    drive then slews on its own and the platform's path detours."""
+    data, _ = _run("six-component", variant, "adaptive")
+    machine = load_machine()
+    cap = machine.actuator.velocity_limit_m_s * machine.dt_s
+    q = data[data[:, 0] < 2.0][:, ch.span("leg_cmd")]
+    worst = float(np.abs(np.diff(q, axis=0)).max())
+    assert worst <= cap * (1 + 1e-9), f"{worst * 1e6:.0f} µm in a tick, the drives {cap * 1e6:.0f}"
+
+
 @pytest.mark.xfail(
     strict=True,
     reason=(
         "engine: the plateaus that straddle the softening's end overshoot as the stiffness "
         "estimate catches up (it lags the 0.1-s ramp by ~12 ms, 2× the true stiffness at "
-        "0.8 s): true wrench 2.9 / 6.6 / 6.2 / 2.3 / 8.6 / 6.6 % (Fx..Mz) nominal, 8.8 / 5.7 / "
-        "7.1 / 16.6 / 8.9 / 7.9 % on the 5× stiffer specimen (Mx's plateau from 0.8 s), the "
-        "worst at 0.82-0.83 s. The tests before and after the drop judge neither the plateaus "
-        "from 0.667 and 0.734 s nor those whose edge is at 0.8 s"
+        "0.8 s): true wrench 2.9 / 4.7 / 4.3 / 2.3 / 6.1 / 4.2 % (Fx..Mz) nominal, 7.6 / 5.1 / "
+        "7.2 / 15.0 / 9.0 / 7.9 % on the 5× stiffer specimen (Mx's plateau from 0.8 s), the "
+        "worst at 0.82-0.83 s; fed the specimen's exact compliance instead (a diagnostic) the "
+        "5× stiffer one stays ≤ 2.7 %. The tests before and after the drop judge neither the "
+        "plateaus from 0.667 and 0.734 s nor those whose edge is at 0.8 s"
     ),
 )
 @pytest.mark.parametrize("specimen", [None, "paper-softening-5x-stiffer"])
@@ -246,8 +262,8 @@ def test_case_5_2_rectangular_adaptive_no_true_overshoot_on_any_plateau(
 def test_case_5_2_rectangular_adaptive_settles() -> None:
     """No sustained oscillation after the drop: every plateau has settled before the next edge.
 
-    Measured (mean |e|/A over a plateau's last 20 ms, after 0.8 s): ≤ 0.4 % on Fx, 1.3 % Fy,
-    0.1 % Fz, 0.8 % Mx, 1.6 % My, 0.6 % Mz; a ringing step would end its plateau with the
+    Measured (mean |e|/A over a plateau's last 20 ms, after 0.8 s): ≤ 0.8 % on Fx, 1.8 % Fy,
+    0.1 % Fz, 0.7 % Mx, 1.7 % My, 0.5 % Mz; a ringing step would end its plateau with the
     ringing's amplitude instead.
     """
     data, figs = _run("six-component", "rectangular", "adaptive")
@@ -278,7 +294,7 @@ def test_case_5_2_holds_on_a_5x_stiffer_specimen(variant: str) -> None:
 
 
 def test_case_5_2_rectangular_holds_on_a_5x_stiffer_specimen() -> None:
-    """Measured before the drop ≤ 3.7 %, after ≤ 3.1 %."""
+    """Measured before the drop ≤ 3.7 %, after ≤ 2.4 %."""
     data, figs = _run("six-component", "rectangular", "adaptive", "paper-softening-5x-stiffer")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
     t = data[:, 0]

@@ -17,7 +17,6 @@ import pytest
 from engine import analysis
 from engine import channels as ch
 from engine.build import ControllerSettings, build_machine, build_run
-from engine.limits.config import load_limits
 from engine.machine_config import load_machine
 from engine.profile import load_profile
 from engine.specimens import load_specimen
@@ -51,20 +50,20 @@ def _run(variant: str, scale: float) -> tuple[str, np.ndarray, np.ndarray]:
     return reason, np.concatenate(loop.recorder.drain()), amplitudes
 
 
-def test_at_the_paper_loads_the_softened_specimen_needs_the_whole_rotation_range() -> None:
+def test_at_the_paper_loads_the_softened_specimen_cannot_be_followed() -> None:
     """Why the loads are scaled: at the paper's 100 N·m the softened specimen (400 N·m/rad)
-    needs 0.25 rad, the machine's displacement limit. Measured: ry peaks at 0.245 rad and the
-    run completes, far off its command (true Fx 3.9 A off after the drop); until session 10 the
-    same run overshot to 0.2508 rad and the limit stopped it."""
-    reason, data, _ = _run("sine", 1.0)
-    bounds = load_limits().displacement.abs_
-    assert bounds is not None
-    limit = min(b for b in bounds[3:] if b is not None)  # the default machine's rotation limit
-    rotation = np.abs(data[:, [ch.INDEX[f"true_disp_r{a}"] for a in "xyz"]]).max()
-    assert reason.startswith("limit machine.displacement on r") or rotation > 0.95 * limit, (
-        reason,
-        rotation,
-    )
+    needs 0.25 rad, the machine's whole rotation range, at ~4 rad/s, beyond the drives. Either
+    the displacement limit stops the run or the wrench falls far off its command. Measured: the
+    run completes, rotations up to 0.215 rad, the true wrench 1.08-1.47 A off after the drop;
+    until session 10 the same run overshot to 0.2508 rad and the limit stopped it."""
+    reason, data, amplitudes = _run("sine", 1.0)
+    if reason.startswith("limit machine.displacement on r"):
+        return
+    assert reason == "program completed", reason
+    after = data[:, 0] > 0.8
+    off = np.abs(data[after][:, ch.span("true")] - data[after][:, ch.span("cmd")]).max(axis=0)
+    loaded = amplitudes > 0
+    assert np.all(off[loaded] > 0.5 * amplitudes[loaded]), off / np.where(loaded, amplitudes, 1)
 
 
 @pytest.mark.parametrize("variant", ["sine", "triangle"])
@@ -85,9 +84,9 @@ def test_case_5_2_holds_on_a_5x_softer_specimen(variant: str) -> None:
     strict=True,
     reason=(
         "engine: rectangular case 5.2 on the 5× softer specimen (loads × 0.2), measured "
-        "overshoot before the drop 4.3 / 4.0 / 2.7 / 9.2 / 9.8 / 8.8 % (Fx..Mz; true 3.9 / 3.3 / "
+        "overshoot before the drop 4.1 / 4.0 / 2.7 / 9.2 / 9.6 / 8.8 % (Fx..Mz; true 4.0 / 3.3 / "
         "2.6 / 3.1 / 3.3 / 3.5 %: the 20 N·m moments' plateaus peak on the cells' noise), after "
-        "the drop 1.4 / 0.9 / 0.6 / 8.6 / 5.1 / 9.8 % (true ≤ 2.7 %)"
+        "the drop 1.3 / 0.8 / 0.6 / 8.3 / 5.2 / 8.7 % (true ≤ 2.7 %)"
     ),
 )
 def test_case_5_2_rectangular_on_a_5x_softer_specimen_does_not_overshoot() -> None:
