@@ -321,7 +321,8 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         for k in range(6):
             s += fb[i, k] * action[k]
         q_out[i] = smooth[i] + s
-    limited = rate_limit(q_out, st[Q_OUT_PREV], par[RATE_RATIO] * v_max * dt)
+    q_last = st[Q_OUT_PREV].copy()
+    limited = rate_limit(q_out, q_last, par[RATE_RATIO] * v_max * dt)
     for i in range(6):
         q_cmd = q_out[i]
         clipped = q_cmd
@@ -336,7 +337,8 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         if clipped == q_cmd and not limited:
             st[INTEGRAL, i] += integral_step[i]
         if velocity:
-            v = (smooth[i] - st[SMOOTH_PREV, i]) / dt
+            # the set-point's own rate where it is limited, else the smooth part's
+            v = (q_cmd - q_last[i]) / dt if limited else (smooth[i] - st[SMOOTH_PREV, i]) / dt
             if v < -v_max:  # noqa: PLR1730 - a NaN passes, as through np.clip
                 v = -v_max
             if v > v_max:  # noqa: PLR1730 - a NaN passes, as through np.clip
