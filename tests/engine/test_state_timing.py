@@ -77,7 +77,8 @@ def test_timing_is_checked(machine_config: MachineConfig) -> None:
         )
 
 
-def _six_component_p95(machine: MachineConfig, timing: str) -> np.ndarray:
+def _six_component_p95(machine: MachineConfig, timing: str) -> tuple[str, np.ndarray]:
+    """The end reason and the p95 following error per loaded channel, /A."""
     profile = load_profile(PROFILES / "six-component.yaml")
     specimen = load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
     program = profile.program("sine")
@@ -85,25 +86,28 @@ def _six_component_p95(machine: MachineConfig, timing: str) -> np.ndarray:
     settings = ControllerSettings(estimator=EstimatorSettings(state_timing=timing))
     loop = build_run(sim, program, settings)
     loop.submit("start")
-    assert loop.run().end_reason == "program completed"
+    reason = loop.run().end_reason
     data = np.concatenate(loop.recorder.drain())
     amplitudes = np.zeros(6)
     for info in program.channel_info():
         amplitudes[info.dof_index] = info.amplitude
-    return np.array([f.error_p95 for f in dof_figures(data, amplitudes)])
+    return reason, np.array([f.error_p95 for f in dof_figures(data, amplitudes)])
 
 
 @pytest.mark.slow
 def test_previous_timing_keeps_a_resolved_plant_stable(machine_config: MachineConfig) -> None:
     """Six-component sine on the paper's (constant) specimen, 16 substeps, drives interpolating:
-    with the present timing Mz goes unstable (measured p95 1,412 % of A), with the previous one
-    every channel follows (measured 3.2-3.6 %; ~1.6 % of it is the state's tick of lateness
-    against its command on the record)."""
+    with the present timing Mz goes unstable (the machine's 4 kN·m Mz limit stops it at
+    5.7 kN·m; with the set-point rate-unlimited it ran on at a p95 of 1,412 % of A), with the
+    previous one every channel follows (measured 1.6-2.1 %; 3.2-3.6 % before the record carried
+    the command of the state's instant)."""
     actuator = machine_config.actuator.model_copy(update={"setpoint_interpolation": "linear"})
     rates = machine_config.rates.model_copy(update={"plant_substeps": 16})
     resolved = machine_config.model_copy(update={"actuator": actuator, "rates": rates})
-    assert _six_component_p95(resolved, "present")[5] > 1.0
-    late = _six_component_p95(resolved, "previous")
+    reason, present = _six_component_p95(resolved, "present")
+    assert reason.startswith("limit machine.wrench on Mz") or present[5] > 1.0, (reason, present)
+    reason, late = _six_component_p95(resolved, "previous")
+    assert reason == "program completed", reason
     assert np.all(late < 0.05), late
 
 
