@@ -5,8 +5,8 @@ feed-forward (exact IK of the target pose, eq. 1) and the set-point shaping of c
 eq. (17), the reference response (from the measured nuts, or a model of the drives), the
 filtered wrench error of the force DOFs, the compliance matrix of eq. (19)–(20), the PID with
 anti-windup, the outer correction of the displacement DOFs on the measured deformation, the
-set-point's coherent rate limit (:func:`rate_limit`) and the stroke clip. The 6×6 products
-and solves are plain loops. Conventions as in :mod:`engine.kernels`."""
+set-point's coherent rate limit (:func:`engine.kernels_shaping.rate_limit`) and the stroke
+clip. The 6×6 products and solves are plain loops. Conventions as in :mod:`engine.kernels`."""
 
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ from .kernels_layout import (
     VELOCITY_FF,
     W_PREV,
 )
-from .kernels_shaping import clamp_to_step, shape_command
+from .kernels_shaping import clamp_to_step, rate_limit, shape_command
 from .kernels_target import FORCE, command_feedforward, feedforward, task_target
 
 Array = NDArray[np.float64]
@@ -354,32 +354,6 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
         | (SHAPED if shaped else 0)
         | (RATE_LIMITED if limited else 0)
     )
-
-
-@njit(cache=True)
-def rate_limit(q: Array, prev: Array, cap: float) -> bool:
-    """Scale the set-point's move from ``prev`` so that its fastest nut moves at most ``cap``
-    (all in proportion: the platform keeps its direction). Returns whether it limited.
-
-    What the feed-forward and the feedback ask together can exceed what the drives deliver:
-    at the end of case 5.2's softening the torsion's compliance rises 9 % a tick, and holding
-    Mz would turn the platform at ~4 rad/s. Each drive then slews at its own velocity limit,
-    the legs fall behind by different amounts, and the platform's detour loads the soft shear
-    axes: with an exact, lag-free compliance (a diagnostic) true Fy reached 82 % over its
-    target, 5.5 % with this limit at the drives' velocity. The integral pauses meanwhile."""
-    if not cap > 0.0:
-        return False
-    worst = 0.0
-    for i in range(6):
-        d = abs(q[i] - prev[i])
-        if d > worst:  # noqa: PLR1730 - a NaN distance is skipped
-            worst = d
-    if not worst > cap:
-        return False
-    s = cap / worst
-    for i in range(6):
-        q[i] = prev[i] + s * (q[i] - prev[i])
-    return True
 
 
 @njit(cache=True)

@@ -1,6 +1,7 @@
 """Compiled kernels of the controller's set-point shaping: a command jump becomes a coordinated,
-acceleration-limited move of the six nuts (:func:`shape_command`, called by
-:func:`engine.kernels_control.control_step`). Conventions as in :mod:`engine.kernels`."""
+acceleration-limited move of the six nuts (:func:`shape_command`, :func:`clamp_to_step`), and
+the set-point sent never moves faster than the drives (:func:`rate_limit`); called by
+:func:`engine.kernels_control.control_step`. Conventions as in :mod:`engine.kernels`."""
 
 from __future__ import annotations
 
@@ -124,3 +125,29 @@ def clamp_to_step(q_ff: Array, st: Array) -> None:
         s = step / worst
         for i in range(6):
             q_ff[i] = st[Q_SHAPED, i] + s * (q_ff[i] - st[Q_SHAPED, i])
+
+
+@njit(cache=True)
+def rate_limit(q: Array, prev: Array, cap: float) -> bool:
+    """Scale the set-point's move from ``prev`` so that its fastest nut moves at most ``cap``
+    (all in proportion: the platform keeps its direction). Returns whether it limited.
+
+    What the feed-forward and the feedback ask together can exceed what the drives deliver:
+    at the end of case 5.2's softening the torsion's compliance rises 9 % a tick, and holding
+    Mz would turn the platform at ~4 rad/s. Each drive then slews at its own velocity limit,
+    the legs fall behind by different amounts, and the platform's detour loads the soft shear
+    axes: with an exact, lag-free compliance (a diagnostic) true Fy reached 82 % over its
+    target, 5.5 % with this limit at the drives' velocity. The integral pauses meanwhile."""
+    if not cap > 0.0:
+        return False
+    worst = 0.0
+    for i in range(6):
+        d = abs(q[i] - prev[i])
+        if d > worst:  # noqa: PLR1730 - a NaN distance is skipped
+            worst = d
+    if not worst > cap:
+        return False
+    s = cap / worst
+    for i in range(6):
+        q[i] = prev[i] + s * (q[i] - prev[i])
+    return True

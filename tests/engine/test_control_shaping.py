@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine import kernels_control as kc
 from engine import kernels_layout as kl
 from engine import kernels_shaping as ksh
 
@@ -74,11 +73,11 @@ def test_the_set_point_rate_limit_keeps_the_direction() -> None:
     prev = np.full(6, 0.6)
     move = np.array([1.0, -4.0, 0.5, 2.0, 0.0, -1.0]) * 1e-4  # the fastest 400 µm
     q = prev + move
-    assert kc.rate_limit(q, prev, 250e-6)
+    assert ksh.rate_limit(q, prev, 250e-6)
     np.testing.assert_allclose(q, prev + move * 250e-6 / 400e-6, rtol=0, atol=1e-15)
     q = prev + 0.5 * move
-    assert not kc.rate_limit(q, prev, 250e-6)
+    assert not ksh.rate_limit(q, prev, 250e-6)
     np.testing.assert_array_equal(q, prev + 0.5 * move)
     q = prev + move
-    assert not kc.rate_limit(q, prev, 0.0)  # 0 = off
+    assert not ksh.rate_limit(q, prev, 0.0)  # 0 = off
     np.testing.assert_array_equal(q, prev + move)
