@@ -115,16 +115,7 @@ def clamp_to_step(q_ff: Array, st: Array) -> None:
     ``st[SHAPE_MOVE, STEP_LAST]``. A command jump is already there (to first order); what is
     not is the move of the compliance K̂_e⁻¹ under a constant command, which the shaping's
     wrench-space interpolation cannot slow."""
-    step = st[SHAPE_MOVE, STEP_LAST]
-    worst = 0.0
-    for i in range(6):
-        d = abs(q_ff[i] - st[Q_SHAPED, i])
-        if d > worst:  # noqa: PLR1730 - a NaN distance is skipped
-            worst = d
-    if worst > step > 0.0:
-        s = step / worst
-        for i in range(6):
-            q_ff[i] = st[Q_SHAPED, i] + s * (q_ff[i] - st[Q_SHAPED, i])
+    rate_limit(q_ff, st[Q_SHAPED], st[SHAPE_MOVE, STEP_LAST])
 
 
 @njit(cache=True)

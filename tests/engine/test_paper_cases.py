@@ -175,7 +175,7 @@ def test_case_5_2_rectangular_adaptive_no_overshoot_before_drop() -> None:
 
 
 def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
-    """Measured 0.6 / 0.0 / 0.5 / 1.9 / 0.3 / 1.7 % (Fx..Mz; 0.8 / 1.0 / 1.5 / 1.6 / 0.6 / 1.8 %
+    """Measured 0.6 / 0.0 / 0.5 / 1.9 / 0.3 / 1.6 % (Fx..Mz; 0.8 / 1.0 / 1.5 / 1.6 / 0.6 / 1.8 %
     while shaped moves rested the feedback). The measured
     Mz was 11.7 % when the strut law ignored the legs' damper: at the end of each ~65 ms shaped
     move on the tenfold softer torsion the nuts decelerate hard, and the damper's force put

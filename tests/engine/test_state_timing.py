@@ -77,8 +77,8 @@ def test_timing_is_checked(machine_config: MachineConfig) -> None:
         )
 
 
-def _six_component_p95(machine: MachineConfig, timing: str) -> tuple[str, np.ndarray]:
-    """The end reason and the p95 following error per loaded channel, /A."""
+def _six_component(machine: MachineConfig, timing: str) -> tuple[str, np.ndarray, np.ndarray]:
+    """The six-component sine on the paper's specimen: end reason, record, amplitudes."""
     profile = load_profile(PROFILES / "six-component.yaml")
     specimen = load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
     program = profile.program("sine")
@@ -87,10 +87,15 @@ def _six_component_p95(machine: MachineConfig, timing: str) -> tuple[str, np.nda
     loop = build_run(sim, program, settings)
     loop.submit("start")
     reason = loop.run().end_reason
-    data = np.concatenate(loop.recorder.drain())
     amplitudes = np.zeros(6)
     for info in program.channel_info():
         amplitudes[info.dof_index] = info.amplitude
+    return reason, np.concatenate(loop.recorder.drain()), amplitudes
+
+
+def _six_component_p95(machine: MachineConfig, timing: str) -> tuple[str, np.ndarray]:
+    """The end reason and the p95 following error per loaded channel, /A."""
+    reason, data, amplitudes = _six_component(machine, timing)
     return reason, np.array([f.error_p95 for f in dof_figures(data, amplitudes)])
 
 
@@ -112,14 +117,9 @@ def test_previous_timing_keeps_a_resolved_plant_stable(machine_config: MachineCo
 
 
 def _six_component_record(machine: MachineConfig, timing: str) -> np.ndarray:
-    profile = load_profile(PROFILES / "six-component.yaml")
-    specimen = load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
-    sim = build_machine("sim", machine, specimen=specimen, seed=0)
-    settings = ControllerSettings(estimator=EstimatorSettings(state_timing=timing))
-    loop = build_run(sim, profile.program("sine"), settings)
-    loop.submit("start")
-    assert loop.run().end_reason == "program completed"
-    return np.concatenate(loop.recorder.drain())
+    reason, data, _ = _six_component(machine, timing)
+    assert reason == "program completed", reason
+    return data
 
 
 def _matches(record: np.ndarray) -> dict[int, np.ndarray]:
