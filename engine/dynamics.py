@@ -42,9 +42,11 @@ the world-axes bias does not depend on v_P (tests check this and the whole resul
 independent Newton–Euler computation).
 
 For a single free-flyer, M_pin (what CRBA returns) is the body's spatial inertia Y in its own
-frame, the same for every q. Xᵀ M_pin X is then Y transported by the pure rotation (R, 0), which
-``pin.SE3(R, 0).act(Y)`` computes directly; that and ``toActionMatrix()`` (= Xᵀ) keep ``terms``
-at ~5 µs, against ~14 µs for CRBA plus two 6×6 products and quaternion/slice bookkeeping.
+frame, the same for every q (taken once, ``Inertia.matrix()``). Xᵀ M_pin X is then Y turned by
+the pure rotation (R, 0), blockdiag(R, R) Y blockdiag(R, R)ᵀ (tests check it against CRBA). In
+``terms``, the run loop's fast path, the quaternion, X θ̇, Ẋ θ̇, Y's rotation and Xᵀ τ are two
+compiled calls around ``pin.rnea`` (:mod:`engine.kernels_dynamics`): the ~10 binding calls they
+replace were most of its cost (6.9 → 2.5 µs a call).
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import kernels_dynamics as kd
 from .kinematics import Hexapod, Pose
 from .machine_config import InertiaConfig
 from .units import GRAVITY_M_S2, N_DOF
@@ -94,7 +97,11 @@ class PlatformDynamics:
         self._data_gravity = model.createData()
 
         self._zero3 = np.zeros(3)
-        self._xdot_v = np.zeros(N_DOF)  # Ẋ θ̇ = [v_l × ω_l; 0]: the angular part stays zero
+        self._zero6 = np.zeros(N_DOF)
+        self._inertia = np.ascontiguousarray(body.matrix())  # Y = M_pin, the same for every q
+        self._q = np.zeros(7)  # RNEA's arguments (engine.kernels_dynamics.free_flyer_input)
+        self._v = np.zeros(N_DOF)
+        self._xdot_v = np.zeros(N_DOF)
 
     def __reduce__(self) -> tuple[type[PlatformDynamics], tuple[InertiaConfig, Hexapod]]:
         """Pickled as what it is built from (a run's checkpoint): Pinocchio's model and work
@@ -126,8 +133,10 @@ class PlatformDynamics:
             (6, 6) symmetric positive-definite matrix [[m I, −m[c]×], [m[c]×, I_P]] with c the
             COM offset from P and I_P the inertia about P, both in base-frame axes.
         """
-        # Xᵀ M_pin X: the spatial inertia transported by the pure rotation (module docstring).
-        matrix: Array = pin.SE3(pose.R, self._zero3).act(self._body).matrix()
+        # Xᵀ M_pin X: the spatial inertia transported by the pure rotation (module docstring),
+        # as terms computes it (tests check both against CRBA and an independent computation).
+        matrix = np.empty((N_DOF, N_DOF))
+        kd.free_flyer_terms(pose.R, self._inertia, self._zero6, matrix, np.empty(N_DOF))
         return matrix
 
     def bias(self, pose: Pose, twist: Array) -> Array:
@@ -168,16 +177,9 @@ class PlatformDynamics:
             C θ̇ + G about P in base-frame axes.
         """
         R = pose.R
-        q = pin.SE3ToXYZQUAT(pin.SE3(R, pose.p))  # [p, quaternion (x, y, z, w)]
-        rotation = pin.SE3(R, self._zero3)
-        xt = rotation.toActionMatrix()  # Xᵀ = blockdiag(R, R)
-        v_pin = xt.T.dot(twist)  # X θ̇ = [Rᵀ v_P; Rᵀ ω]
-        vx, vy, vz, wx, wy, wz = v_pin.tolist()
-        a = self._xdot_v  # Ẋ θ̇ = [v_l × ω_l; 0]
-        a[0] = vy * wz - vz * wy
-        a[1] = vz * wx - vx * wz
-        a[2] = vx * wy - vy * wx
+        q, v_pin, a = self._q, self._v, self._xdot_v
+        kd.free_flyer_input(R, pose.p, twist, q, v_pin, a)  # q, X θ̇ and Ẋ θ̇ = [v_l × ω_l; 0]
         tau = pin.rnea(self._model, self._data_rnea, q, v_pin, a)  # M_pin Ẋθ̇ + b_pin
-        matrix: Array = rotation.act(self._body).matrix()
-        bias: Array = xt.dot(tau)
+        matrix, bias = np.empty((N_DOF, N_DOF)), np.empty(N_DOF)
+        kd.free_flyer_terms(R, self._inertia, tau, matrix, bias)  # Xᵀ M_pin X, Xᵀ τ
         return matrix, bias

@@ -35,6 +35,16 @@ def load_cells(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
+def load_cell_block(  # noqa: PLR0917 - numba kernels take positional arguments
+    forces: Array, offset: Array, noise: Array, quantum: float, limit: float, out: Array
+) -> None:
+    """:func:`load_cells` for each row of an oversampled block (N × 6), the same noise on every
+    row (engine.machine.LoadCells.measure_oversampled)."""
+    for j in range(forces.shape[0]):
+        load_cells(forces[j], offset, noise, quantum, limit, out[j])
+
+
+@njit(cache=True)
 def encoders(nut: Array, nut_velocity: Array, quantum: float, pos: Array, vel: Array) -> None:
     """Encoder position to a count; the drive's velocity actual value to a count per second."""
     for i in range(nut.shape[0]):

@@ -123,9 +123,8 @@ class LoadCells:
         noise = self._noise[self._i]
         self._i += 1
         out = np.empty_like(forces_n)
-        for row, force in zip(out, forces_n, strict=True):
-            # Quantised (np.rint, as np.round for 0 decimals) and clipped in one compiled call.
-            ks.load_cells(force, self.offset_n, noise, self._q, self._lim, row)
+        # Quantised (np.rint, as np.round for 0 decimals) and clipped in one compiled call.
+        ks.load_cell_block(forces_n, self.offset_n, noise, self._q, self._lim, out)
         return out
 
     def __getstate__(self) -> dict[str, object]:
