@@ -211,8 +211,10 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     n: int,
     h: float,
     enabled: bool,
-    q_path: Array,
-    qd_path: Array,
+    q0: Array,
+    qd0: Array,
+    q1: Array,
+    qd1: Array,
     ramp: bool,
     mass: Array,
     bias: Array,
@@ -249,9 +251,10 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     the specimen at the substep's start (m = ``factors[j]``), :func:`implicit_step`.
 
     The same arithmetic as engine.plant.Plant's Python substep, with M(θ) and C θ̇ + G taken
-    once for the period (``mass``, ``bias``) as that loop does. ``q_path``/``qd_path`` (n + 1, 6)
-    are the drives' set-points at the substep boundaries (row 0 the period's start; with
-    ``ramp`` False each substep holds its end's). Every state array is updated in place; the
+    once for the period (``mass``, ``bias``) as that loop does. The drives' set-point goes from
+    ``q0``/``qd0`` (the last command) to ``q1``/``qd1`` (this one): with ``ramp`` linearly, q0 +
+    (q1 − q0)·j/n at the substep boundaries (q1 exactly at the end), else held at q1 (q0 is then
+    not used). Every state array is updated in place; the
     legs' forces after each substep go to ``samples`` (n, 6). Returns False if a step matrix is
     singular.
     """
@@ -261,12 +264,19 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     v_new, p_new, R_new = np.empty(6), np.empty(3), np.empty((3, 3))
     l_new, u_new, a_new, j_new = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
     f_new, d_new, rate = np.empty(6), np.empty(6), np.empty(6)
+    qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
     for j in range(n):
         if enabled:
-            a = j if ramp else j + 1
+            if ramp:  # the substep's ends on the period's ramp, as numpy's q0 + Δq·(j/n)
+                sa, sb = j / n, (j + 1) / n
+                for i in range(6):
+                    qa[i] = q0[i] + (q1[i] - q0[i]) * sa
+                    qda[i] = qd0[i] + (qd1[i] - qd0[i]) * sa
+                    qb[i] = q1[i] if j + 1 == n else q0[i] + (q1[i] - q0[i]) * sb
+                    qdb[i] = qd1[i] if j + 1 == n else qd0[i] + (qd1[i] - qd0[i]) * sb
             actuator_step(
-                q, qd, q_path[a], qd_path[a], q_path[j + 1], qd_path[j + 1], leg_force,
-                q_min, q_max, const, q_new, qd_new, f_m, sat, stop,
+                q, qd, qa, qda, qb, qdb, leg_force, q_min, q_max, const, q_new, qd_new, f_m,
+                sat, stop,
             )  # fmt: skip
             for i in range(6):
                 q[i], qd[i], motor_force[i] = q_new[i], qd_new[i], f_m[i]

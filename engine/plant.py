@@ -167,20 +167,16 @@ class Plant:
         mass, bias = self.dynamics.terms(self.pose, self.twist)
         if not interpolate or prev is None:
             if n > 1 and self._compiled_specimen():
-                path = np.tile(q_cmd, (n + 1, 1)), np.tile(qd_cmd, (n + 1, 1))
-                self._advance_compiled(path, False, mass, bias)
+                self._advance_compiled((q_cmd, qd_cmd), (q_cmd, qd_cmd), False, mass, bias)
                 return
             for _ in range(n):
                 self._substep(q_cmd, qd_cmd, None, mass, bias)
             return
+        if n > 1 and self._compiled_specimen():  # the ramp's points as the loop below
+            self._advance_compiled(prev, (q_cmd, qd_cmd), True, mass, bias)
+            return
         q0, qd0 = prev
         dq, dqd = q_cmd - q0, qd_cmd - qd0
-        if n > 1 and self._compiled_specimen():
-            s = (np.arange(n + 1) / n)[:, np.newaxis]
-            path = q0 + dq * s, qd0 + dqd * s
-            path[0][n], path[1][n] = q_cmd, qd_cmd  # the end exactly, as the loop below
-            self._advance_compiled(path, True, mass, bias)
-            return
         start = (q0, qd0)
         for j in range(1, n + 1):
             end = (q_cmd, qd_cmd) if j == n else (q0 + dq * (j / n), qd0 + dqd * (j / n))
@@ -192,14 +188,21 @@ class Plant:
         return isinstance(spec, LinearSpecimen) and not spec.watches_force
 
     def _advance_compiled(
-        self, path: tuple[Array, Array], ramp: bool, mass: Array, bias: Array
+        self,
+        start: tuple[Array, Array],
+        end: tuple[Array, Array],
+        ramp: bool,
+        mass: Array,
+        bias: Array,
     ) -> None:
-        """The period's substeps in one compiled call (a linear specimen; see :meth:`advance`)."""
+        """The period's substeps in one compiled call (a linear specimen; see :meth:`advance`):
+        the drives' set-point ramps from ``start`` to ``end`` (the last command and this one), or
+        holds ``end`` if ``ramp`` is False."""
         spec = self.specimen
         assert isinstance(spec, LinearSpecimen)
         n, h = self.substeps, self.h_s
-        start = self.test_time_s
-        factors = spec.stiffness_factors(start, h, n)
+        t0 = self.test_time_s
+        factors = spec.stiffness_factors(t0, h, n)
         present = self._present_evaluation()
         delta = (
             self.pose.displacement_from(self.unloaded_pose)
@@ -224,10 +227,10 @@ class Plant:
         samples = np.empty((n, 6))
         ref = self.unloaded_pose
         ok = kp.linear_substeps(
-            n, h, act.enabled, path[0], path[1], ramp, mass, bias, spec.elastic_stiffness,
-            spec.damping_s, factors, self._A, self._B, ref.p, ref.R, self.k_s, self.c_s,
-            act.q_min, act.q_max, act._const, q, qd, motor, saturated, stop, p, rotation,
-            twist, lengths, units, arms, jac, leg_force, delta, samples,
+            n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias,
+            spec.elastic_stiffness, spec.damping_s, factors, self._A, self._B, ref.p, ref.R,
+            self.k_s, self.c_s, act.q_min, act.q_max, act._const, q, qd, motor, saturated, stop,
+            p, rotation, twist, lengths, units, arms, jac, leg_force, delta, samples,
         )  # fmt: skip
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix")
