@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--substeps", default="1,2,4", help="comma-separated plant substep counts")
     parser.add_argument("--interpolation", choices=("hold", "linear"), default="hold")
     parser.add_argument("--gains", default="{}", help="PidGains overrides as JSON")
-    parser.add_argument("--state-timing", choices=("present", "previous"), default="present")
+    parser.add_argument("--state-timing", choices=("auto", "present", "previous"), default="auto")
     parser.add_argument(
         "--no-oversampling",
         action="store_true",

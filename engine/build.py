@@ -58,10 +58,12 @@ class EstimatorSettings(BaseModel):
     peak_decay: float = Field(
         DEFAULT_PEAK_DECAY, gt=0.0, le=1.0, description="per-sample decay of the gate's peak |F|"
     )
-    state_timing: Literal["present", "previous"] = Field(
-        "present",
-        description="experimental: 'previous' evaluates eq. (4) and the whole state at the "
-        "previous tick (central difference; see engine.estimator and docs/step-halving.md)",
+    state_timing: Literal["auto", "present", "previous"] = Field(
+        "auto",
+        description="'previous' evaluates eq. (4) and the whole state at the previous tick "
+        "(central difference; see engine.estimator and docs/step-halving.md); 'auto' takes it "
+        "where the machine oversamples its load cells (the simulator with plant substeps), "
+        "else 'present'",
     )
     oversampled_cells: bool = Field(
         True,
@@ -155,6 +157,18 @@ def build_controller(
     )
 
 
+def state_timing(machine: Machine, settings: EstimatorSettings) -> str:
+    """The estimator's timing for this machine: the setting, or for ``auto`` 'previous' where
+    the machine delivers its load cells oversampled (the simulator with ``plant_substeps`` > 1:
+    the resolved plant needs it, docs/step-halving.md) and 'present' where it delivers one
+    sample a tick (one substep, whose implicit Euler the present timing is matched to; the CAN
+    drives)."""
+    if settings.state_timing != "auto":
+        return settings.state_timing
+    oversampled = machine.kind == "sim" and machine.config.rates.plant_substeps > 1
+    return "previous" if oversampled and settings.oversampled_cells else "present"
+
+
 def build_run(
     machine: Machine,
     program: Program,
@@ -186,7 +200,11 @@ def build_run(
     hexapod, dynamics = build_hexapod(cfg)
     est = settings.estimator
     estimator = StateEstimator(
-        cfg, hexapod, dynamics, timing=est.state_timing, oversampled_cells=est.oversampled_cells
+        cfg,
+        hexapod,
+        dynamics,
+        timing=state_timing(machine, est),
+        oversampled_cells=est.oversampled_cells,
     )
     rls = DiagonalStiffnessEstimator(
         np.array(settings.nominal_stiffness),

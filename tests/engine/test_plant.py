@@ -366,9 +366,26 @@ def run_six_component(machine: MachineConfig, substeps: int) -> CaseRun:
     return CaseRun(np.concatenate(loop.recorder.drain()), amplitudes)
 
 
+def resolved_machine(machine: MachineConfig) -> MachineConfig:
+    """The resolved plant of docs/step-halving.md: the drives interpolate their set-points
+    (CiA 402 CSP); run at 8 or more substeps, where the estimator's ``auto`` timing takes the
+    oversampled cells (engine.build.state_timing)."""
+    actuator = machine.actuator.model_copy(update={"setpoint_interpolation": "linear"})
+    return machine.model_copy(update={"actuator": actuator})
+
+
+# Each configuration and the two step counts it is compared at: the default machine file's step
+# (1 ms, one substep) and its half; the resolved plant at 8 and 16 substeps.
+HALVING_PAIRS = {"default": (1, 2), "resolved": (8, 16)}
+
+
 @pytest.fixture(scope="module")
-def six_component_runs(machine_config: MachineConfig) -> dict[int, CaseRun]:
-    return {n: run_six_component(machine_config, n) for n in (2, 4)}
+def six_component_runs(machine_config: MachineConfig) -> dict[str, tuple[CaseRun, CaseRun]]:
+    machines = {"default": machine_config, "resolved": resolved_machine(machine_config)}
+    return {
+        name: (run_six_component(machines[name], n), run_six_component(machines[name], 2 * n))
+        for name, (n, _) in HALVING_PAIRS.items()
+    }
 
 
 def halving_differences(a: CaseRun, b: CaseRun, prefix: str) -> tuple[Array, Array]:
@@ -382,74 +399,90 @@ def _table(values: Array) -> str:
     return ", ".join(f"{n} {100 * v:.3g} %" for n, v in zip(WRENCH_NAMES, values, strict=True))
 
 
-HALVING_XFAIL = pytest.mark.xfail(
+def p95_figures(run: CaseRun) -> Array:
+    return np.array([f.error_p95 for f in dof_figures(run.data, run.amplitudes)])
+
+
+DEFAULT_NOT_CONVERGED = pytest.mark.xfail(
     strict=True,
     reason=(
-        "engine: the closed loop is not converged in the plant step (the plant alone is, see "
-        "test_plant_alone_converges_in_the_step). Six-component sine, adaptive, paper-softening; "
-        "|Δ|/A per channel Fx..Mz, substeps 2 vs 4: measured wrench RMS "
-        "172/168/34/250/246/1621 %, p99 589/568/101/933/825/5384 %; true wrench RMS "
-        "165/160/33/25/28/27 %, p99 561/543/99/77/92/92 %. p95 following error (% of A): "
-        "1 substep 2.5/5.6/5.5/5.8/7.5/6.7, 2 substeps 241/226/56/264/272/2076, 4 substeps "
-        "310/274/66/488/484/3716: with 2 or more substeps the loop goes unstable after the "
-        "0.7-0.8 s softening (with 8, even on paper-steel with the classic PID). Implicit Euler "
-        "at h = 1 ms damps the platform modes numerically and the PID's margin depends on it. "
-        "Cause found: the held set-point's 1 kHz saw-tooth nut acceleration rings the 240-700 Hz "
-        "leg modes, which alias near 0 Hz in the 1 kHz load-cell samples (open loop at 10 % "
-        "stiffness, Mx rms difference 1 vs 16 substeps: 6.86 N·m with hold, 0.087 N·m with "
-        "actuator.setpoint_interpolation: linear); with interpolation, 4 substeps and the "
-        "drive-model acceleration only feed-forward stays stable after the drop: the integral "
-        "feedback through the estimator is what still needs rework. With the nut-referenced "
-        "feedback and set-point shaping (PidGains.reference_from_nuts, setpoint_shaping) the "
-        "2-substep run still goes unstable after the softening and trips the machine's Mz "
-        "limit (4.14 kN·m beyond 4 kN·m) before the end. Session 6: unchanged by the step's "
-        "Newton correction, the estimator's damped strut law and the inertia compression (2 "
-        "substeps, sine: still unstable after the softening, Mz limit tripped at 0.90 s). "
-        "Session 8 (linear set-point interpolation): fed the simulator's true wrench instead "
-        "of eq. (4)'s (a diagnostic only), the loop is stable and converged at 1, 2 and 4 "
-        "substeps (classic PID tuned on a constant 10 % specimen: p95 1.65-1.72 %, 2 vs 4 "
-        "differences <= 0.1 %), also with the truth a tick late; with eq. (4) it goes unstable "
-        "at 2 substeps (Mz 1966 %). The residual of M̂θ̈ at the platform modes is the cause; "
-        "with 16 substeps the default estimator is unstable even on the nominal specimen (Mz "
-        "1412 %); the whole state at k-1 (central difference) with the feedback crossover capped "
-        "(bandwidth_ratio 0.3), 8 substeps and linear interpolation passes 18 of the 24 "
-        "paper-case tests. Session 9: with the cells oversampled (N samples per period, the "
-        "strut law integrated over them, eq. (4)'s forces their triangle mean: exact on the "
-        "plant's truth) the previous timing passes all 27 paper-case tests at 8 substeps with "
-        "the default gains, and 8 vs 16 differ by <= 0.18 % RMS measured, <= 0.15 % true, p99 "
-        "0.66 / 0.62 % (the start's 17 kN step and the end of the softening); not the default "
-        "yet, 8 substeps cost 2.8x the tick: see docs/step-halving.md"
+        "engine: the default plant (one implicit-Euler step per 1 ms tick) does not resolve the "
+        "platform's 300-700 Hz leg modes; it damps them numerically and the one-sample "
+        "estimator is matched to that. Six-component sine, adaptive, paper-softening, 1 vs 2 "
+        "substeps (2 takes the oversampled cells and the previous timing, engine.build."
+        "state_timing), session 11: p95 following error 2.35/5.08/7.84/4.44/6.49/8.57 % vs "
+        "2.48/6.31/9.75/5.48/7.18/10.43 % of A (Fx..Mz); |Δ|/A RMS measured 1.2-1.9 %, true "
+        "1.7-2.1 %. Before the auto timing 2 substeps went unstable after the softening "
+        "(p95 up to 2,076 %). The resolved plant (below) converges: see docs/step-halving.md "
+        "for making it the default"
+    ),
+)
+RESOLVED_P99 = pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "engine: on the resolved plant (8 vs 16 substeps, linear set-points) the p99 of |Δ|/A "
+        "is above 0.5 % at two moments, session 11: measured 0.55/0.58/0.31/0.21/0.57/0.79 % "
+        "(Fx..Mz), true 0.65/0.63/0.29/0.12/0.30/0.29 %. The worst differences are at "
+        "t = 0.012-0.020 s, the program's start (a 17 kN step on Fz at t = 0: start programs "
+        "from rest, docs/step-halving.md; every true channel, measured Fx-Fz), and for the "
+        "measured My and Mz at 0.83 s, the end of the softening (the estimate catching up with "
+        "the ramp). From 0.1 s on, the true p99 is <= 0.40 % but on Fx (0.65 %)"
     ),
 )
 
 
 @pytest.mark.slow
-@HALVING_XFAIL
-@pytest.mark.parametrize("prefix", ["meas", "true"])
-def test_step_halving_wrench_time_series(
-    six_component_runs: dict[int, CaseRun], prefix: str
+@DEFAULT_NOT_CONVERGED
+def test_step_halving_of_the_default_plant(
+    six_component_runs: dict[str, tuple[CaseRun, CaseRun]],
 ) -> None:
-    rms, p99 = halving_differences(six_component_runs[2], six_component_runs[4], prefix)
-    assert np.all(rms < HALVING_TOLERANCE), f"{prefix} RMS |Δ|/A: {_table(rms)}"
-    assert np.all(p99 < HALVING_TOLERANCE), f"{prefix} p99 |Δ|/A: {_table(p99)}"
+    coarse, fine = six_component_runs["default"]
+    diff = np.abs(p95_figures(coarse) - p95_figures(fine))
+    assert np.all(diff < HALVING_TOLERANCE), f"p95 difference: {_table(diff)}"
+    for prefix in ("meas", "true"):
+        rms, _ = halving_differences(coarse, fine, prefix)
+        assert np.all(rms < HALVING_TOLERANCE), f"{prefix} RMS |Δ|/A: {_table(rms)}"
 
 
 @pytest.mark.slow
-@HALVING_XFAIL
-def test_step_halving_following_error(six_component_runs: dict[int, CaseRun]) -> None:
-    # The p95 following error is already normalised by the amplitude (|cmd − meas|/A, a few % of
-    # A). A 0.5 % *relative* change of it is 0.01-0.03 % of A: below the load-cell noise (3 N on
-    # 5 kN is 0.06 %) and 20-50 times stricter than the time-series criterion above, which it
-    # follows from. So the criterion is the amplitude-normalised absolute one: the two p95
-    # figures differ by less than 0.5 % of the amplitude.
-    figs = {
-        n: np.array([f.error_p95 for f in dof_figures(r.data, r.amplitudes)])
-        for n, r in six_component_runs.items()
-    }
-    diff = np.abs(figs[2] - figs[4])
+def test_step_halving_following_error(
+    six_component_runs: dict[str, tuple[CaseRun, CaseRun]],
+) -> None:
+    """The resolved plant, 8 vs 16 substeps: the p95 following errors differ by < 0.5 % of A
+    (measured ≤ 0.07 %, session 11).
+
+    The p95 following error is already normalised by the amplitude (|cmd − meas|/A, a few % of
+    A). A 0.5 % *relative* change of it is 0.01-0.05 % of A: below the load-cell noise (3 N on
+    5 kN is 0.06 %) and 20-50 times stricter than the time-series criterion, which it follows
+    from. So the criterion is the amplitude-normalised absolute one."""
+    coarse, fine = six_component_runs["resolved"]
+    figs = p95_figures(coarse), p95_figures(fine)
+    diff = np.abs(figs[0] - figs[1])
     assert np.all(diff < HALVING_TOLERANCE), (
-        f"p95 following error, 2 substeps: {_table(figs[2])}; 4 substeps: {_table(figs[4])}"
+        f"p95 following error, 8 substeps: {_table(figs[0])}; 16 substeps: {_table(figs[1])}"
     )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("prefix", ["meas", "true"])
+def test_step_halving_wrench_time_series_rms(
+    six_component_runs: dict[str, tuple[CaseRun, CaseRun]], prefix: str
+) -> None:
+    """The resolved plant, 8 vs 16 substeps: the RMS of |Δ|/A of the wrench time series is
+    < 0.5 % on every channel (session 11: ≤ 0.19 % on the measured wrench, ≤ 0.15 % on the
+    true one)."""
+    rms, _ = halving_differences(*six_component_runs["resolved"], prefix)
+    assert np.all(rms < HALVING_TOLERANCE), f"{prefix} RMS |Δ|/A: {_table(rms)}"
+
+
+@pytest.mark.slow
+@RESOLVED_P99
+@pytest.mark.parametrize("prefix", ["meas", "true"])
+def test_step_halving_wrench_time_series_p99(
+    six_component_runs: dict[str, tuple[CaseRun, CaseRun]], prefix: str
+) -> None:
+    _, p99 = halving_differences(*six_component_runs["resolved"], prefix)
+    assert np.all(p99 < HALVING_TOLERANCE), f"{prefix} p99 |Δ|/A: {_table(p99)}"
 
 
 def test_servo_ramp_input_is_integrated_exactly(machine_config: MachineConfig) -> None:

@@ -154,3 +154,25 @@ def test_previous_timing_records_the_command_and_truth_of_its_instant(
     if present is not None:  # one substep: no lag, the command rows are the present run's
         cmd = ch.span("cmd")
         np.testing.assert_array_equal(late[:, cmd], present[:, cmd])
+
+
+def test_auto_timing_follows_the_machines_cells(machine_config: MachineConfig) -> None:
+    """``state_timing: auto`` (the default): 'previous' on the simulator with plant substeps
+    (its cells oversampled: the resolved plant's estimator), 'present' at one substep and where
+    the cells are not to be used; an explicit setting always wins."""
+    specimen = load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
+    rates = machine_config.rates.model_copy(update={"plant_substeps": 8})
+    resolved = machine_config.model_copy(update={"rates": rates})
+    program = load_profile(PROFILES / "six-component.yaml").program("sine")
+
+    def timing(machine: MachineConfig, **est: object) -> str:
+        sim = build_machine("sim", machine, specimen=specimen, seed=0)
+        settings = ControllerSettings(estimator=EstimatorSettings(**est))
+        return build_run(sim, program, settings).estimator.timing
+
+    assert EstimatorSettings().state_timing == "auto"
+    assert timing(machine_config) == "present"
+    assert timing(resolved) == "previous"
+    assert timing(resolved, oversampled_cells=False) == "present"
+    assert timing(resolved, state_timing="present") == "present"
+    assert timing(machine_config, state_timing="previous") == "previous"
