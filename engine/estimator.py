@@ -24,14 +24,16 @@ load cells and the six motor encoders.
   the default yet because the present PID tuning (done at one plant sub-step) is not stable with
   it after the case-5.2 stiffness drop — see the closing notes of issue #2.
 - External wrench: eq. (4), F_e = J_lᵀ f − M θ̈ − C θ̇ − G, with M, C, G from Pinocchio.
-- Timing (``timing``): ``"present"`` (default) pairs the forces of this tick with θ̈ from
+- Timing (``timing``): ``"present"`` (the class's default) pairs the forces of this tick with θ̈ from
   backward differences, which is centred a tick earlier. That pairing is the implicit-Euler
   plant's own step relation at one substep (M (v_k − v_{k−1})/h = Q(x_k)), and it works there
   and nowhere else. ``"previous"`` returns the state of the previous tick, every quantity of that
   instant: its forces, nuts, pose and Jacobian, θ̇ the mean of the two backward differences
   around it and θ̈ their difference (the central second difference). It is one tick late and
   consistent; on a plant whose modes are resolved it halves the residual of M̂θ̈ (see
-  docs/step-halving.md). Experimental: the controller's tuning assumes ``"present"``.
+  docs/step-halving.md). The run's builder chooses between them by the machine's cells
+  (``EstimatorSettings.state_timing: auto``, :func:`engine.build.state_timing`): "previous"
+  with oversampled cells, "present" with one sample a tick.
 - Oversampled cells (``oversampled_cells``, with ``"previous"``): where the reading carries N
   samples of each cell per period (``Reading.leg_force_oversampled_n``), two things that one
   sample per period cannot give at the leg modes (220-1,000 Hz against the 1 kHz tick):
