@@ -42,8 +42,9 @@ the world-axes bias does not depend on v_P (tests check this and the whole resul
 independent Newton–Euler computation).
 
 For a single free-flyer, M_pin (what CRBA returns) is the body's spatial inertia Y in its own
-frame, the same for every q (taken once, ``Inertia.matrix()``). Xᵀ M_pin X is then Y turned by
-the pure rotation (R, 0), blockdiag(R, R) Y blockdiag(R, R)ᵀ (tests check it against CRBA). In
+frame, the same for every q. Xᵀ M_pin X is then Y turned by the pure rotation (R, 0),
+blockdiag(R, R) Y blockdiag(R, R)ᵀ, which ``pin.SE3(R, 0).act(Y)`` computes by Y's parts (mass,
+lever, rotational inertia); the compiled kernel does the same (tests check it against CRBA). In
 ``terms``, the run loop's fast path, the quaternion, X θ̇, Ẋ θ̇, Y's rotation and Xᵀ τ are two
 compiled calls around ``pin.rnea`` (:mod:`engine.kernels_dynamics`): the ~10 binding calls they
 replace were most of its cost (6.9 → 2.5 µs a call).
@@ -98,7 +99,10 @@ class PlatformDynamics:
 
         self._zero3 = np.zeros(3)
         self._zero6 = np.zeros(N_DOF)
-        self._inertia = np.ascontiguousarray(body.matrix())  # Y = M_pin, the same for every q
+        # Y = M_pin, the same for every q, by its parts (engine.kernels_dynamics.free_flyer_terms)
+        self._mass = float(body.mass)
+        self._lever = np.array(body.lever, dtype=np.float64)
+        self._inertia_c = np.ascontiguousarray(body.inertia, dtype=np.float64)
         self._q = np.zeros(7)  # RNEA's arguments (engine.kernels_dynamics.free_flyer_input)
         self._v = np.zeros(N_DOF)
         self._xdot_v = np.zeros(N_DOF)
@@ -136,7 +140,9 @@ class PlatformDynamics:
         # Xᵀ M_pin X: the spatial inertia transported by the pure rotation (module docstring),
         # as terms computes it (tests check both against CRBA and an independent computation).
         matrix = np.empty((N_DOF, N_DOF))
-        kd.free_flyer_terms(pose.R, self._inertia, self._zero6, matrix, np.empty(N_DOF))
+        kd.free_flyer_terms(
+            pose.R, self._mass, self._lever, self._inertia_c, self._zero6, matrix, np.empty(N_DOF)
+        )
         return matrix
 
     def bias(self, pose: Pose, twist: Array) -> Array:
@@ -181,5 +187,6 @@ class PlatformDynamics:
         kd.free_flyer_input(R, pose.p, twist, q, v_pin, a)  # q, X θ̇ and Ẋ θ̇ = [v_l × ω_l; 0]
         tau = pin.rnea(self._model, self._data_rnea, q, v_pin, a)  # M_pin Ẋθ̇ + b_pin
         matrix, bias = np.empty((N_DOF, N_DOF)), np.empty(N_DOF)
-        kd.free_flyer_terms(R, self._inertia, tau, matrix, bias)  # Xᵀ M_pin X, Xᵀ τ
+        # Xᵀ Y X and Xᵀ τ
+        kd.free_flyer_terms(R, self._mass, self._lever, self._inertia_c, tau, matrix, bias)
         return matrix, bias

@@ -70,21 +70,46 @@ def free_flyer_input(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
-def free_flyer_terms(R: Array, inertia: Array, tau: Array, mass: Array, bias: Array) -> None:
-    """M = Xᵀ Y X (the body's spatial inertia Y, 6 × 6 in its frame, turned by R) and
-    bias = Xᵀ τ_pin, with Xᵀ = blockdiag(R, R)."""
-    for bi in range(2):
-        for bj in range(2):
-            # block (bi, bj) of M: R Y_bibj Rᵀ
-            for i in range(3):
-                for j in range(3):
-                    acc = 0.0
-                    for k in range(3):
-                        yr = 0.0
-                        for m in range(3):
-                            yr += inertia[3 * bi + k, 3 * bj + m] * R[j, m]
-                        acc += R[i, k] * yr
-                    mass[3 * bi + i, 3 * bj + j] = acc
+def free_flyer_terms(  # noqa: PLR0917 - numba kernels take positional arguments
+    R: Array, mass: float, lever: Array, inertia: Array, tau: Array, matrix: Array, bias: Array
+) -> None:
+    """M = Xᵀ Y X and bias = Xᵀ τ_pin, with Xᵀ = blockdiag(R, R).
+
+    Y is the body's spatial inertia (``mass``, COM ``lever`` and rotational ``inertia`` about the
+    COM, in its frame). It is turned by R as ``pin.SE3(R, 0).act(Y)`` does, by its parts:
+    c = R·lever, I_c = R·inertia·Rᵀ, then M = [[m 1, −m [c]×], [m [c]×, I_c + m (|c|² 1 − c cᵀ)]].
+    The translational block is exactly m·1 and every block exactly (anti)symmetric. Rotating the
+    assembled 6 × 6 instead left ~1e-16·m of rounding in m·R Rᵀ, which a finite difference of M
+    along a motion turns into nanowatts of spurious power (tests/engine/test_dynamics.py).
+    """
+    c = np.empty(3)
+    for i in range(3):
+        acc = 0.0
+        for k in range(3):
+            acc += R[i, k] * lever[k]
+        c[i] = acc
+    cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+    for i in range(6):
+        for j in range(6):
+            matrix[i, j] = 0.0
+    for i in range(3):
+        matrix[i, i] = mass
+        for j in range(i, 3):
+            acc = 0.0
+            for k in range(3):
+                rk = 0.0
+                for m in range(3):
+                    rk += inertia[k, m] * R[j, m]
+                acc += R[i, k] * rk
+            acc += mass * ((cc if i == j else 0.0) - c[i] * c[j])
+            matrix[3 + i, 3 + j] = acc
+            matrix[3 + j, 3 + i] = acc
+    # m [c]× in the lower-left block, −m [c]× (its transpose) in the upper-right one
+    cx = ((0.0, -c[2], c[1]), (c[2], 0.0, -c[0]), (-c[1], c[0], 0.0))
+    for i in range(3):
+        for j in range(3):
+            matrix[3 + i, j] = mass * cx[i][j]
+            matrix[i, 3 + j] = -mass * cx[i][j]
     for b in range(2):
         for i in range(3):
             acc = 0.0
