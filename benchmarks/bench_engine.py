@@ -8,8 +8,8 @@ the :class:`~engine.pacing.SimulatedTime` pacer, i.e. as fast as the CPU allows,
   the machine and loading the files is not timed),
 - the speed factor, simulated seconds per wall second, against the 10× target and the 50× goal;
   simulated time is ticks × dt: the 2 s program plus the 0.1 s controlled unload ramp,
-- the same for the resolved plant (:data:`RESOLVED`, docs/step-halving.md), its runs alternating
-  with the default's, and its tick as a ratio of the default's,
+- the same for the resolved plant (``MachineConfig.resolved_plant``, docs/step-halving.md), its
+  runs alternating with the default's, and its tick as a ratio of the default's,
 - the cost per tick split into kinematics, dynamics, estimator, controller, plant and other, from
   separate *instrumented* runs (the quickest of ``--runs``) with timers wrapped around the
   component methods (exclusive time: a wrapped call inside another is charged to its own
@@ -43,13 +43,9 @@ CONTROLLER = "adaptive"
 SEED = 0
 TARGET = 10.0  # speed factor the engine must reach (simulated s per wall s)
 GOAL = 50.0  # speed factor we aim for
-# The resolved plant of docs/step-halving.md (not the default yet): timed too, alternating with
-# the default runs, for the cost of making it the default.
-RESOLVED: dict[str, Any] = {
-    "plant_substeps": 8,
-    "setpoint_interpolation": "linear",
-    "state_timing": "previous",
-}
+# The resolved plant of docs/step-halving.md (MachineConfig.resolved_plant; not the default yet):
+# timed too, alternating with the default runs, for the cost of making it the default.
+RESOLVED_SUBSTEPS = 8
 
 # The split: component → its parts, each charged with the exclusive time of some wrapped methods
 # (see ``instrument``). Methods are wrapped on the instances of one run only.
@@ -78,25 +74,19 @@ def pin_to_one_core(cpu: int | None) -> str:
 
 def build_loop(resolved: bool = False) -> Any:
     """The benchmark case, assembled exactly as ``hexatest simulate`` assembles it; with
-    ``resolved`` on the resolved plant (:data:`RESOLVED`) instead of the machine file's."""
-    from engine.build import ControllerSettings, EstimatorSettings, build_machine, build_run
+    ``resolved`` on the resolved plant (``MachineConfig.resolved_plant``) instead of the machine
+    file's; the estimator's ``auto`` timing follows."""
+    from engine.build import ControllerSettings, build_machine, build_run
     from engine.machine_config import load_machine
     from engine.profile import load_profile
     from engine.specimens import load_specimen
 
     program = load_profile(PROFILE).program(VARIANT)
     machine_cfg = load_machine(None)
-    settings = ControllerSettings(kind=CONTROLLER)
     if resolved:
-        actuator = machine_cfg.actuator.model_copy(
-            update={"setpoint_interpolation": RESOLVED["setpoint_interpolation"]}
-        )
-        rates = machine_cfg.rates.model_copy(update={"plant_substeps": RESOLVED["plant_substeps"]})
-        machine_cfg = machine_cfg.model_copy(update={"actuator": actuator, "rates": rates})
-        estimator = EstimatorSettings(state_timing=RESOLVED["state_timing"])
-        settings = settings.model_copy(update={"estimator": estimator})
+        machine_cfg = machine_cfg.resolved_plant(RESOLVED_SUBSTEPS)
     machine = build_machine("sim", machine_cfg, specimen=load_specimen(SPECIMEN), seed=SEED)
-    loop = build_run(machine, program, settings)
+    loop = build_run(machine, program, ControllerSettings(kind=CONTROLLER))
     loop.submit("start")
     return loop
 
@@ -209,7 +199,8 @@ def measure(runs: int) -> dict[str, Any]:
     results, resolved = [], []
     for _ in range(runs):  # alternating, so that a drift of the shared host hits both alike
         results.append(timed_run(build_loop()))
-        resolved.append(timed_run(build_loop(resolved=True)))
+        resolved_loop = build_loop(resolved=True)
+        resolved.append(timed_run(resolved_loop))
     best = min(results, key=lambda r: r.wall_s)
     best_resolved = min(resolved, key=lambda r: r.wall_s)
     # The split from the quickest of as many instrumented runs (the machine is shared: noise only
@@ -247,7 +238,9 @@ def measure(runs: int) -> dict[str, Any]:
         "ratio_to_target": speed / TARGET,
         "ratio_to_goal": speed / GOAL,
         "resolved": {
-            **RESOLVED,
+            "plant_substeps": RESOLVED_SUBSTEPS,
+            "setpoint_interpolation": resolved_loop.machine.config.actuator.setpoint_interpolation,
+            "state_timing": resolved_loop.estimator.timing,
             "us_per_tick": 1e6 * best_resolved.wall_s / best_resolved.ticks,
             "speed_factor": best_resolved.sim_s / best_resolved.wall_s,
             "ratio_to_default": (best_resolved.wall_s / best_resolved.ticks)

@@ -125,6 +125,15 @@ class MachineConfig(_Model):
     def dt_s(self) -> float:
         return 1.0 / self.rates.control_rate_hz
 
+    def resolved_plant(self, substeps: int = 8) -> MachineConfig:
+        """This machine with its plant resolved (docs/step-halving.md): ``substeps`` plant
+        substeps a tick, the drives interpolating their set-points linearly (CiA 402 CSP). The
+        estimator's ``auto`` timing then takes the oversampled cells (engine.build.state_timing).
+        """
+        actuator = self.actuator.model_copy(update={"setpoint_interpolation": "linear"})
+        rates = self.rates.model_copy(update={"plant_substeps": substeps})
+        return self.model_copy(update={"actuator": actuator, "rates": rates})
+
 
 def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> MachineConfig:
     """Validate a parsed machine file; raises ConfigError naming the field."""

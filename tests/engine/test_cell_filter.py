@@ -21,14 +21,8 @@ Array = NDArray[np.float64]
 YAW = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])  # alternating legs: the platform yaws
 
 
-def _resolved(machine: MachineConfig, substeps: int) -> MachineConfig:
-    actuator = machine.actuator.model_copy(update={"setpoint_interpolation": "linear"})
-    rates = machine.rates.model_copy(update={"plant_substeps": substeps})
-    return machine.model_copy(update={"actuator": actuator, "rates": rates})
-
-
 def _sim(machine: MachineConfig, specimen: SpecimenConfig, substeps: int) -> SimMachine:
-    sim = build_machine("sim", _resolved(machine, substeps), specimen=specimen, seed=0)
+    sim = build_machine("sim", machine.resolved_plant(substeps), specimen=specimen, seed=0)
     assert isinstance(sim, SimMachine)
     return sim
 

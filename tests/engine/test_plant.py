@@ -366,22 +366,16 @@ def run_six_component(machine: MachineConfig, substeps: int) -> CaseRun:
     return CaseRun(np.concatenate(loop.recorder.drain()), amplitudes)
 
 
-def resolved_machine(machine: MachineConfig) -> MachineConfig:
-    """The resolved plant of docs/step-halving.md: the drives interpolate their set-points
-    (CiA 402 CSP); run at 8 or more substeps, where the estimator's ``auto`` timing takes the
-    oversampled cells (engine.build.state_timing)."""
-    actuator = machine.actuator.model_copy(update={"setpoint_interpolation": "linear"})
-    return machine.model_copy(update={"actuator": actuator})
-
-
 # Each configuration and the two step counts it is compared at: the default machine file's step
-# (1 ms, one substep) and its half; the resolved plant at 8 and 16 substeps.
+# (1 ms, one substep) and its half; the resolved plant (MachineConfig.resolved_plant: the drives
+# interpolating their set-points, the estimator's auto timing on the oversampled cells) at 8 and
+# 16 substeps.
 HALVING_PAIRS = {"default": (1, 2), "resolved": (8, 16)}
 
 
 @pytest.fixture(scope="module")
 def six_component_runs(machine_config: MachineConfig) -> dict[str, tuple[CaseRun, CaseRun]]:
-    machines = {"default": machine_config, "resolved": resolved_machine(machine_config)}
+    machines = {"default": machine_config, "resolved": machine_config.resolved_plant()}
     return {
         name: (run_six_component(machines[name], n), run_six_component(machines[name], 2 * n))
         for name, (n, _) in HALVING_PAIRS.items()

@@ -106,9 +106,7 @@ def test_previous_timing_keeps_a_resolved_plant_stable(machine_config: MachineCo
     5.7 kN·m; with the set-point rate-unlimited it ran on at a p95 of 1,412 % of A), with the
     previous one every channel follows (measured 1.6-2.1 %; 3.2-3.6 % before the record carried
     the command of the state's instant)."""
-    actuator = machine_config.actuator.model_copy(update={"setpoint_interpolation": "linear"})
-    rates = machine_config.rates.model_copy(update={"plant_substeps": 16})
-    resolved = machine_config.model_copy(update={"actuator": actuator, "rates": rates})
+    resolved = machine_config.resolved_plant(16)
     reason, present = _six_component_p95(resolved, "present")
     assert reason.startswith("limit machine.wrench on Mz") or present[5] > 1.0, (reason, present)
     reason, late = _six_component_p95(resolved, "previous")
@@ -144,9 +142,7 @@ def test_previous_timing_records_the_command_and_truth_of_its_instant(
     substep, where the cells' triangle mean is the present sample): its row carries the
     command and the simulator's truth of that instant, so the record's following error is not
     a tick's slope."""
-    actuator = machine_config.actuator.model_copy(update={"setpoint_interpolation": "linear"})
-    rates = machine_config.rates.model_copy(update={"plant_substeps": substeps})
-    machine = machine_config.model_copy(update={"actuator": actuator, "rates": rates})
+    machine = machine_config.resolved_plant(substeps)
     present = _six_component_record(machine, "present") if substeps == 1 else None
     late = _six_component_record(machine, "previous")
     match = _matches(late)
@@ -161,8 +157,7 @@ def test_auto_timing_follows_the_machines_cells(machine_config: MachineConfig) -
     (its cells oversampled: the resolved plant's estimator), 'present' at one substep and where
     the cells are not to be used; an explicit setting always wins."""
     specimen = load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
-    rates = machine_config.rates.model_copy(update={"plant_substeps": 8})
-    resolved = machine_config.model_copy(update={"rates": rates})
+    resolved = machine_config.resolved_plant(8)
     program = load_profile(PROFILES / "six-component.yaml").program("sine")
 
     def timing(machine: MachineConfig, **est: object) -> str:

@@ -35,9 +35,7 @@ pytestmark = pytest.mark.slow
 def resolved_machine_file(
     machine_config: MachineConfig, tmp_path_factory: pytest.TempPathFactory
 ) -> Path:
-    actuator = machine_config.actuator.model_copy(update={"setpoint_interpolation": "linear"})
-    rates = machine_config.rates.model_copy(update={"plant_substeps": 8})
-    cfg = machine_config.model_copy(update={"actuator": actuator, "rates": rates})
+    cfg = machine_config.resolved_plant(8)
     path = tmp_path_factory.mktemp("machine") / "machine-resolved.yaml"
     path.write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
     return path
