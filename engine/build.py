@@ -62,13 +62,14 @@ class EstimatorSettings(BaseModel):
         "auto",
         description="'previous' evaluates eq. (4) and the whole state at the previous tick "
         "(central difference; see engine.estimator and docs/step-halving.md); 'auto' takes it "
-        "where the machine oversamples its load cells (the simulator with plant substeps), "
-        "else 'present'",
+        "where the machine oversamples its load cells (the simulator with plant substeps) or "
+        "its amplifiers filter them (the CAN drives' filtered layout), else 'present'",
     )
     oversampled_cells: bool = Field(
         True,
         description="with state_timing 'previous': where the machine oversamples its load cells "
-        "(the simulator with plant substeps), the strut law and eq. (4) use every sample",
+        "(the simulator with plant substeps) or its amplifiers filter them (the CAN drives' "
+        "filtered layout), the strut law and eq. (4) use every sample",
     )
 
 
@@ -160,12 +161,14 @@ def build_controller(
 def state_timing(machine: Machine, settings: EstimatorSettings) -> str:
     """The estimator's timing for this machine: the setting, or for ``auto`` 'previous' where
     the machine delivers its load cells oversampled (the simulator with ``plant_substeps`` > 1:
-    the resolved plant needs it, docs/step-halving.md) and 'present' where it delivers one
+    the resolved plant needs it, docs/step-halving.md) or filtered by their amplifiers (the CAN
+    drives with the filtered PDO layout, ``filtered_cells``), and 'present' where it delivers one
     sample a tick (one substep, whose implicit Euler the present timing is matched to; the CAN
-    drives)."""
+    drives with one force sample)."""
     if settings.state_timing != "auto":
         return settings.state_timing
     oversampled = machine.kind == "sim" and machine.config.rates.plant_substeps > 1
+    oversampled = oversampled or bool(getattr(machine, "filtered_cells", False))
     return "previous" if oversampled and settings.oversampled_cells else "present"
 
 

@@ -44,6 +44,11 @@ load cells and the six motor encoders.
   (θ_k − 2θ_(k−1) + θ_(k−2))/T² is exactly the mean of M⁻¹Q over the substep ends with weights
   min(m+1, 2N−1−m)/N² (m = 0 the newest), and eq. (4) balances at every frequency. With 8-16
   substeps the Mz residual falls from 9.5 to 0.4 N·m RMS (docs/step-halving.md).
+- Filtered cells (``Reading.leg_force_lowpass_n`` and ``leg_force_sinc2_n``, with
+  ``"previous"``): the same two quantities where the load-cell amplifier computed them from its
+  own oversampled converter (the CAN drives' analog inputs, :class:`engine.machine.CellAmplifier`,
+  the same arithmetic): the low-pass with τ = c_s/k_s is k_s s, and the triangle mean is taken as
+  it comes, tared here.
 """
 
 from __future__ import annotations
@@ -107,8 +112,9 @@ class StateEstimator:
     # Class defaults: an estimator restored from a checkpoint taken before they existed.
     timing = "present"
     oversampled_cells = False
-    _cells: tuple[Array, Array, Array, float] | None = None  # tail, deflection, weights, a
+    _filters: tuple[Array, Array, Array, Array] | None = None  # tail, low-pass, weights, a
     _previous: _Sample | None = None
+    _mean_is_present = False  # the last reading's triangle mean was its own sample (N = 1)
 
     def __init__(
         self,
@@ -159,7 +165,8 @@ class StateEstimator:
         self._q_hat: Array | None = None
         self._qd_hat = np.zeros(6)
         self._previous: _Sample | None = None
-        self._cells = None
+        self._filters = None
+        self._mean_is_present = False
 
     def note_command(self, command: LegCommand) -> None:
         """The set-point just written to the drives (held until the next tick)."""
@@ -204,16 +211,18 @@ class StateEstimator:
         wrench is of the present instant (its pose, δ, still of the previous one)."""
         if self.timing != "previous":
             return 0
-        cells = self._cells
-        return 0 if cells is not None and cells[0].shape[0] == 0 else 1
+        return 0 if self._mean_is_present else 1
 
-    def _cell_buffers(self, n: int) -> tuple[Array, Array, Array, float]:
-        """The oversampled cells' state for N samples per period (made on first use)."""
-        if self._cells is None or self._cells[0].shape[0] != n - 1:
+    def _cell_buffers(self, n: int) -> tuple[tuple[Array, Array, Array, Array], bool]:
+        """The oversampled cells' filter state for N samples per period, and whether it was
+        made just now (on first use, or after a change of N): then it starts from the block."""
+        filters = self._filters
+        if filters is None or filters[0].shape[0] != n - 1:
             weights = np.array([min(m + 1, 2 * n - 1 - m) for m in range(2 * n - 1)]) / n**2
-            a = self.c_s / (self.k_s * self.dt_s / n)  # τ/h, τ = c_s/k_s
-            self._cells = (np.zeros((n - 1, 6)), np.zeros(6), weights.astype(np.float64), a)
-        return self._cells
+            a = np.full(6, self.c_s / (self.k_s * self.dt_s / n))  # τ/h, τ = c_s/k_s
+            self._filters = (np.zeros((n - 1, 6)), np.zeros(6), weights.astype(np.float64), a)
+            return self._filters, True
+        return filters, False
 
     def _forward(self, lengths: Array) -> FkResult:
         """FK warm-started from ``self.pose``, reusing the IK of the last solution when it is
@@ -261,14 +270,26 @@ class StateEstimator:
         nut = reading.nut_position_m
         prev = self._prev_lengths
         force, lengths = np.empty(6), np.empty(6)
+        filtered = reading.leg_force_sinc2_n if self.oversampled_cells else None
         block = reading.leg_force_oversampled_n if self.oversampled_cells else None
         force_mean: Array | None = None
-        if block is not None:
+        if filtered is not None and reading.leg_force_lowpass_n is not None:
+            # the amplifier filtered the cells (the CAN drives): its triangle mean is centred a
+            # tick back whatever its sample rate
             force_mean = np.empty(6)
-            tail, deflection, weights, a = self._cell_buffers(block.shape[0])
+            self._mean_is_present = False
+            ok = ks.filtered_cells(
+                reading.leg_force_lowpass_n, filtered, reading.leg_force_n, self.offset_n, nut,
+                self.k_s, force, force_mean, lengths,
+            )  # fmt: skip
+            ok = ok and math.isfinite(float(reading.nut_velocity_m_s.sum()))  # checked there too
+        elif block is not None:
+            force_mean = np.empty(6)
+            (tail, lowpass, weights, a), fresh = self._cell_buffers(block.shape[0])
+            self._mean_is_present = block.shape[0] == 1
             ok = ks.oversampled_cells(
-                block, self.offset_n, nut, tail, deflection, weights, self.k_s, a,
-                prev is not None, force, force_mean, lengths,
+                block, self.offset_n, nut, tail, lowpass, weights, self.k_s, a,
+                prev is not None and not fresh, force, force_mean, lengths,
             )  # fmt: skip
             ok = ok and math.isfinite(float(reading.nut_velocity_m_s.sum()))  # checked there too
         else:

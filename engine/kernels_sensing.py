@@ -96,61 +96,123 @@ def leg_lengths(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
-def oversampled_cells(  # noqa: PLR0917 - numba kernels take positional arguments
+def cell_filters(  # noqa: PLR0917 - numba kernels take positional arguments
     block: Array,
     offset: Array,
-    nut: Array,
     tail: Array,
-    deflection: Array,
+    lowpass: Array,
     weights: Array,
-    k_s: float,
-    a: float,
+    a: Array,
     started: bool,
-    force: Array,
-    force_mean: Array,
-    lengths: Array,
+    mean: Array,
 ) -> bool:
-    """From the N samples of the period just ended (``block``, oldest first, raw):
+    """A load-cell amplifier's two filters over the N samples of the period just ended
+    (``block``, oldest first, less ``offset``):
 
-    - the tared forces of the tick (the last row) in ``force``;
-    - the strut deflection s at the tick: the leg is a spring and a damper, f = k_s s + c_s ṡ,
-      so s is f/k_s through a first-order lag of τ = c_s/k_s, integrated over the samples by
-      implicit Euler, s ← (f/k_s + a s)/(1 + a), a = τ/h (h the sample interval), from the
-      previous tick's ``deflection`` (updated); without one (``started`` False) the static
-      f/k_s. Then l = q − s in ``lengths``;
-    - the triangle (sinc²) mean of the last 2N − 1 samples, ``weights`` newest first, in
-      ``force_mean``: the central second difference's own weights (engine.estimator), from
-      this block and the N − 1 before it (``tail``, oldest first, updated).
+    - a first-order low-pass of time constant τ, integrated over the samples by implicit Euler,
+      F ← (f + a F)/(1 + a), a = τ/h per column (h the sample interval), from the previous period's
+      ``lowpass`` (updated); without one (``started`` False) the period's last sample;
+    - the triangle (sinc², two moving averages of one period cascaded) mean of the last
+      2N − 1 samples, ``weights`` newest first, in ``mean``: from this block and the N − 1
+      samples before it (``tail``, oldest first, updated; without them the period's first
+      sample).
 
-    Returns False if a sensor value is not finite.
+    Returns False if a sample is not finite.
     """
     n = block.shape[0]
-    for i in range(6):
-        if not math.isfinite(nut[i]):
-            return False
-        s = deflection[i]
+    for i in range(block.shape[1]):
+        lp = lowpass[i]
         for j in range(n):
             f = block[j, i] - offset[i]
             if not math.isfinite(f):
                 return False
             if not started:
-                s = f / k_s
+                lp = f
                 if j == 0:
                     for m in range(n - 1):
                         tail[m, i] = f  # nothing earlier: the period's first sample
             else:
-                s = (f / k_s + a * s) / (1.0 + a)
-        deflection[i] = s
-        force[i] = block[n - 1, i] - offset[i]
-        lengths[i] = nut[i] - s
+                lp = (f + a[i] * lp) / (1.0 + a[i])
+        lowpass[i] = lp
         acc = 0.0
         for m in range(n):  # m = 0 the newest sample
             acc += weights[m] * (block[n - 1 - m, i] - offset[i])
         for m in range(n, 2 * n - 1):  # the previous period's, newest first
             acc += weights[m] * tail[2 * n - 2 - m, i]
-        force_mean[i] = acc
-        for m in range(n - 1):  # the last N − 1 samples of this block, for the next tick
+        mean[i] = acc
+        for m in range(n - 1):  # the last N − 1 samples of this block, for the next period
             tail[m, i] = block[m + 1, i] - offset[i]
+    return True
+
+
+@njit(cache=True)
+def oversampled_cells(  # noqa: PLR0917 - numba kernels take positional arguments
+    block: Array,
+    offset: Array,
+    nut: Array,
+    tail: Array,
+    lowpass: Array,
+    weights: Array,
+    k_s: float,
+    a: Array,
+    started: bool,
+    force: Array,
+    force_mean: Array,
+    lengths: Array,
+) -> bool:
+    """From the N samples of the period just ended (``block``, oldest first, raw), through
+    :func:`cell_filters` with τ = c_s/k_s:
+
+    - the tared forces of the tick (the last row) in ``force``;
+    - the strut deflection s at the tick: the leg is a spring and a damper, f = k_s s + c_s ṡ,
+      so s is f/k_s through a first-order lag of τ = c_s/k_s: s = F/k_s with F the low-pass
+      (``lowpass``, tared, updated). Then l = q − s in ``lengths``;
+    - the triangle (sinc²) mean of the last 2N − 1 samples in ``force_mean``: the central second
+      difference's own weights (engine.estimator).
+
+    Returns False if a sensor value is not finite.
+    """
+    for i in range(6):
+        if not math.isfinite(nut[i]):
+            return False
+    if not cell_filters(block, offset, tail, lowpass, weights, a, started, force_mean):
+        return False
+    n = block.shape[0]
+    for i in range(6):
+        force[i] = block[n - 1, i] - offset[i]
+        lengths[i] = nut[i] - lowpass[i] / k_s
+    return True
+
+
+@njit(cache=True)
+def filtered_cells(  # noqa: PLR0917 - numba kernels take positional arguments
+    lowpass: Array,
+    sinc2: Array,
+    raw: Array,
+    offset: Array,
+    nut: Array,
+    k_s: float,
+    force: Array,
+    force_mean: Array,
+    lengths: Array,
+) -> bool:
+    """:func:`oversampled_cells` where the amplifier filtered the cells itself (the CAN drives'
+    analog inputs, engine.can): its low-pass ``lowpass`` (τ = c_s/k_s) and triangle mean
+    ``sinc2``, raw; the tick's value ``raw``. Tared by ``offset``; l = q − F/k_s.
+
+    Returns False if a sensor value is not finite.
+    """
+    for i in range(6):
+        if not (
+            math.isfinite(lowpass[i])
+            and math.isfinite(sinc2[i])
+            and math.isfinite(raw[i])
+            and math.isfinite(nut[i])
+        ):
+            return False
+        force[i] = raw[i] - offset[i]
+        force_mean[i] = sinc2[i] - offset[i]
+        lengths[i] = nut[i] - (lowpass[i] - offset[i]) / k_s
     return True
 
 

@@ -35,6 +35,12 @@ class Reading:
     # the last row is leg_force_n), as an oversampling terminal delivers them per bus cycle;
     # None where the hardware gives only the sample (the CAN drives).
     leg_force_oversampled_n: Array | None = None
+    # The cells through their amplifier's filters (:class:`CellAmplifier`), raw, where the
+    # amplifier filters its own oversampled converter (the CAN drives' analog inputs with the
+    # filtered PDO layout): a first-order low-pass with the strut's τ = c_s/k_s, and the
+    # triangle (sinc²) mean over the last two control periods. None elsewhere.
+    leg_force_lowpass_n: Array | None = None
+    leg_force_sinc2_n: Array | None = None
 
 
 def mean_reading(readings: Sequence[Reading]) -> Reading:
@@ -47,6 +53,9 @@ def mean_reading(readings: Sequence[Reading]) -> Reading:
         return last
     blocks = [r.leg_force_oversampled_n for r in readings if r.leg_force_oversampled_n is not None]
     same = len(blocks) == len(readings) and len({b.shape for b in blocks}) == 1
+    lowpass = [r.leg_force_lowpass_n for r in readings if r.leg_force_lowpass_n is not None]
+    sinc2 = [r.leg_force_sinc2_n for r in readings if r.leg_force_sinc2_n is not None]
+    filtered = len(lowpass) == len(sinc2) == len(readings)
     return Reading(
         t=last.t,
         leg_force_n=np.mean([r.leg_force_n for r in readings], axis=0),
@@ -55,6 +64,8 @@ def mean_reading(readings: Sequence[Reading]) -> Reading:
         enabled=last.enabled,
         fault=last.fault,
         leg_force_oversampled_n=np.mean(blocks, axis=0) if same else None,
+        leg_force_lowpass_n=np.mean(lowpass, axis=0) if filtered else None,
+        leg_force_sinc2_n=np.mean(sinc2, axis=0) if filtered else None,
     )
 
 
@@ -141,6 +152,52 @@ class LoadCells:
             rng = np.random.Generator(type(self._rng.bit_generator)())
             rng.bit_generator.state = self._drawn_from
             self._noise = rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
+
+
+class CellAmplifier:
+    """A load-cell amplifier that filters its own oversampled converter: N samples per control
+    period (synchronised to it, as a drive's analog input is to the SYNC) through
+
+    - a first-order low-pass of time constant ``tau_s``: with τ = c_s/k_s, k_s times the strut
+      deflection (the leg is a spring and a damper, f = k_s s + c_s ṡ), from which the master
+      takes the leg length l = q − s;
+    - the triangle (sinc²) mean of the last 2N − 1 samples, i.e. two moving averages of one
+      period cascaded, the usual decimation filter of an oversampling converter: the weights of
+      the central second difference, so eq. (4) balances with θ̈ by differences at the leg modes
+      (:mod:`engine.estimator`).
+
+    The same arithmetic as the estimator's use of an oversampled block
+    (:func:`engine.kernels_sensing.cell_filters`), in raw units (the tare is the master's).
+    """
+
+    def __init__(self, samples_per_period: int, period_s: float, tau_s: Array) -> None:
+        n = samples_per_period
+        if n < 2:
+            raise ValueError(f"a sinc² amplifier needs 2 or more samples a period, not {n}")
+        self.samples_per_period = n
+        self.tau_s = np.asarray(tau_s, dtype=np.float64).copy()  # each leg's, as configured
+        weights = np.array([min(m + 1, 2 * n - 1 - m) for m in range(2 * n - 1)]) / n**2
+        self._weights = weights.astype(np.float64)
+        self._a = self.tau_s / (period_s / n)
+        self._tail = np.zeros((n - 1, 6))
+        self._lowpass = np.zeros(6)
+        self._started = False
+        self._zero = np.zeros(6)
+
+    def filter(self, block: Array) -> tuple[Array, Array]:
+        """(low-pass, triangle mean) after the period's N samples (N × 6, oldest first)."""
+        mean = np.empty(6)
+        ok = ks.cell_filters(
+            block, self._zero, self._tail, self._lowpass, self._weights, self._a,
+            self._started, mean,
+        )  # fmt: skip
+        if not ok:  # the converter's value is passed on: the master's watchdog judges it
+            mean[:] = np.nan
+            self._lowpass[:] = np.nan
+            self._started = False
+        else:
+            self._started = True
+        return self._lowpass.copy(), mean
 
 
 class Encoders:

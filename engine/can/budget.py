@@ -17,8 +17,10 @@ the rest at the data rate:
 (ESI and DLC, data with worst-case dynamic stuffing, stuff count, CRC with its fixed stuff bits).
 At 1/5 Mbit/s an 8-byte FD frame takes ~57 µs instead of 135 µs.
 
-One cycle is a SYNC, every command RPDO and every feedback TPDO (drives and load-cell nodes).
-Heartbeats are background load, counted against the same limit.
+One cycle is a SYNC, every command RPDO and every synchronous feedback TPDO (drives and load-cell
+nodes). Heartbeats and the event-driven TPDOs (a statusword: sent on change and at least every
+event timer) are background load, counted against the same limit at their timer's rate; a state
+change (enable, a fault) adds one frame per drive to one cycle, outside the steady budget.
 """
 
 from __future__ import annotations
@@ -63,7 +65,11 @@ def cycle_frames(can: CanConfig) -> list[tuple[str, int]]:
     for node in can.drives.node_ids:
         frames += [(f"RPDO{p.number} node {node}", p.data_bytes) for p in can.drives.rpdo]
     for node in can.drives.node_ids:
-        frames += [(f"TPDO{p.number} node {node}", p.data_bytes) for p in can.drives.tpdo]
+        frames += [
+            (f"TPDO{p.number} node {node}", p.data_bytes)
+            for p in can.drives.tpdo
+            if p.transmission == "sync"
+        ]
     lc = can.load_cells
     if lc.source == "nodes" and lc.node_ids is not None:
         for node in lc.node_ids:
@@ -77,7 +83,7 @@ class BusBudget:
 
     cycle_s: float  # SYNC + RPDOs + TPDOs, worst case
     frames: int
-    background_load: float  # heartbeats, as a fraction of the bus
+    background_load: float  # heartbeats and event-timer TPDOs, as a fraction of the bus
     max_load: float
     bus: str  # "1 Mbit/s classic CAN" or "CAN FD 1/5 Mbit/s"
 
@@ -118,6 +124,11 @@ def bus_budget(can: CanConfig) -> BusBudget:
     frames = cycle_frames(can)
     cycle = sum(frame_time_s(n, can) for _, n in frames)
     beat = frame_time_s(HEARTBEAT_BYTES, can) / (can.heartbeat.producer_ms / 1000.0)
+    events = sum(
+        frame_time_s(p.data_bytes, can) / (p.event_timer_ms / 1000.0)
+        for p in can.drives.tpdo
+        if p.transmission == "event"
+    )
     if can.fd:
         bus = f"CAN FD {can.bitrate / 1e6:g}/{can.data_bitrate / 1e6:g} Mbit/s"
     else:
@@ -125,7 +136,7 @@ def bus_budget(can: CanConfig) -> BusBudget:
     return BusBudget(
         cycle_s=cycle,
         frames=len(frames),
-        background_load=beat * len(can.node_ids),
+        background_load=beat * len(can.node_ids) + events * len(can.drives.node_ids),
         max_load=can.max_bus_load,
         bus=bus,
     )

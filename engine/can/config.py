@@ -22,8 +22,11 @@ STRUCT: dict[str, str] = {"u8": "B", "u16": "H", "u32": "I", "i8": "b", "i16": "
 
 # What a mapped object means to the machine. Drive commands (RPDO): controlword, target_position,
 # velocity_offset (optional feed-forward). Drive feedback (TPDO): statusword, position_actual,
-# velocity_actual (optional: else the encoder difference), force (only with the load cells on the
-# drives' analog inputs). Load-cell node feedback: force.
+# velocity_actual (optional: else the encoder difference), and with the load cells on the
+# drives' analog inputs either force (one sample a cycle) or force_lowpass and force_sinc2 (the
+# amplifier's two filters over its oversampled converter, engine.machine.CellAmplifier: what the
+# estimator needs on a machine whose leg modes lie above the control rate). Load-cell node
+# feedback: force.
 Role = Literal[
     "controlword",
     "target_position",
@@ -32,7 +35,11 @@ Role = Literal[
     "position_actual",
     "velocity_actual",
     "force",
+    "force_lowpass",
+    "force_sinc2",
 ]
+FILTERED_FORCE: frozenset[str] = frozenset({"force_lowpass", "force_sinc2"})
+FORCE_ROLES: frozenset[str] = FILTERED_FORCE | {"force"}
 NodeId = Annotated[int, Field(ge=1, le=127)]
 Positive = Annotated[float, Field(gt=0)]
 
@@ -56,11 +63,17 @@ class PdoEntry(_Model):
 
 
 class PdoMapConfig(_Model):
-    """One PDO of a node: COB-ID = ``cob_id_base`` + node ID; entries in frame order."""
+    """One PDO of a node: COB-ID = ``cob_id_base`` + node ID; entries in frame order.
+
+    ``transmission``: ``sync`` (CiA 301 type 1, every SYNC: the cyclic feedback and commands) or
+    ``event`` (a TPDO sent on change of its data and at least every ``event_timer_ms``, type
+    255: a statusword, which changes only with the drive's state)."""
 
     number: Annotated[int, Field(ge=1, le=4)] = 1
     cob_id_base: Annotated[int, Field(ge=0x80, le=0x7FF)]
     entries: list[PdoEntry] = Field(min_length=1)
+    transmission: Literal["sync", "event"] = "sync"
+    event_timer_ms: Annotated[int, Field(ge=1, le=65535)] = 500
 
     @property
     def data_bytes(self) -> int:
@@ -115,6 +128,21 @@ class DriveConfig(_Model):
             raise ValueError(f"drives.rpdo maps feedback roles: {sorted(rx)}")
         if tx & {"controlword", "target_position", "velocity_offset"}:
             raise ValueError(f"drives.tpdo maps command roles: {sorted(tx)}")
+        for p in self.rpdo:
+            if p.transmission != "sync":
+                raise ValueError(f"drives.rpdo {p.number}: commands travel every SYNC")
+        for p in self.tpdo:
+            cyclic = {e.role for e in p.entries} - {"statusword"}
+            if p.transmission == "event" and cyclic:
+                raise ValueError(
+                    f"drives.tpdo {p.number} is event-driven: only the statusword may be, "
+                    f"{sorted(cyclic)} must travel every SYNC"
+                )
+        filtered = tx & FILTERED_FORCE
+        if filtered and filtered != FILTERED_FORCE:
+            raise ValueError(f"drives.tpdo maps {sorted(filtered)}: map both filtered forces")
+        if filtered and "force" in tx:
+            raise ValueError("drives.tpdo maps force and the filtered forces: map one or the other")
         return self
 
 
@@ -126,6 +154,11 @@ class LoadCellConfig(_Model):
     tpdo: list[PdoMapConfig] = Field(default_factory=list)
     tare_index: Annotated[int, Field(ge=0x2000, le=0x5FFF)] = Field(
         0x2100, description="load-cell node object; writing 1 zeroes the cell (manufacturer area)"
+    )
+    lowpass_index: Annotated[int, Field(ge=0x2000, le=0x5FFF)] = Field(
+        0x2402,
+        description="drive object (u32, ns): the time constant of the analog input's low-pass "
+        "filter behind force_lowpass, written at bring-up as c_s/k_s from the machine file",
     )
 
 
@@ -166,12 +199,13 @@ class CanConfig(_Model):
 
     @model_validator(mode="after")
     def _consistent(self) -> CanConfig:
-        drive_force = any(e.role == "force" for p in self.drives.tpdo for e in p.entries)
+        drive_force = any(e.role in FORCE_ROLES for p in self.drives.tpdo for e in p.entries)
         lc = self.load_cells
         if lc.source == "drive-analog-input":
             if not drive_force:
                 raise ValueError(
-                    "load_cells.source is drive-analog-input: map force on drives.tpdo"
+                    "load_cells.source is drive-analog-input: map force (or force_lowpass and "
+                    "force_sinc2) on drives.tpdo"
                 )
         else:
             if drive_force:
@@ -180,10 +214,17 @@ class CanConfig(_Model):
                 raise ValueError("load_cells.source is nodes: give node_ids and tpdo")
             if {e.role for p in lc.tpdo for e in p.entries} != {"force"}:
                 raise ValueError("load_cells.tpdo must map force, and only force")
+            if any(p.transmission != "sync" for p in lc.tpdo):
+                raise ValueError("load_cells.tpdo: the force travels every SYNC")
         ids = [*self.node_ids, self.master_node_id]
         if len(set(ids)) != len(ids):
             raise ValueError(f"node IDs must be unique (drives, load cells, master): {ids}")
         return self
+
+    @property
+    def filtered_cells(self) -> bool:
+        """The drives carry their amplifiers' filtered forces (force_lowpass, force_sinc2)."""
+        return any(e.role in FILTERED_FORCE for p in self.drives.tpdo for e in p.entries)
 
     @property
     def node_ids(self) -> list[int]:

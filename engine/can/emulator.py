@@ -8,8 +8,13 @@ and is backed by the simulated plant (:class:`engine.plant.Plant` with the senso
   PDO mapping at bring-up, and the emulator takes that mapping when NMT starts it;
 - a CiA 402 state machine per drive driven by the controlword of its synchronous RPDO;
 - on every SYNC: apply the set-points received since the last SYNC, advance the plant one
-  control period, then sample the sensors and send the TPDOs. The master's next read sees the
-  plant one period later, the same one-tick delay :class:`engine.machine.SimMachine` has;
+  control period, then sample the sensors and send the TPDOs (an event-driven one first, when
+  its data changed or its event timer ran out). The master's next read sees the plant one
+  period later, the same one-tick delay :class:`engine.machine.SimMachine` has;
+- the load cells on the drives' analog inputs: one sample a cycle (``force``), or with the
+  filtered map the amplifier's two filters (:class:`engine.machine.CellAmplifier`) over the
+  plant's substep samples, the converter oversampling at the plant's substep rate, the
+  low-pass time constant as the master wrote it at bring-up;
 - CSP with linear interpolation between set-points (the plant's ``setpoint_interpolation``);
   without a mapped velocity offset the velocity feed-forward is the set-point difference over
   the period, as drives do when 0x60B1 is not mapped;
@@ -19,12 +24,13 @@ and is backed by the simulated plant (:class:`engine.plant.Plant` with the senso
   out brakes all six.
 
 Fault injection for tests: :meth:`inject_fault`, :meth:`stop_heartbeat`, :meth:`drop_tpdo`,
-:meth:`send_error_frame`.
+:meth:`stop_event_tpdo`, :meth:`send_error_frame`.
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,7 +39,7 @@ import canopen
 import numpy as np
 from numpy.typing import NDArray
 
-from ..machine import LoadCells
+from ..machine import CellAmplifier, LoadCells
 from ..machine_config import MachineConfig
 from ..plant import Plant
 from .config import CanConfig, PdoMapConfig
@@ -103,6 +109,7 @@ class _Slave:
     tpdo: list[tuple[PdoMapConfig, FrameCodec]]
     configured: bool = False
     drop_tpdo: int = 0  # cycles of TPDOs still to swallow (-1: forever)
+    mute_events: bool = False  # swallow the event-driven TPDOs (fault injection)
     # drives only
     state: int = SWITCH_ON_DISABLED
     controlword: int = 0
@@ -112,6 +119,9 @@ class _Slave:
     position_offset: int = 0  # counts added to round(q / unit)
     homed: bool = False
     tare_n: float = 0.0  # load-cell nodes: subtracted after a tare command
+    lowpass_tau_s: float = 0.0  # drives with the filtered map: as written at bring-up
+    # event-driven TPDOs: number → (counts last sent, monotonic time sent)
+    events: dict[int, tuple[list[int], float]] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -153,6 +163,15 @@ class DriveEmulator:
         )
         self._previous_cmd: Array | None = None
         self._force_n = np.zeros(6)
+        self.filtered = can_config.filtered_cells
+        if self.filtered and plant.substeps < 2:
+            raise ValueError(
+                "the filtered force map needs the cells oversampled: the emulator's plant has "
+                f"plant_substeps {plant.substeps}, at least 2 needed (MachineConfig.resolved_plant)"
+            )
+        self.amplifier: CellAmplifier | None = None  # made when the drives are configured
+        self._lowpass_n = np.zeros(6)
+        self._sinc2_n = np.zeros(6)
         self.syncs = 0
         self.lock = threading.Lock()
         # Warm up: the plant's first step compiles its kernels (seconds), which inside the first
@@ -207,9 +226,19 @@ class DriveEmulator:
                 m.read()  # from the node's own data store, as the master wrote it by SDO
                 got = [(v.index, v.subindex, v.length) for v in m.map]
                 want = [(e.index, e.subindex, e.bits) for e in pdo.entries]
+                trans = 1 if pdo.transmission == "sync" else 255
                 if got != want or m.cob_id != pdo.cob_id(node_id(node)) or not m.enabled:
                     return  # an unexpected mapping: stay unconfigured (the master sees no PDOs)
+                if maps is node.tpdo and m.trans_type != trans:
+                    return
+        if self.filtered and slave in self.drives:
+            data = node.get_data(self.can.load_cells.lowpass_index, 0)
+            slave.lowpass_tau_s = int.from_bytes(data, "little") * 1e-9
+        slave.events.clear()  # every event-driven TPDO goes out at the next SYNC
         slave.configured = True
+        if self.filtered and all(d.configured for d in self.drives):
+            taus = np.array([d.lowpass_tau_s for d in self.drives])
+            self.amplifier = CellAmplifier(self.plant.substeps, self.dt_s, taus)
 
     # -- the cycle -----------------------------------------------------------------------------
     def _on_sync(self, can_id: int, data: bytearray, timestamp: float) -> None:
@@ -289,7 +318,14 @@ class DriveEmulator:
 
     def _send_feedback(self) -> None:
         a = self.plant.actuators
-        self._force_n = self.load_cells.measure(self.plant.leg_force_n)
+        samples = self.plant.leg_force_samples_n
+        if self.filtered and samples is not None:
+            block = self.load_cells.measure_oversampled(samples)
+            self._force_n = block[-1].copy()
+            if self.amplifier is not None:
+                self._lowpass_n, self._sinc2_n = self.amplifier.filter(block)
+        else:
+            self._force_n = self.load_cells.measure(self.plant.leg_force_n)
         q, qd = a.q, a.qd
         for i, d in enumerate(self.drives):
             values = {
@@ -309,7 +345,10 @@ class DriveEmulator:
             if s.drop_tpdo > 0:
                 s.drop_tpdo -= 1
             return
-        for pdo, codec in s.tpdo:
+        forces = {"force": self._force_n, "force_lowpass": self._lowpass_n}
+        forces["force_sinc2"] = self._sinc2_n
+        # event-driven first: a new statusword reaches the master before the cycle's feedback
+        for pdo, codec in sorted(s.tpdo, key=lambda pc: pc[0].transmission != "event"):
             counts = []
             for e in pdo.entries:
                 if e.role == "statusword":
@@ -318,9 +357,23 @@ class DriveEmulator:
                     counts.append(_clip(round(float(q[i]) / e.unit) + s.position_offset, e.type))
                 elif e.role == "velocity_actual":
                     counts.append(_clip(float(qd[i]) / e.unit, e.type))
-                else:  # force
-                    counts.append(_clip((float(self._force_n[i]) - s.tare_n) / e.unit, e.type))
+                else:  # a force
+                    value = float(forces[e.role][i]) - s.tare_n
+                    counts.append(_clip(value / e.unit, e.type))
+            event = pdo.transmission == "event"
+            if event and (s.mute_events or not self._event_due(s, pdo, counts)):
+                continue
             self.network.send_message(pdo.cob_id(node_id(s.node)), codec.pack(counts))
+
+    @staticmethod
+    def _event_due(s: _Slave, pdo: PdoMapConfig, counts: list[int]) -> bool:
+        """An event-driven TPDO goes out when its data changed or its event timer ran out."""
+        now = time.monotonic()
+        last = s.events.get(pdo.number)
+        if last is not None and last[0] == counts and now - last[1] < pdo.event_timer_ms / 1e3:
+            return False
+        s.events[pdo.number] = (counts, now)
+        return True
 
     # -- fault injection -----------------------------------------------------------------------
     def inject_fault(self, leg: int, code: int = 0x2310, *, clearable: bool = True) -> None:
@@ -343,6 +396,10 @@ class DriveEmulator:
     def drop_tpdo(self, node_id: int, cycles: int = -1) -> None:
         """Swallow the TPDOs of ``node_id`` for ``cycles`` SYNCs (-1: until told otherwise)."""
         self._slave(node_id).drop_tpdo = cycles
+
+    def stop_event_tpdo(self, node_id: int) -> None:
+        """``node_id`` sends no more event-driven TPDOs (its statusword), its cycle goes on."""
+        self._slave(node_id).mute_events = True
 
     def send_error_frame(self) -> None:
         if self.network.bus is not None:

@@ -61,6 +61,13 @@ class EmulatedCanMachine(CanMachine):
     """A :class:`CanMachine` with the drive emulator on a private virtual channel.
 
     Also a ``TruthSource``: the emulator's plant gives the ground truth for checking results.
+
+    With the filtered force map (the default CAN file) the drives' converters oversample the
+    cells, which the emulator takes from the plant's substeps: a machine file with one substep
+    (the simulator's default, whose implicit Euler damps the leg modes numerically) is emulated
+    on its resolved plant (:meth:`MachineConfig.resolved_plant`, 8 substeps, linear CSP
+    interpolation), as a real machine's modes are not damped. A machine file that already has
+    substeps is taken as it is.
     """
 
     kind = "can-emulated"
@@ -78,10 +85,10 @@ class EmulatedCanMachine(CanMachine):
         self.emulator_bus = can.Bus(interface="virtual", channel=channel)
         self.master_bus = can.Bus(interface="virtual", channel=channel)
         hexapod = Hexapod(machine.geometry, machine.actuator.stroke_m)
-        plant = Plant(
-            machine, hexapod, PlatformDynamics(machine.inertia, hexapod), build_specimen(specimen)
-        )
-        self.emulator = DriveEmulator(self.emulator_bus, can_config, machine, plant, seed=seed)
+        plant_cfg = emulated_plant_config(machine, can_config)
+        dynamics = PlatformDynamics(plant_cfg.inertia, hexapod)
+        plant = Plant(plant_cfg, hexapod, dynamics, build_specimen(specimen))
+        self.emulator = DriveEmulator(self.emulator_bus, can_config, plant_cfg, plant, seed=seed)
         super().__init__(self.master_bus, can_config, machine, home_lengths_m=hexapod.home_lengths)
 
     def truth(self) -> PlantTruth:
@@ -96,6 +103,13 @@ class EmulatedCanMachine(CanMachine):
         self.emulator.close()
         self.master_bus.shutdown()
         self.emulator_bus.shutdown()
+
+
+def emulated_plant_config(machine: MachineConfig, can_config: CanConfig) -> MachineConfig:
+    """The machine file the emulated drives' plant runs (:class:`EmulatedCanMachine`)."""
+    if can_config.filtered_cells and machine.rates.plant_substeps < 2:
+        return machine.resolved_plant()
+    return machine
 
 
 def emulated_can_config(cfg: CanConfig) -> CanConfig:

@@ -11,12 +11,25 @@ to be stabilised at a tenth of the bandwidth the drive manages on its own.
 
 One control cycle, master-driven: ``write`` packs one RPDO per drive (controlword, target position
 and, if mapped, a velocity offset) and sends a SYNC; the drives apply the set-points at the SYNC
-and answer with their TPDOs (statusword, position actual, velocity actual if mapped, the load
-cell on the analog input if so wired; load-cell nodes answer with theirs). ``read`` waits for
-those TPDOs and decodes them: the following ``read`` sees the machine one period after the
-``write``, as :class:`engine.machine.SimMachine` does. What the default maps leave out (the
-velocity feed-forward, the velocity actual value) the master supplies from the machine file's
-model of the drives' position loop: :mod:`engine.can.drive_model`.
+and answer with their synchronous TPDOs (position actual, velocity actual if mapped, the load
+cell on the analog input if so wired, the statusword unless it travels in an event-driven TPDO;
+load-cell nodes answer with theirs). ``read`` waits for those TPDOs and decodes them: the
+following ``read`` sees the machine one period after the ``write``, as
+:class:`engine.machine.SimMachine` does. An event-driven TPDO (the default map's statusword) is
+decoded when it arrives, on change and at least every event timer; one not seen for 3 event
+timers (or the heartbeat timeout, if that is longer) faults the machine like a missing heartbeat.
+
+**Filtered load cells** (the default map): the drives' analog inputs oversample the cells and
+send two filtered values instead of one sample, the low-pass with the strut's τ = c_s/k_s
+(written at bring-up) and the triangle (sinc²) mean over the last two periods
+(:class:`engine.machine.CellAmplifier`). On a machine whose leg modes lie above the control rate
+one sample a cycle aliases them, and the estimator fed with it fails the paper's cases or goes
+unstable (docs/step-halving.md); with the filtered values it has what the simulator's oversampled
+cells give it (``filtered_cells``: the run's builder then takes the estimator's previous timing).
+
+What the default maps leave out (the velocity feed-forward, the velocity actual value) the master
+supplies from the machine file's model of the drives' position loop:
+:mod:`engine.can.drive_model`.
 
 Faults and the safe reaction to each: :mod:`engine.can.errors`.
 """
@@ -113,6 +126,10 @@ class CanMachine:
         # Feedback slots: one per (node, TPDO); each knows its leg and its codec.
         self._slot_of: dict[int, int] = {}
         self._slots: list[tuple[bool, int, FrameCodec]] = []
+        # Event-driven TPDOs: COB-ID → (leg, codec), and when each was last seen (clock).
+        self._event_of: dict[int, tuple[int, FrameCodec]] = {}
+        self._event_at: dict[int, float] = {}
+        self.filtered_cells = can_config.filtered_cells
         for leg, nid in enumerate(can_config.drives.node_ids):
             node = BaseNode402(nid, drive_dictionary(can_config))
             self._add_node(node, can_config.drives.rpdo, can_config.drives.tpdo, True, leg)
@@ -136,6 +153,7 @@ class CanMachine:
         self._last_pos: Array | None = None
         self._vel = np.zeros(6)
         self._force_raw = np.zeros(6)
+        self._sinc2_raw = np.zeros(6)
         self._zero_n = np.zeros(6)
         mapped = {
             e.role for p in can_config.drives.rpdo + can_config.drives.tpdo for e in p.entries
@@ -162,9 +180,17 @@ class CanMachine:
                 for e in p.entries:
                     m.add_variable(e.index, e.subindex)
                 m.cob_id = p.cob_id(node_id(node))
-                m.trans_type = 1  # synchronous, every SYNC
+                if p.transmission == "sync":
+                    m.trans_type = 1  # synchronous, every SYNC
+                else:
+                    m.trans_type = 255  # event-driven (on change), device profile
+                    m.event_timer = p.event_timer_ms
                 m.enabled = True
         for p in tx:
+            if p.transmission == "event":
+                self._event_of[p.cob_id(node_id(node))] = (leg, FrameCodec(p))
+                node.tpdo[p.number].add_callback(self._on_event_tpdo)
+                continue
             self._slot_of[p.cob_id(node_id(node))] = len(self._slots)
             self._slots.append((drive, leg, FrameCodec(p)))
             node.tpdo[p.number].add_callback(self._on_tpdo)
@@ -195,6 +221,12 @@ class CanMachine:
             desc = err.get_desc() or "unknown"
             msg = f"EMCY 0x{err.code:04X} ({desc}), error register 0x{err.register:02X}"
             self._report(CanFault("emcy", msg, node_id))
+
+    def _on_event_tpdo(self, pdo_map: Any) -> None:
+        leg, codec = self._event_of[pdo_map.cob_id]
+        with self._cv:
+            self._decode(leg, codec, bytes(pdo_map.data))
+            self._event_at[pdo_map.cob_id] = self._clock()
 
     def _on_tpdo(self, pdo_map: Any) -> None:
         slot = self._slot_of[pdo_map.cob_id]
@@ -261,17 +293,20 @@ class CanMachine:
                     raise self._trip(CanFault("missing-pdo", msg, node))
                 continue
             self._misses[slot] = 0
-            for role, unit, count in zip(
-                codec.roles, codec.units, codec.unpack(data[slot]), strict=True
-            ):
-                if role == "statusword":
-                    self._statusword[leg] = count
-                elif role == "position_actual":
-                    self._pos[leg] = count * unit
-                elif role == "velocity_actual":
-                    self._vel[leg] = count * unit
-                elif role == "force":
-                    self._force_raw[leg] = count * unit
+            self._decode(leg, codec, data[slot])
+
+    def _decode(self, leg: int, codec: FrameCodec, data: bytes) -> None:
+        for role, unit, count in zip(codec.roles, codec.units, codec.unpack(data), strict=True):
+            if role == "statusword":
+                self._statusword[leg] = count
+            elif role == "position_actual":
+                self._pos[leg] = count * unit
+            elif role == "velocity_actual":
+                self._vel[leg] = count * unit
+            elif role in ("force", "force_lowpass"):  # the low-pass is the freshest value
+                self._force_raw[leg] = count * unit
+            elif role == "force_sinc2":
+                self._sinc2_raw[leg] = count * unit
 
     def _service_cycle(self, controlwords: Sequence[int]) -> None:
         """A cycle outside the control loop: hold the present position, read the answer."""
@@ -324,6 +359,17 @@ class CanMachine:
             if self._nmt.get(node_id(node)) != NMT_OPERATIONAL:
                 msg = f"left OPERATIONAL (NMT state {self._nmt.get(node_id(node))})"
                 raise self._trip(CanFault("heartbeat", msg, node_id(node)))
+        for cob_id, (leg, codec) in self._event_of.items():
+            # judged like a heartbeat: its timer, or the heartbeat timeout if that is longer
+            wait = max(limit, self.can.missing_pdo_cycles * codec.pdo.event_timer_ms / 1000.0)
+            age = now - self._event_at.get(cob_id, -np.inf)
+            if age > wait:
+                nid = node_id(self.drives[leg])
+                msg = (
+                    f"no TPDO 0x{cob_id:03X} (event-driven) for {age * 1e3:.0f} ms "
+                    f"(timeout {wait * 1e3:.0f} ms)"
+                )
+                raise self._trip(CanFault("missing-pdo", msg, nid))
 
     def _check_drives(self) -> None:
         for node, sw in zip(self.drives, self._statusword, strict=True):
@@ -409,12 +455,15 @@ class CanMachine:
             difference = np.zeros(6) if last is None else (pos - last) / self.dt_s
             self._vel = self.drive_model.velocity(pos, difference)
         self._last_pos = pos
+        force = self._force_raw - self._zero_n
         return Reading(
             t=self._cycle * self.dt_s,
-            leg_force_n=self._force_raw - self._zero_n,
+            leg_force_n=force,
             nut_position_m=pos,
             nut_velocity_m_s=self._vel.copy(),
             enabled=self._enabled,
+            leg_force_lowpass_n=force.copy() if self.filtered_cells else None,
+            leg_force_sinc2_n=self._sinc2_raw - self._zero_n if self.filtered_cells else None,
         )
 
     def zero_load_cells(self) -> None:

@@ -121,6 +121,9 @@ def drive_dictionary(can: CanConfig) -> cod.ObjectDictionary:
     od.add_object(
         _var("Supported drive modes", SUPPORTED_MODES, 0, cod.UNSIGNED32, default=supported)
     )
+    if can.filtered_cells:  # the analog input's low-pass time constant (ns), set at bring-up
+        index = can.load_cells.lowpass_index
+        od.add_object(_var("Force low-pass time constant", index, 0, cod.UNSIGNED32))
     return od
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING
 
+from ..machine_config import MachineConfig
 from .cia402 import CW_ENABLE_OPERATION, NMT_OPERATIONAL, SDO_ERRORS, sdo_write
 from .errors import CanFault
 from .network import node_id
@@ -38,6 +39,8 @@ def bring_up(m: CanMachine) -> None:
         if node in m.drives:
             sdo_write(node, COMM_CYCLE_PERIOD, period_us)
             sdo_write(node, MODES_OF_OPERATION, MODE_CSP)
+            if m.filtered_cells:  # the analog input's low-pass: the strut's τ = c_s/k_s
+                sdo_write(node, m.can.load_cells.lowpass_index, lowpass_tau_ns(m.config))
         try:
             node.rpdo.save()
             node.tpdo.save()
@@ -53,8 +56,16 @@ def bring_up(m: CanMachine) -> None:
             missing = [i for i in ids if m._nmt.get(i) != NMT_OPERATIONAL]
             raise CanFault("heartbeat", f"nodes {missing} not OPERATIONAL after start")
         time.sleep(0.002)
+    # the event-driven TPDOs come when each node starts; from now on they are judged by age
+    m._event_at = dict.fromkeys(m._event_of, m._clock())
     m._up = True
     m._homed = False
+
+
+def lowpass_tau_ns(machine: MachineConfig) -> int:
+    """The time constant of the drives' force low-pass, in ns: the strut's c_s/k_s."""
+    st = machine.stiffness
+    return round(st.leg_damping_n_s_m / st.series_stiffness_n_m * 1e9)
 
 
 def home(m: CanMachine) -> None:

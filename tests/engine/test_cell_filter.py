@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from engine import kernels_sensing as ks
 from engine.build import build_hexapod, build_machine
 from engine.estimator import StateEstimator
-from engine.machine import LegCommand, Reading, SimMachine, mean_reading
+from engine.machine import CellAmplifier, LegCommand, Reading, SimMachine, mean_reading
 from engine.machine_config import MachineConfig
 from engine.specimens import SpecimenConfig
 
@@ -100,13 +100,14 @@ def test_the_triangle_mean_spans_two_periods() -> None:
     rng = np.random.default_rng(1)
     blocks = [rng.normal(1e3, 50.0, (n, 6)) for _ in range(3)]
     offset, nut = rng.normal(0, 5, 6), np.full(6, 0.7)
-    tail, deflection = np.zeros((n - 1, 6)), np.zeros(6)
+    tail, lowpass = np.zeros((n - 1, 6)), np.zeros(6)
     force, mean, lengths = np.empty(6), np.empty(6), np.empty(6)
     a = 0.6
     for k, block in enumerate(blocks):
         assert ks.oversampled_cells(
-            block, offset, nut, tail, deflection, weights, 2.6e8, a, k > 0, force, mean, lengths
-        )
+            block, offset, nut, tail, lowpass, weights, 2.6e8, np.full(6, a), k > 0, force, mean,
+            lengths,
+        )  # fmt: skip
     stream = np.concatenate(blocks) - offset  # oldest first
     window = stream[-(2 * n - 1) :][::-1]  # newest first
     np.testing.assert_allclose(mean, weights @ window, rtol=1e-12)
@@ -202,3 +203,48 @@ def test_the_triangle_mean_makes_eq_4_exact_on_the_substep_plant(
     rms_sample = np.sqrt(np.mean(np.square(sample[10:]), axis=0))
     assert rms_sample[5] > 1.0, rms_sample  # the steps rang the yaw mode
     assert np.all(rms_hat < 1e-6), rms_hat  # N and N·m: exact to rounding
+
+
+def test_the_amplifiers_filters_give_the_estimator_the_same_state(
+    machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    """The CAN drives' amplifier (engine.machine.CellAmplifier, raw units, running since power
+    on) and the estimator's own filters over the oversampled block (tared, restarted at the
+    tare) give the estimator the same state once the low-pass has forgotten its start: the
+    lag's memory falls by (a/(1 + a))^N = 4e-4 a tick at 8 substeps."""
+    machine = _sim(machine_config, paper_steel, 8)
+    st = machine.config.stiffness
+    tau = st.leg_damping_n_s_m / st.series_stiffness_n_m
+    amplifier = CellAmplifier(8, machine.config.dt_s, np.full(6, tau))
+    hexapod, dynamics = build_hexapod(machine.config)
+    on_block, on_filters = (
+        StateEstimator(machine.config, hexapod, dynamics, timing="previous") for _ in range(2)
+    )
+    machine.enable()
+    q0 = machine.plant.actuators.q.copy()
+    wrenches: list[tuple[Array, Array]] = []
+    for k in range(40):
+        reading = machine.read()
+        assert reading.leg_force_oversampled_n is not None
+        lowpass, sinc2 = amplifier.filter(reading.leg_force_oversampled_n)
+        filtered = Reading(
+            t=reading.t,
+            leg_force_n=lowpass,
+            nut_position_m=reading.nut_position_m,
+            nut_velocity_m_s=reading.nut_velocity_m_s,
+            enabled=True,
+            leg_force_lowpass_n=lowpass,
+            leg_force_sinc2_n=sinc2,
+        )
+        if k == 0:
+            on_block.tare(reading)
+            on_filters.tare(filtered)
+            continue
+        a, b = on_block.update(reading), on_filters.update(filtered)
+        assert on_block.lag_ticks == on_filters.lag_ticks == 1
+        wrenches.append((a.wrench, b.wrench))
+        step = 2e-5 * (YAW + 1.0) * ((k // 10) % 2)  # every other leg: Fz and Mz, the modes ring
+        machine.write(LegCommand(q0 + step, np.zeros(6)))
+    for a, b in wrenches[5:]:
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-6 * np.max(np.abs(a)) + 1e-6)
+    assert max(float(np.max(np.abs(a))) for a, _ in wrenches) > 1e3  # N: the steps load it

@@ -33,6 +33,21 @@ def test_default_budget_fits_about_510_hz(can_default: CanConfig) -> None:
     assert b.default_rate_hz == pytest.approx(1e6 / 1960)  # a whole number of 10 µs
 
 
+def test_an_event_driven_statusword_is_background_load(can_default: CanConfig) -> None:
+    """The default map's TPDO2 (the statusword, on change and every 500 ms) is not part of the
+    cycle: six 2-byte frames (75 bits) every 0.5 s, 0.09 % of the bus beside the heartbeats'
+    0.39 %. Sent every SYNC instead it would be six more frames a cycle."""
+    b = bus_budget(can_default)
+    heartbeats = 6 * 65e-6 / 0.1
+    assert b.background_load == pytest.approx(heartbeats + 6 * 75e-6 / 0.5, rel=1e-9)
+    tpdo = [p.model_copy(update={"transmission": "sync"}) for p in can_default.drives.tpdo]
+    drives = can_default.drives.model_copy(update={"tpdo": tpdo})
+    every_sync = bus_budget(can_default.model_copy(update={"drives": drives}))
+    assert every_sync.frames == 19
+    assert every_sync.background_load == pytest.approx(heartbeats, rel=1e-9)
+    assert every_sync.max_rate_hz < 0.8 * b.max_rate_hz
+
+
 def test_load_cell_nodes_cost_six_more_frames() -> None:
     b = bus_budget(load_can_config("engine/data/can-loadcell-nodes.yaml"))
     assert b.frames == 19
@@ -51,7 +66,7 @@ def test_rate_above_budget_is_refused_naming_rate_load_and_limit(
         can_machine_config(machine_config, can_default, rate_hz=1000.0)
     msg = str(err.value)
     assert "1000 Hz" in msg
-    assert "155.9 %" in msg  # 1.555 ms × 1 kHz + heartbeats
+    assert "156.0 %" in msg  # 1.555 ms × 1 kHz + heartbeats (0.39 %) + statuswords (0.09 %)
     assert "80 % limit" in msg
     assert "1 Mbit/s classic CAN" in msg
 

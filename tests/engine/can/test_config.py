@@ -25,8 +25,48 @@ def test_pdo_over_eight_bytes_is_refused(can_default: CanConfig) -> None:
 
 def test_missing_force_for_analog_wiring_is_refused(can_default: CanConfig) -> None:
     data = can_default.model_dump()
-    data["drives"]["tpdo"][0]["entries"].pop()
-    with pytest.raises(ConfigError, match=r"map force on drives\.tpdo"):
+    entries = data["drives"]["tpdo"][0]["entries"]
+    entries[:] = [e for e in entries if not e["role"].startswith("force")]
+    with pytest.raises(ConfigError, match=r"map force \(or force_lowpass and force_sinc2\)"):
+        can_from_dict(data)
+
+
+def test_the_default_map_carries_the_filtered_forces(can_default: CanConfig) -> None:
+    """TPDO1 every SYNC: position and both filtered forces in 8 bytes; the statusword on change."""
+    tpdo1, tpdo2 = can_default.drives.tpdo
+    assert [e.role for e in tpdo1.entries] == ["position_actual", "force_lowpass", "force_sinc2"]
+    assert (tpdo1.transmission, tpdo1.data_bytes) == ("sync", 8)
+    assert [e.role for e in tpdo2.entries] == ["statusword"]
+    assert (tpdo2.transmission, tpdo2.event_timer_ms) == ("event", 500)
+    assert can_default.filtered_cells
+
+
+def test_one_filtered_force_alone_is_refused(can_default: CanConfig) -> None:
+    data = can_default.model_dump()
+    data["drives"]["tpdo"][0]["entries"].pop()  # force_sinc2
+    with pytest.raises(ConfigError, match=r"force_lowpass'\]: map both filtered forces"):
+        can_from_dict(data)
+
+
+def test_a_force_sample_beside_the_filtered_forces_is_refused(can_default: CanConfig) -> None:
+    data = can_default.model_dump()
+    force = {"role": "force", "index": 0x2401, "subindex": 1, "type": "i16"}
+    data["drives"]["tpdo"].append({"number": 3, "cob_id_base": 0x380, "entries": [force]})
+    with pytest.raises(ConfigError, match="map one or the other"):
+        can_from_dict(data)
+
+
+@pytest.mark.parametrize("pdo", [0, 1])
+def test_only_the_statusword_may_travel_on_change(can_default: CanConfig, pdo: int) -> None:
+    """Feedback the controller needs every cycle cannot be event-driven, nor can a command."""
+    data = can_default.model_dump()
+    if pdo == 0:
+        data["drives"]["tpdo"][0]["transmission"] = "event"
+        match = r"tpdo 1 is event-driven: only the statusword may be, \['force_lowpass'"
+    else:
+        data["drives"]["rpdo"][0]["transmission"] = "event"
+        match = r"rpdo 1: commands travel every SYNC"
+    with pytest.raises(ConfigError, match=match):
         can_from_dict(data)
 
 

@@ -90,6 +90,28 @@ def test_lost_heartbeat(emulated: EmulatedCanMachine) -> None:
     _assert_safe(emulated)
 
 
+def test_lost_event_driven_statusword(emulated: EmulatedCanMachine) -> None:
+    """The statusword's TPDO2 comes on change and every 500 ms: a drive whose TPDO2 stops while
+    its cycle goes on is lost like a heartbeat, after 3 event timers (or the heartbeat timeout
+    if that is longer), and the machine faults naming it."""
+    emulated.enable()
+    emulated.read()
+    emulated.emulator.stop_event_tpdo(4)
+    hold = LegCommand(emulated.read().nut_position_m, np.zeros(6))
+    deadline = time.monotonic() + 3.0
+    fault = None
+    while time.monotonic() < deadline and fault is None:
+        try:
+            emulated.write(hold)
+            emulated.read()
+        except CanFault as err:
+            fault = err
+    assert fault is not None, "no fault within 3 s"
+    assert (fault.cause, fault.node_id) == ("missing-pdo", 4)
+    assert "0x284 (event-driven)" in str(fault) and "timeout 1500 ms" in str(fault)
+    _assert_safe(emulated)
+
+
 def test_bus_error_frame(emulated: EmulatedCanMachine) -> None:
     emulated.enable()
     emulated.read()

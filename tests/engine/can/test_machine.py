@@ -9,8 +9,8 @@ import pytest
 
 from engine.build import build_machine
 from engine.can import CanConfig, can_machine_config
-from engine.can.factory import EmulatedCanMachine
-from engine.machine import LegCommand, Machine, SimMachine, TruthSource
+from engine.can.factory import EmulatedCanMachine, emulated_plant_config
+from engine.machine import CellAmplifier, LegCommand, Machine, SimMachine, TruthSource
 from engine.machine_config import MachineConfig
 from engine.specimens import SpecimenConfig
 
@@ -78,6 +78,69 @@ def test_readings_match_the_simulator_under_the_same_commands(
         assert can_m.late_cycles == 0
         assert worst_q < 3 * cfg.actuator.screw_lead_m / 2**20  # ≤ 3 encoder counts (29 nm)
         assert worst_f < 1.0  # N, against leg forces of ~1 kN
+    finally:
+        sim.close()
+        can_m.close()
+
+
+def test_filtered_cells_match_the_simulators_amplifier_under_the_same_commands(
+    can_default: CanConfig,
+    can_exact: CanConfig,
+    machine_config: MachineConfig,
+    paper_steel: SpecimenConfig,
+) -> None:
+    """The default feedback map: the drives' filtered forces over the bus against the same
+    amplifier (engine.machine.CellAmplifier) on the simulator's oversampled cells, the
+    emulator's plant (resolved) on both sides, the low-pass τ as the master wrote it at
+    bring-up. The commands carry the velocity offset (the exact file's RPDOs), so both plants
+    move alike and only the 16-bit counts (1.53 N) differ (0.99 N at most, measured). The
+    statusword travels on change, not every cycle."""
+    drives = can_exact.drives.model_copy(update={"tpdo": can_default.drives.tpdo})
+    can_cfg = can_exact.model_copy(update={"drives": drives, "feedback_timeout_ms": 400.0})
+    cfg = can_machine_config(_quiet(machine_config), can_cfg)
+    plant_cfg = emulated_plant_config(cfg, can_cfg)
+    assert plant_cfg.rates.plant_substeps == 8
+    sim = build_machine("sim", plant_cfg, specimen=paper_steel)
+    assert isinstance(sim, SimMachine)
+    can_m = EmulatedCanMachine(can_cfg, cfg, paper_steel, channel=uuid.uuid4().hex)
+    sent: list[int] = []
+    send = can_m.emulator.network.send_message
+    can_m.emulator.network.send_message = lambda cob, data: (sent.append(cob), send(cob, data))  # type: ignore[method-assign]
+    try:
+        sim.enable()
+        can_m.enable()
+        st = cfg.stiffness
+        tau = st.leg_damping_n_s_m / st.series_stiffness_n_m
+        amplifier = can_m.emulator.amplifier
+        assert amplifier is not None
+        np.testing.assert_allclose(amplifier.tau_s, tau, rtol=0, atol=1e-9)
+        sim_amp = CellAmplifier(8, cfg.dt_s, np.full(6, tau))
+        s0, c0 = sim.read(), can_m.read()
+        # one held set-point first: both drives then interpolate from a set-point of their own
+        sim.write(LegCommand(s0.nut_position_m, np.zeros(6)))
+        can_m.write(LegCommand(c0.nut_position_m, np.zeros(6)))
+        sim_amp.filter(sim.read().leg_force_oversampled_n)  # type: ignore[arg-type]
+        can_m.read()
+        sent.clear()
+        worst = 0.0
+        amp, cycles = 20e-6, 200
+        for k in range(cycles):
+            phase = 2 * np.pi * 5 * k * cfg.dt_s + np.arange(6)
+            dq, v = amp * np.sin(phase), amp * 2 * np.pi * 5 * np.cos(phase)
+            sim.write(LegCommand(s0.nut_position_m + dq, v))
+            can_m.write(LegCommand(c0.nut_position_m + dq, v))
+            s, c = sim.read(), can_m.read()
+            assert s.leg_force_oversampled_n is not None
+            lowpass, sinc2 = sim_amp.filter(s.leg_force_oversampled_n)
+            assert c.leg_force_lowpass_n is not None and c.leg_force_sinc2_n is not None
+            if k >= 2:  # the simulator's amplifier has seen two periods
+                worst = max(worst, float(np.max(np.abs(c.leg_force_lowpass_n - lowpass))))
+                worst = max(worst, float(np.max(np.abs(c.leg_force_sinc2_n - sinc2))))
+        assert can_m.late_cycles == 0
+        assert worst < 1.53  # N, a count; measured 0.99: half a count and the encoder counts
+        statuswords = [cob for cob in sent if 0x281 <= cob <= 0x286]
+        assert sum(0x181 <= cob <= 0x186 for cob in sent) == 6 * cycles
+        assert len(statuswords) < 6 * 10  # on change and every 500 ms, not every cycle
     finally:
         sim.close()
         can_m.close()
