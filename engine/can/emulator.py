@@ -184,6 +184,17 @@ class DriveEmulator:
         for slave in self.drives + self.cells:  # power-up: boot-up message, then PRE-OPERATIONAL
             slave.node.nmt.state = "INITIALISING"
             slave.node.nmt.state = "PRE-OPERATIONAL"
+        # A drive's event timer runs whether or not SYNCs come (the master may be idle between
+        # runs, or late): a thread of the emulator's own, as the heartbeats are.
+        timers = [p.event_timer_ms for p in can_config.drives.tpdo if p.transmission == "event"]
+        self._closed = threading.Event()
+        if timers:
+            threading.Thread(
+                target=self._event_timers,
+                args=(min(timers) / 4000.0,),
+                name="can-emulator-event-timers",
+                daemon=True,
+            ).start()
 
     def _add(self, node_id: int, drive: bool) -> _Slave:
         od = drive_dictionary(self.can) if drive else load_cell_dictionary(self.can)
@@ -338,17 +349,40 @@ class DriveEmulator:
         for i, c in enumerate(self.cells):
             self._transmit(c, i, {"force": None}, q, qd)
 
-    def _transmit(self, s: _Slave, i: int, fixed: dict[str, Any], q: Array, qd: Array) -> None:
+    def _event_timers(self, period_s: float) -> None:
+        """Every ``period_s``: each drive's event-driven TPDOs whose data changed or whose event
+        timer ran out, between SYNCs too."""
+        while not self._closed.wait(period_s):
+            with self.lock:
+                if self._closed.is_set():
+                    return
+                a = self.plant.actuators
+                for i, d in enumerate(self.drives):
+                    fixed = {"statusword": self._statusword(d)}
+                    self._transmit(d, i, fixed, a.q, a.qd, events_only=True)
+
+    def _transmit(
+        self,
+        s: _Slave,
+        i: int,
+        fixed: dict[str, Any],
+        q: Array,
+        qd: Array,
+        *,
+        events_only: bool = False,
+    ) -> None:
         if not s.configured:
             return
         if s.drop_tpdo:
-            if s.drop_tpdo > 0:
+            if s.drop_tpdo > 0 and not events_only:
                 s.drop_tpdo -= 1
             return
         forces = {"force": self._force_n, "force_lowpass": self._lowpass_n}
         forces["force_sinc2"] = self._sinc2_n
         # event-driven first: a new statusword reaches the master before the cycle's feedback
         for pdo, codec in sorted(s.tpdo, key=lambda pc: pc[0].transmission != "event"):
+            if events_only and pdo.transmission != "event":
+                continue
             counts = []
             for e in pdo.entries:
                 if e.role == "statusword":
@@ -412,4 +446,6 @@ class DriveEmulator:
         raise KeyError(nid)
 
     def close(self) -> None:
-        self.network.close()
+        self._closed.set()
+        with self.lock:  # the event timers send nothing more
+            self.network.close()

@@ -112,6 +112,16 @@ def test_lost_event_driven_statusword(emulated: EmulatedCanMachine) -> None:
     _assert_safe(emulated)
 
 
+def test_an_idle_master_keeps_the_statusword(emulated: EmulatedCanMachine) -> None:
+    """The drives' event timer runs without SYNCs (a console idle between runs, a master held
+    up): after 2 s without a cycle, longer than the 1.5 s the master allows, it goes on."""
+    emulated.enable()
+    hold = LegCommand(emulated.read().nut_position_m, np.zeros(6))
+    time.sleep(2.0)
+    emulated.write(hold)
+    assert emulated.read().enabled
+
+
 def test_bus_error_frame(emulated: EmulatedCanMachine) -> None:
     emulated.enable()
     emulated.read()
