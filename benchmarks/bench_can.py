@@ -49,6 +49,10 @@ def run(profile: str, variant: str, rate: float | None, can_file: str | None, pa
     )
     loop.submit("start")
     summary = loop.run()
+    if len(stamps) < 2:
+        machine.close()
+        why = summary.end_reason
+        raise SystemExit(f"{profile}/{variant}: the run ended before its ticks: {why}")
     wall = stamps[-1] - stamps[0]  # the ticks only: bring-up and homing excluded
     late = getattr(machine, "late_cycles", 0)
     machine.close()

@@ -29,6 +29,7 @@ Fault injection for tests: :meth:`inject_fault`, :meth:`stop_heartbeat`, :meth:`
 
 from __future__ import annotations
 
+import copy
 import threading
 import time
 from dataclasses import dataclass, field
@@ -174,8 +175,8 @@ class DriveEmulator:
         self._sinc2_n = np.zeros(6)
         self.syncs = 0
         self.lock = threading.Lock()
-        # Warm up: the plant's first step compiles its kernels (seconds), which inside the first
-        # SYNC would look like a dead bus. One braked period at power-up moves nothing.
+        self._warm_up()
+        # One braked period at power-up moves nothing.
         self.plant.advance(self.plant.actuators.q.copy(), np.zeros(6))
         self._force_n = self.load_cells.measure(self.plant.leg_force_n)
         self.network.subscribe(0, self._on_nmt)
@@ -195,6 +196,25 @@ class DriveEmulator:
                 name="can-emulator-event-timers",
                 daemon=True,
             ).start()
+
+    def _warm_up(self) -> None:
+        """Take every compiled kernel's first call before the bus starts: on a fresh install it
+        compiles (seconds), which inside a SYNC would look like a dead bus to the master. A
+        scratch copy of the plant runs a few periods braked, then enabled and moving, with the
+        cells sampled and filtered; the emulator's own plant and cells are untouched."""
+        plant = copy.deepcopy(self.plant)
+        cells = LoadCells(self.machine.sensors, np.random.default_rng(0))
+        amplifier = CellAmplifier(max(plant.substeps, 2), self.dt_s, np.full(6, 1e-4))
+        q = plant.actuators.q.copy()
+        for k in range(4):
+            plant.actuators.enabled = k > 0
+            plant.advance(q + 1e-7 * k, np.full(6, 1e-7 * k / self.dt_s))
+            samples = plant.leg_force_samples_n
+            if samples is not None:
+                block = cells.measure_oversampled(samples)
+                if samples.shape[0] >= 2:
+                    amplifier.filter(block)
+            cells.measure(plant.leg_force_n)
 
     def _add(self, node_id: int, drive: bool) -> _Slave:
         od = drive_dictionary(self.can) if drive else load_cell_dictionary(self.can)
