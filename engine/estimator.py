@@ -377,3 +377,11 @@ class StateEstimator:
             mass=mass,
             nut_velocity_m_s=reading.nut_velocity_m_s,
         )
+
+
+def warm_up_filtered_cells() -> None:
+    """Take the first call of the filtered-cells kernel (the CAN drives' amplifiers), for a host
+    that warms its kernels before a paced run: a scratch run on the simulator, whose cells come
+    as samples, does not reach it (server.host.child)."""
+    z, out = np.zeros(6), np.empty((3, 6))
+    ks.filtered_cells(z, z, z, z, np.ones(6), 1.0, out[0], out[1], out[2])

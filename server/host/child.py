@@ -21,6 +21,7 @@ import numpy as np
 
 from engine.build import build_machine, build_run
 from engine.checkpoint import Checkpoint, Checkpointer
+from engine.estimator import warm_up_filtered_cells
 from engine.fatigue import WaveformLog
 from engine.pacing import Backpressure, Pacer
 from engine.profile import profile_from_dict
@@ -137,9 +138,15 @@ def _warm_up(spec: RunSpec) -> None:
     install, compiles it (seconds): either would make the first paced ticks late and trip the
     deadline watchdog. A scratch run on a simulated machine (same machine file, specimen and
     controller) takes those first calls for 40 ticks; the run's own objects are untouched, so
-    a run stays tick for tick reproducible.
+    a run stays tick for tick reproducible. For a CAN machine whose drives send filtered cells
+    the scratch plant is the resolved one (its estimator takes the previous timing, as the CAN
+    run's does) and the filtered-cells kernel is called once.
     """
-    machine = build_machine("sim", spec.machine, specimen=spec.specimen, seed=spec.seed)
+    machine_cfg = spec.machine
+    if spec.can is not None and spec.can.filtered_cells:  # the drives' filtered cells
+        machine_cfg = machine_cfg.resolved_plant()  # the previous timing's kernels
+        warm_up_filtered_cells()
+    machine = build_machine("sim", machine_cfg, specimen=spec.specimen, seed=spec.seed)
     program = profile_from_dict(spec.profile, "run profile").program(spec.variant)
     scratch = build_run(
         machine, program, spec.controller, gauge_length_m=spec.specimen.geometry.gauge_length_m
