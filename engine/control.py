@@ -74,7 +74,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from . import kernels_control as kc
 from . import kernels_layout as kl
 from . import kernels_target as kt
-from .actuators import second_order_discretization
+from .actuators import ramp_input_matrix, second_order_discretization
 from .estimator import MachineState
 from .kinematics import Hexapod
 from .linalg import solve
@@ -212,6 +212,10 @@ class ForceController:
         par[kl.RATE_RATIO] = gains.setpoint_rate_limit
         par[kl.PHI : kl.PHI + 4] = self._phi_f
         par[kl.GAMMA : kl.GAMMA + 4] = self._gamma_f
+        omega = 2 * math.pi * act.servo_bandwidth_hz
+        par[kl.GAMMA1 : kl.GAMMA1 + 4] = ramp_input_matrix(
+            omega, act.servo_damping, self.dt_s
+        ).ravel()
         self._par = par
         self._flags = np.zeros(kl.N_FLAGS, dtype=np.int64)
         self._flags[kl.REFERENCE_MODEL] = gains.reference_model
@@ -221,6 +225,7 @@ class ForceController:
         self._flags[kl.REF_NUTS] = gains.reference_from_nuts and gains.feedforward
         self._flags[kl.SHAPING] = gains.setpoint_shaping > 0 and gains.feedforward
         self._flags[kl.INERTIA_FF] = gains.inertia_feedforward and gains.feedforward
+        self._flags[kl.LINEAR_SETPOINT] = machine.actuator.setpoint_interpolation == "linear"
 
     def set_stroke(self, q_min: Array, q_max: Array) -> None:
         """Nut positions the set-point may not leave (the limits layer is behind this)."""
@@ -324,6 +329,8 @@ class ForceController:
             state.leg_force_n,
             state.nut_position_m,
             state.nut_velocity_m_s,
+            state.latest_nut_position_m,
+            state.latest_nut_velocity_m_s,
             state.mass,
             state.deformation,
             c_e,

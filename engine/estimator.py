@@ -89,6 +89,10 @@ class MachineState:
     platform_wrench: Array  # M θ̈ + C θ̇ + G: what the legs spend on the platform itself
     mass: Array  # M(θ), the platform's generalised mass matrix at the pose (6×6)
     nut_velocity_m_s: Array  # the drives' velocity q̇
+    # The drives at the reading just taken: with the previous timing a tick after the state's
+    # instant (what a prediction over the coming tick starts from), else nut_position_m's.
+    latest_nut_position_m: Array
+    latest_nut_velocity_m_s: Array
 
 
 @dataclass(frozen=True, slots=True)
@@ -268,6 +272,7 @@ class StateEstimator:
             MachineFault: a load cell or encoder value is not finite.
         """
         nut = reading.nut_position_m
+        latest_qd = reading.nut_velocity_m_s
         prev = self._prev_lengths
         force, lengths = np.empty(6), np.empty(6)
         filtered = reading.leg_force_sinc2_n if self.oversampled_cells else None
@@ -376,6 +381,8 @@ class StateEstimator:
             platform_wrench=platform,
             mass=mass,
             nut_velocity_m_s=reading.nut_velocity_m_s,
+            latest_nut_position_m=nut,
+            latest_nut_velocity_m_s=latest_qd,
         )
 
 

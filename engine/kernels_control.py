@@ -30,6 +30,7 @@ from .kernels_layout import (
     FEEDFORWARD,
     FF_OFFSET,
     GAMMA,
+    GAMMA1,
     HAS_PREV,
     INERTIA,
     INERTIA_FF,
@@ -38,6 +39,7 @@ from .kernels_layout import (
     KI,
     KP,
     KX,
+    LINEAR_SETPOINT,
     OUT_E,
     OUT_FD,
     OUT_KP,
@@ -81,6 +83,8 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     f_a: Array,
     nut: Array,
     nut_velocity: Array,
+    latest_nut: Array,
+    latest_nut_velocity: Array,
     mass: Array,
     deformation: Array,
     c_e: Array,
@@ -180,7 +184,18 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     velocity = flags[VELOCITY_FF] != 0 and not step
     inertia = flags[INERTIA_FF] != 0 and flags[FEEDFORWARD] != 0 and has_prev
     if inertia and not inertia_compression(
-        q_ff, st, nut, nut_velocity, mass, jac, lu, piv, velocity, c_legs, par
+        q_ff,
+        st,
+        latest_nut,
+        latest_nut_velocity,
+        mass,
+        jac,
+        lu,
+        piv,
+        velocity,
+        flags[LINEAR_SETPOINT] != 0,
+        c_legs,
+        par,
     ):
         return SINGULAR
 
@@ -367,6 +382,7 @@ def inertia_compression(  # noqa: PLR0917 - numba kernels take positional argume
     lu_t: Array,
     piv_t: IntArray,
     velocity: bool,
+    linear: bool,
     c_legs: float,
     par: Array,
 ) -> bool:
@@ -378,19 +394,26 @@ def inertia_compression(  # noqa: PLR0917 - numba kernels take positional argume
     leg. The legs' task-space compliance J_l⁻¹ C_legs J_l⁻ᵀ is not diagonal, so uncompensated it
     moved the platform off its path on other axes: Mx corners put 1.7× the pre-drop error on Fy.
     θ̈ is the *expected* acceleration, not a measured one (which here would be positive
-    feedback): the drive model x⁺ = Φx + Γ[q_c, q̇_c] from the nuts' measured position and
-    velocity towards this tick's set-point gives the nuts' mean acceleration over the coming
-    tick, and θ̈ = J_l⁻¹ q̈ (the legs are stiff below their modes). ``lu_t``/``piv_t`` factor J_lᵀ.
-    Returns False if J_l is singular.
+    feedback): the drive model x⁺ = Φx + Γ[q_c, q̇_c] from the nuts' position and velocity at the
+    reading just taken (``nut``, ``nut_velocity``: the present ones also when the state is of the
+    previous tick) towards this tick's set-point gives the nuts' mean acceleration over the coming
+    tick, and θ̈ = J_l⁻¹ q̈ (the legs are stiff below their modes). With ``linear`` the drives
+    ramp their set-point from the last one over the tick (CSP interpolation), and the model is
+    the first-order hold's, x⁺ = Φx + Γ[q_c,prev, q̇_c] + Γ₁[q_c − q_c,prev, 0] (the rate taken
+    as constant over the tick). ``lu_t``/``piv_t`` factor J_lᵀ. Returns False if J_l is singular.
     """
     dt = par[DT]
     p10, p11 = par[PHI + 2], par[PHI + 3]
     g10, g11 = par[GAMMA + 2], par[GAMMA + 3]
+    r10 = par[GAMMA1 + 2]
     acc = np.empty(6)
     for i in range(6):
         q_c = q_ff[i] + st[INTEGRAL, i]
-        qd_c = (q_c - st[SMOOTH_PREV, i]) / dt if velocity else 0.0
-        qd_next = p10 * nut[i] + p11 * nut_velocity[i] + g10 * q_c + g11 * qd_c
+        q_prev = st[SMOOTH_PREV, i]
+        qd_c = (q_c - q_prev) / dt if velocity else 0.0
+        # linear: the set-point ramps from the last one, Γ[q_prev, q̇_c] + Γ₁ Δq
+        u_q = g10 * q_prev + r10 * (q_c - q_prev) if linear else g10 * q_c
+        qd_next = p10 * nut[i] + p11 * nut_velocity[i] + u_q + g11 * qd_c
         acc[i] = (qd_next - nut_velocity[i]) / dt
     lu, piv, theta = np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6)
     if not lu_factor(jac, False, lu, piv):

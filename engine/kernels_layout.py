@@ -40,7 +40,8 @@ SHAPE_RATIO = 16  # set-point shaping: the feed-forward nut speed cap, a fractio
 KX = 17  # integral gain of the displacement DOFs' correction on the measured deformation, 1/s
 SHAPE_ACCEL = 18  # set-point shaping: the fastest nut's acceleration on a shaped move, m/s²
 RATE_RATIO = 19  # the set-point's coherent rate limit, a fraction of V_MAX (0 = off)
-N_PAR = 20
+GAMMA1 = 20  # Γ₁00 … Γ₁11: the drive model's response to a set-point ramping over the tick
+N_PAR = 24
 # Entries of the integer ``flags`` (HAS_PREV and PRIMED are state, set by the kernel).
 (
     HAS_PREV,
@@ -52,8 +53,9 @@ N_PAR = 20
     REF_NUTS,
     SHAPING,
     INERTIA_FF,
-) = range(9)
-N_FLAGS = 9
+    LINEAR_SETPOINT,
+) = range(10)
+N_FLAGS = 10
 # Rows of the output ``out``.
 OUT_Q, OUT_QD, OUT_FD, OUT_E, OUT_KP = range(5)
 N_OUT = 5

@@ -242,7 +242,14 @@ class CanMachine:
     def _send_cycle(
         self, controlwords: Sequence[int], targets: Sequence[int], velocity_m_s: Array | None
     ) -> None:
-        """One RPDO per drive, then the SYNC that applies them and triggers the TPDOs."""
+        """One RPDO per drive, then the SYNC that applies them and triggers the TPDOs.
+
+        A cycle whose answers were not collected (a fault raised inside :meth:`read`, before it
+        waited) is first waited for, bounded by the feedback timeout: its TPDOs still in flight
+        would otherwise count as this cycle's, and this cycle's answer (a quick stop's, a
+        disable's) would be taken before the drives gave it."""
+        if self._cycle > 0 and self._read_cycle != self._cycle:
+            self._await_answer()
         send = self.network.send_message
         try:
             for i, node in enumerate(self.drives):

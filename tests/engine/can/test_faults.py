@@ -122,6 +122,32 @@ def test_an_idle_master_keeps_the_statusword(emulated: EmulatedCanMachine) -> No
     assert emulated.read().enabled
 
 
+def test_a_trip_inside_read_waits_for_the_cycle_in_flight(emulated: EmulatedCanMachine) -> None:
+    """A fault raised in read() before it collected the cycle (an EMCY that came meanwhile)
+    leaves that cycle's TPDOs in flight. They must not be taken for the answers to the quick
+    stop and the disable that follow: when disable() returns, the drives are off. The drives
+    here take 20 ms to answer a SYNC, so every answer is still in flight when the next cycle
+    starts (before the fix the disable returned with the drives in QUICK STOP ACTIVE)."""
+    emulated.enable()
+    hold = LegCommand(emulated.read().nut_position_m, np.zeros(6))
+    emu = emulated.emulator
+    apply = emu._apply_commands
+
+    def slow() -> None:
+        time.sleep(0.02)
+        apply()
+
+    emu._apply_commands = slow  # type: ignore[method-assign]
+    emulated.write(hold)
+    emu.send_emcy(4, 0x4310)
+    time.sleep(0.005)  # the EMCY is pending in the master: read() raises before it collects
+    with pytest.raises(CanFault, match="EMCY 0x4310"):
+        emulated.read()
+    emulated.disable()
+    assert not emu.plant.actuators.enabled
+    assert all(d.state == 0x40 for d in emu.drives)  # SWITCH ON DISABLED
+
+
 def test_bus_error_frame(emulated: EmulatedCanMachine) -> None:
     emulated.enable()
     emulated.read()

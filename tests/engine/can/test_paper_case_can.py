@@ -8,18 +8,19 @@ engine.can.factory.emulated_plant_config) and the simulator here does too, with 
 cells; both take the estimator's previous timing. Measured (seed 0, session 12), bus /
 simulator:
 
-- 5.1 triangle p95 2.31/2.69/2.62 % / 2.35/2.71/2.55 % (Fz/Mx/Mz), stiffness error ≤ 0.80 %
-  / 1.16 %; 5× stiffer and 5× softer ≤ 2.71 % / 2.77 %;
-- 5.1 square overshoot 0.57/0.78/1.05 % / 0.53/0.77/0.85 %; 5× stiffer ≤ 1.03 % / 1.04 %;
-  5× softer ≤ 0.86 % / 0.81 %;
-- 5.2 sine 1.03/1.03/1.03/0.99/1.02/1.04× / 1.02/1.07/1.03/0.97/1.01/1.03×, stiffness ≤ 0.72 %
-  / 1.18 % from 0.1 s after the drop, gains ×9.9; triangle ≤ 1.16× / 1.22×; 5× stiffer sine
-  ≤ 1.01× / 1.02×, triangle ≤ 1.21× / 1.23×;
-- 5.2 rectangular, overshoot before the drop 7.02/4.57/1.61/1.43/0.96/1.31 % / 7.52/5.15/...
-  (Fx's worst is 26 ms after Fy's 10 kN step: the cross-coupling of the joint-space loop, not
-  the step's own overshoot), after ≤ 1.85 % / 1.89 %; on the 5× stiffer specimen ≤ 3.68 % / 4.08 %
-  before and Fx 6.51, Mx 11.74 % / 7.03, 11.56 % after. Those two exceed the 5 % criterion (strict
-  xfails below), over the bus and in the simulator alike.
+- 5.1 triangle p95 2.33/2.73/2.65 % / 2.38/2.72/2.62 % (Fz/Mx/Mz), stiffness error ≤ 0.79 %
+  / 1.16 %; 5× stiffer and 5× softer ≤ 2.90 % / 2.84 %;
+- 5.1 square overshoot 0.54/0.86/1.04 % / 0.52/0.78/0.85 %; 5× stiffer ≤ 1.10 % / 1.00 %;
+  5× softer ≤ 0.79 % / 0.79 %;
+- 5.2 sine 1.02/1.03/1.03/0.97/1.00/1.03× / 1.01/1.05/1.03/0.97/1.01/1.03×, stiffness ≤ 0.73 %
+  / 1.18 % from 0.1 s after the drop, gains ×9.9; triangle ≤ 1.13× / 1.18×; 5× stiffer sine
+  ≤ 1.01× / 1.02×, triangle ≤ 1.12× / 1.14×;
+- 5.2 rectangular, overshoot before the drop 3.18/0.98/1.94/1.53/1.14/1.29 % /
+  3.34/1.05/1.89/1.18/1.15/1.07 %, after ≤ 1.83 % / 1.85 %. (7.0 % on Fx before the inertia
+  feed-forward predicted the drives from the present nuts and with their linear interpolation:
+  the excursion 26 ms after Fy's 10 kN step.) On the 5× stiffer specimen ≤ 3.03 % / 3.08 %
+  before, and Fx 5.83, Mx 11.61 % / 5.92, 11.64 % after: the plateaus whose edge is at 0.804 s,
+  where the estimate lags the softening's end (strict xfail below, bus and simulator alike).
 
 With one cell sample a cycle (the map before session 12) the same plant failed 5.1's triangle
 (Mz p95 12.5 %) and went unstable in 5.2 (Mx 307× its pre-drop error), docs/step-halving.md.
@@ -179,15 +180,24 @@ def test_case_5_2_rectangular_over_can_overshoots_like_the_simulator(
         assert np.all(np.abs(b - m) < 0.01), f"{key}: bus {b}, simulator {m}"
 
 
+def test_case_5_2_rectangular_over_can_does_not_overshoot() -> None:
+    """Measured over the bus: 3.18/0.98/1.94/1.53/1.14/1.29 % before the drop, ≤ 1.83 % after
+    (7.02 % before the controller's inertia feed-forward predicted the drives from the present
+    nuts with their linear interpolation: Fx's excursion 26 ms after Fy's step)."""
+    bus, _ = _run("can-emulated", None, "six-component", "rectangular")
+    for key in ("before", "after"):
+        b = np.array(bus[f"overshoot_{key}"])
+        assert np.all(b < 0.05), f"{key} the drop: {np.round(100 * b, 2)} %"
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="engine: on the resolved plant at 510 Hz the joint-space loop's cross-coupling "
-    "(Fx 26 ms after Fy's step) reaches 7.0 % before the drop over the bus, 7.5 % in the "
-    "simulator (module docstring)",
+    reason="engine: the softening's end on the 5× stiffer specimen (docs/step-halving.md, what "
+    "is left 4): over the bus Mx 11.6 % and Fx 5.8 % on the plateaus whose edge is at 0.804 s, "
+    "the simulator alike",
 )
-@pytest.mark.parametrize("specimen", [None, STIFF])
-def test_case_5_2_rectangular_over_can_does_not_overshoot(specimen: str | None) -> None:
-    bus, _ = _run("can-emulated", None, "six-component", "rectangular", specimen)
+def test_case_5_2_rectangular_over_can_on_a_5x_stiffer_specimen() -> None:
+    bus, _ = _run("can-emulated", None, "six-component", "rectangular", STIFF)
     for key in ("before", "after"):
         b = np.array(bus[f"overshoot_{key}"])
         assert np.all(b < 0.05), f"{key} the drop: {np.round(100 * b, 2)} %"
