@@ -415,8 +415,10 @@ RESOLVED_P99 = pytest.mark.xfail(
     strict=True,
     reason=(
         "engine: on the resolved plant (8 vs 16 substeps, linear set-points) the p99 of |Δ|/A "
-        "is above 0.5 % at two moments, session 11: measured 0.55/0.58/0.31/0.21/0.57/0.79 % "
-        "(Fx..Mz), true 0.65/0.63/0.29/0.12/0.30/0.29 %. The worst differences are at "
+        "is above 0.5 % at two moments, session 12: measured 0.53/0.48/0.31/0.19/0.63/0.94 % "
+        "(Fx..Mz), true 0.66/0.49/0.29/0.13/0.30/0.29 % (session 11, before the inertia "
+        "feed-forward's prediction from the latest nuts: 0.55-0.79 % and 0.12-0.65 %). In "
+        "session 11 the worst differences were at "
         "t = 0.012-0.020 s, the program's start (a 17 kN step on Fz at t = 0: start programs "
         "from rest, docs/step-halving.md; every true channel, measured Fx-Fz), and for the "
         "measured My and Mz at 0.83 s, the end of the softening (the estimate catching up with "
@@ -443,7 +445,8 @@ def test_step_halving_following_error(
     six_component_runs: dict[str, tuple[CaseRun, CaseRun]],
 ) -> None:
     """The resolved plant, 8 vs 16 substeps: the p95 following errors differ by < 0.5 % of A
-    (measured ≤ 0.07 %, session 11).
+    (measured ≤ 0.15 %, Fy 6.73 against 6.89 %, session 12; ≤ 0.07 % in session 11, before the
+    inertia feed-forward predicted the drives from the latest nuts).
 
     The p95 following error is already normalised by the amplitude (|cmd − meas|/A, a few % of
     A). A 0.5 % *relative* change of it is 0.01-0.05 % of A: below the load-cell noise (3 N on
@@ -463,8 +466,8 @@ def test_step_halving_wrench_time_series_rms(
     six_component_runs: dict[str, tuple[CaseRun, CaseRun]], prefix: str
 ) -> None:
     """The resolved plant, 8 vs 16 substeps: the RMS of |Δ|/A of the wrench time series is
-    < 0.5 % on every channel (session 11: ≤ 0.19 % on the measured wrench, ≤ 0.15 % on the
-    true one)."""
+    < 0.5 % on every channel (session 12: ≤ 0.20 % on the measured wrench, ≤ 0.15 % on the
+    true one; session 11 alike)."""
     rms, _ = halving_differences(*six_component_runs["resolved"], prefix)
     assert np.all(rms < HALVING_TOLERANCE), f"{prefix} RMS |Δ|/A: {_table(rms)}"
 

@@ -60,6 +60,11 @@ def test_readings_match_the_simulator_under_the_same_commands(
         can_m.enable()
         # the emulated machine spent its bring-up cycles braked: same state, later in time
         s0, c0 = sim.read(), can_m.read()
+        # one held set-point first: with linear CSP interpolation both drives then ramp from a
+        # set-point of their own (the emulator's last came from bring-up, the simulator has none)
+        sim.write(LegCommand(s0.nut_position_m, np.zeros(6)))
+        can_m.write(LegCommand(c0.nut_position_m, np.zeros(6)))
+        sim.read(), can_m.read()
         worst_q = worst_f = 0.0
         amp = 20e-6
         for k in range(200):
