@@ -216,6 +216,13 @@ class CanConfig(_Model):
                 raise ValueError("load_cells.tpdo must map force, and only force")
             if any(p.transmission != "sync" for p in lc.tpdo):
                 raise ValueError("load_cells.tpdo: the force travels every SYNC")
+        if self.filtered_cells:
+            mapped = {e.index for p in self.drives.rpdo + self.drives.tpdo for e in p.entries}
+            if lc.lowpass_index in mapped:
+                raise ValueError(
+                    f"load_cells.lowpass_index 0x{lc.lowpass_index:04X} is a mapped object: the "
+                    "low-pass time constant needs an object of its own"
+                )
         ids = [*self.node_ids, self.master_node_id]
         if len(set(ids)) != len(ids):
             raise ValueError(f"node IDs must be unique (drives, load cells, master): {ids}")

@@ -56,6 +56,13 @@ def test_a_force_sample_beside_the_filtered_forces_is_refused(can_default: CanCo
         can_from_dict(data)
 
 
+def test_the_low_pass_object_must_not_be_a_mapped_one(can_default: CanConfig) -> None:
+    data = can_default.model_dump()
+    data["load_cells"]["lowpass_index"] = 0x2401  # where the filtered forces are mapped
+    with pytest.raises(ConfigError, match=r"lowpass_index 0x2401 is a mapped object"):
+        can_from_dict(data)
+
+
 @pytest.mark.parametrize("pdo", [0, 1])
 def test_only_the_statusword_may_travel_on_change(can_default: CanConfig, pdo: int) -> None:
     """Feedback the controller needs every cycle cannot be event-driven, nor can a command."""
