@@ -66,7 +66,7 @@ from .dynamics import PlatformDynamics
 from .errors import MachineFault
 from .kinematics import FkResult, Hexapod, LegState, Pose
 from .linalg import solve
-from .machine import LegCommand, Reading, mean_reading
+from .machine import LegCommand, Reading, mean_reading, sinc2_weights
 from .machine_config import MachineConfig
 
 Array = NDArray[np.float64]
@@ -222,9 +222,8 @@ class StateEstimator:
         made just now (on first use, or after a change of N): then it starts from the block."""
         filters = self._filters
         if filters is None or filters[0].shape[0] != n - 1:
-            weights = np.array([min(m + 1, 2 * n - 1 - m) for m in range(2 * n - 1)]) / n**2
             a = np.full(6, self.c_s / (self.k_s * self.dt_s / n))  # τ/h, τ = c_s/k_s
-            self._filters = (np.zeros((n - 1, 6)), np.zeros(6), weights.astype(np.float64), a)
+            self._filters = (np.zeros((n - 1, 6)), np.zeros(6), sinc2_weights(n), a)
             return self._filters, True
         return filters, False
 

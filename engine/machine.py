@@ -154,6 +154,12 @@ class LoadCells:
             self._noise = rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
 
 
+def sinc2_weights(n: int) -> Array:
+    """The triangle (sinc²) weights of the last 2N − 1 samples, newest first: two moving
+    averages of N cascaded, min(m + 1, 2N − 1 − m)/N² (the central second difference's own)."""
+    return np.array([min(m + 1, 2 * n - 1 - m) for m in range(2 * n - 1)], dtype=np.float64) / n**2
+
+
 class CellAmplifier:
     """A load-cell amplifier that filters its own oversampled converter: N samples per control
     period (synchronised to it, as a drive's analog input is to the SYNC) through
@@ -176,8 +182,7 @@ class CellAmplifier:
             raise ValueError(f"a sinc² amplifier needs 2 or more samples a period, not {n}")
         self.samples_per_period = n
         self.tau_s = np.asarray(tau_s, dtype=np.float64).copy()  # each leg's, as configured
-        weights = np.array([min(m + 1, 2 * n - 1 - m) for m in range(2 * n - 1)]) / n**2
-        self._weights = weights.astype(np.float64)
+        self._weights = sinc2_weights(n)
         self._a = self.tau_s / (period_s / n)
         self._tail = np.zeros((n - 1, 6))
         self._lowpass = np.zeros(6)

@@ -222,6 +222,8 @@ class DriveEmulator:
         self.network.add_node(node)
         rx = self.can.drives.rpdo if drive else []
         tx = self.can.drives.tpdo if drive else self.can.load_cells.tpdo
+        # event-driven TPDOs first: a new statusword reaches the master before the cycle's feedback
+        tx = sorted(tx, key=lambda p: p.transmission != "event")
         slave = _Slave(node, [(p, FrameCodec(p)) for p in rx], [(p, FrameCodec(p)) for p in tx])
         if drive:
             node.add_write_callback(lambda **kw: self._on_drive_write(slave, **kw))
@@ -399,8 +401,7 @@ class DriveEmulator:
             return
         forces = {"force": self._force_n, "force_lowpass": self._lowpass_n}
         forces["force_sinc2"] = self._sinc2_n
-        # event-driven first: a new statusword reaches the master before the cycle's feedback
-        for pdo, codec in sorted(s.tpdo, key=lambda pc: pc[0].transmission != "event"):
+        for pdo, codec in s.tpdo:  # event-driven first (_add)
             if events_only and pdo.transmission != "event":
                 continue
             counts = []
