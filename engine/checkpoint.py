@@ -46,7 +46,7 @@ from .states import LIVE
 if TYPE_CHECKING:
     from .runloop import RunLoop
 
-FORMAT = 6  # bump when the snapshot's layout changes: an old checkpoint is refused, not misread
+FORMAT = 7  # bump when the snapshot's layout changes: an old checkpoint is refused, not misread
 # Not part of a run's state: the process's plumbing around the loop.
 _PLUMBING = frozenset(
     {"commands", "events", "checkpointer", "pacer", "recorder", "on_tick", "_thread"}

@@ -23,7 +23,10 @@ Refinements over the paper (each switchable in :class:`PidGains`):
   (exact IK of the deflected pose, see :meth:`ForceController._feedforward`) before any error
   appears, so the PID only corrects what the model gets wrong;
 - the integral is accumulated in length units (∑ K̂_av⁻¹ K_i e Δt) so a change of the estimate
-  does not make the integral jump (bumpless gain scheduling);
+  does not make the integral jump (bumpless gain scheduling); and while the command is held, what
+  a new estimate adds to the feed-forward is taken out of the integral where it already holds
+  it (``retune_transfer``, :func:`engine.kernels_target.retune_transfer`): an estimate that
+  catches up with a softening specimen would otherwise add its deflection twice;
 - two-degree-of-freedom structure: the PID acts on F_ref − F̂_e, where F_ref is the response
   the feed-forward should produce by now. By default it comes from the measured nut positions,
   F_ref = F_d − J_lᵀ K̂_av (q_ff + ∫ − q): the wrench the model expects where the nuts are, so
@@ -141,6 +144,12 @@ class PidGains(BaseModel):
         description="add the legs' compression under the platform's expected inertia force "
         "to the feed-forward (needs feedforward)",
     )
+    retune_transfer: bool = Field(
+        True,
+        description="while the command is held, take out of the integral what a new stiffness "
+        "estimate adds to the feed-forward, so the correction is not applied twice (needs "
+        "feedforward)",
+    )
     displacement_ki: float = Field(
         20.0,
         ge=0,
@@ -226,6 +235,7 @@ class ForceController:
         self._flags[kl.SHAPING] = gains.setpoint_shaping > 0 and gains.feedforward
         self._flags[kl.INERTIA_FF] = gains.inertia_feedforward and gains.feedforward
         self._flags[kl.LINEAR_SETPOINT] = machine.actuator.setpoint_interpolation == "linear"
+        self._flags[kl.RETUNE_TRANSFER] = gains.retune_transfer and gains.feedforward
 
     def set_stroke(self, q_min: Array, q_max: Array) -> None:
         """Nut positions the set-point may not leave (the limits layer is behind this)."""
@@ -297,6 +307,7 @@ class ForceController:
         st[kl.SMOOTH_PREV] = state.nut_position_m
         st[kl.Q_OUT_PREV] = state.nut_position_m
         st[kl.INERTIA] = self.inertia_diag
+        st[kl.C_PREV : kl.C_PREV + 6] = self._compliance()
         self._st = st
         self._flags[kl.HAS_PREV] = 0
         self.slewing = False

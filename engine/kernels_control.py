@@ -22,7 +22,9 @@ from .kernels_layout import (
     BANDWIDTH,
     BW_RATIO,
     C_LEGS,
+    C_PREV,
     CMD_PREV,
+    CMD_RAW_PREV,
     CMD_SHAPED,
     DMEAS,
     DT,
@@ -57,6 +59,7 @@ from .kernels_layout import (
     REF_X,
     REF_XD,
     REFERENCE_MODEL,
+    RETUNE_TRANSFER,
     SHAPED,
     SHAPING,
     SINGULAR,
@@ -68,7 +71,7 @@ from .kernels_layout import (
     W_PREV,
 )
 from .kernels_shaping import clamp_to_step, rate_limit, shape_command
-from .kernels_target import FORCE, command_feedforward, feedforward, task_target
+from .kernels_target import FORCE, command_feedforward, feedforward, retune_transfer, task_target
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -125,6 +128,20 @@ def control_step(  # noqa: PLR0917 - numba kernels take positional arguments
     shaped = False
     if not task_target(cmd, mode, scale, c_e, wrench, delta, force):
         return SINGULAR
+    held_cmd = flags[HAS_PREV] != 0
+    for i in range(6):
+        if cmd[i] != st[CMD_RAW_PREV, i]:
+            held_cmd = False
+        st[CMD_RAW_PREV, i] = cmd[i]
+    if (
+        held_cmd
+        and flags[RETUNE_TRANSFER] != 0
+        and not retune_transfer(cmd, mode, scale, c_e, wrench, jac, delta, st)
+    ):
+        return SINGULAR
+    for i in range(6):
+        for j in range(6):
+            st[C_PREV + i, j] = c_e[i, j]
     if flags[FEEDFORWARD] != 0:
         if not feedforward(delta, force, bias, A, B, p0, R0, c_legs, offset, q_ff):
             return SINGULAR

@@ -26,11 +26,14 @@ from __future__ import annotations
     Q_TARGET,
     CMD_TARGET,
     Q_OUT_PREV,
-) = range(18)
-N_STATE_ROWS = 18
+    CMD_RAW_PREV,
+) = range(19)
+C_PREV = 19  # rows C_PREV … C_PREV + 5: the compliance K̂_e⁻¹ of the last tick (6×6)
+N_STATE_ROWS = 25
 # Entries of the row SHAPE_MOVE: the fastest nut's step last tick (m), whether Q_TARGET and
 # CMD_TARGET hold last tick's target yet, whether a shaped move is under way. Q_OUT_PREV is the
-# last set-point sent (the rate limit's origin).
+# last set-point sent (the rate limit's origin). CMD_RAW_PREV is the last tick's command as the
+# program gave it (before shaping): a held command is one equal to it.
 STEP_LAST, HAS_TARGET, MOVING = 0, 1, 2
 # Entries of the constants ``par``.
 DT, C_LEGS, V_MAX, A_D, KP, KI, KD, BW_RATIO = range(8)
@@ -54,8 +57,9 @@ N_PAR = 24
     SHAPING,
     INERTIA_FF,
     LINEAR_SETPOINT,
-) = range(10)
-N_FLAGS = 10
+    RETUNE_TRANSFER,
+) = range(11)
+N_FLAGS = 11
 # Rows of the output ``out``.
 OUT_Q, OUT_QD, OUT_FD, OUT_E, OUT_KP = range(5)
 N_OUT = 5

@@ -3,18 +3,23 @@
 :func:`task_target` splits a mixed force/displacement command into the target pose δ* and
 wrench F* (force DOFs deflect by the model, K̂_e⁻¹ F; displacement DOFs go where commanded);
 :func:`feedforward` turns them into nut positions (exact IK of δ*, eq. 1, plus the legs'
-compression under F*, eq. 17). Used by :func:`engine.kernels_control.control_step` every tick
-and by :class:`engine.control.ForceController` at start. Conventions as in
+compression under F*, eq. 17); :func:`retune_transfer` keeps the set-point continuous where a
+new estimate K̂_e⁻¹ moves δ* under a held command. Used by
+:func:`engine.kernels_control.control_step` every tick and by
+:class:`engine.control.ForceController` at start. Conventions as in
 :mod:`engine.kernels`.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
 from .kernels import displaced, leg_state, lu_factor, lu_solve
+from .kernels_layout import C_PREV, INTEGRAL
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -149,3 +154,50 @@ def command_feedforward(  # noqa: PLR0917 - numba kernels take positional argume
     if not task_target(cmd, mode, scale, c_e, wrench, delta, force):
         return False
     return feedforward(delta, force, bias, A, B, p0, R0, c_legs, offset, q_ff)
+
+
+@njit(cache=True)
+def retune_transfer(  # noqa: PLR0917 - numba kernels take positional arguments
+    cmd: Array,
+    mode: IntArray,
+    scale: Array,
+    c_e: Array,
+    wrench: Array,
+    jac: Array,
+    delta: Array,
+    st: Array,
+) -> bool:
+    """Take out of the integral what a new compliance estimate adds to the feed-forward.
+
+    Under a held command the integral ∫ (in nut lengths) is what the model got wrong: with an
+    estimate that lags a softening specimen, the part of the deflection K̂_e⁻¹ F* is missing
+    from δ*. When the estimate then catches up, δ* grows by (K̂_e⁻¹ − K̂_e,prev⁻¹) F* and,
+    left alone, the integral would add the same deflection a second time: case 5.2's
+    rectangular plateaus overshot 6.1 % where the softening ends (15.0 % on the 5× stiffer
+    specimen), 2.6–3.7 % with this transfer. Per DOF, in task space (δ_∫ = J_l⁻¹ ∫, eq. 2: a
+    leg's integral carries several DOFs), the change Δδ is taken from δ_∫ where both have the
+    same sign, at most all of it: what the integral does not hold goes to the set-point, as
+    before. ``delta`` is δ* for ``c_e``; the last tick's compliance is ``st[C_PREV …]``.
+    Returns False if C_hh or J_l is singular.
+    """
+    c_prev = st[C_PREV : C_PREV + 6]
+    d_prev, f_prev = np.empty(6), np.empty(6)
+    if not task_target(cmd, mode, scale, c_prev, wrench, d_prev, f_prev):
+        return False
+    lu, piv, d_int = np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6)
+    if not lu_factor(jac, False, lu, piv):
+        return False
+    lu_solve(lu, piv, st[INTEGRAL].copy(), d_int)  # δ_∫ = J_l⁻¹ ∫
+    changed = False
+    for i in range(6):
+        change = delta[i] - d_prev[i]
+        if change * d_int[i] > 0.0:
+            d_int[i] -= math.copysign(min(abs(change), abs(d_int[i])), d_int[i])
+            changed = True
+    if changed:
+        for i in range(6):
+            s = 0.0
+            for k in range(6):
+                s += jac[i, k] * d_int[k]
+            st[INTEGRAL, i] = s
+    return True

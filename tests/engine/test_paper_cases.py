@@ -197,19 +197,6 @@ def _true_overshoots(data: np.ndarray, amps: np.ndarray) -> np.ndarray:
     return np.array([analysis.overshoot(true_as_meas, i, a) for i, a in enumerate(amps)])
 
 
-def test_case_5_2_rectangular_adaptive_true_overshoot_is_bounded_through_the_drop() -> None:
-    """Every plateau, the ones that straddle the softening included: true overshoot below
-    10 % of A. Measured 2.9 / 4.7 / 4.3 / 2.3 / 6.1 / 4.2 % (Fx..Mz), the worst at 0.82 s, as
-    the estimate catches up with the ramp's end. Before shaped moves stopped resting the
-    feedback (engine.kernels_control, the slewing rest) Fx reached 176 % (a 13.8 kN spike at
-    0.87 s), Fy 40 %, My 27 %, Fz 23 %, Mz 26 %; before the shaped feed-forward was held to
-    its step while the compliance moves (engine.kernels_shaping.clamp_to_step), My 8.6 %."""
-    data, figs = _run("six-component", "rectangular", "adaptive")
-    amps = np.array([f["amplitude"] for f in figs["dofs"]])
-    over = _true_overshoots(data, amps)
-    assert np.all(over < 0.10), dict(zip(WRENCH_NAMES, np.round(over * 100, 1), strict=True))
-
-
 @pytest.mark.parametrize("specimen", [None, "paper-softening-5x-stiffer"])
 def test_case_5_2_rectangular_set_point_does_not_chatter(specimen: str | None) -> None:
     """The legs' set-point has no tick-to-tick alternation: |Δ²q| below 0.5 mm (two ticks of
@@ -236,23 +223,21 @@ def test_case_5_2_set_point_never_outruns_the_drives(variant: str) -> None:
     assert worst <= cap * (1 + 1e-9), f"{worst * 1e6:.0f} µm in a tick, the drives {cap * 1e6:.0f}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "engine: the plateaus that straddle the softening's end overshoot as the stiffness "
-        "estimate catches up (it lags the 0.1-s ramp by ~12 ms, 2× the true stiffness at "
-        "0.8 s): true wrench 2.9 / 4.7 / 4.3 / 2.3 / 6.1 / 4.2 % (Fx..Mz) nominal, 7.6 / 5.1 / "
-        "7.2 / 15.0 / 9.0 / 7.9 % on the 5× stiffer specimen (Mx's plateau from 0.8 s), the "
-        "worst at 0.82-0.83 s; fed the specimen's exact compliance instead (a diagnostic) the "
-        "5× stiffer one stays ≤ 2.7 %. The tests before and after the drop judge neither the "
-        "plateaus from 0.667 and 0.734 s nor those whose edge is at 0.8 s"
-    ),
-)
 @pytest.mark.parametrize("specimen", [None, "paper-softening-5x-stiffer"])
 def test_case_5_2_rectangular_adaptive_no_true_overshoot_on_any_plateau(
     specimen: str | None,
 ) -> None:
-    """The issue's "< 5 % before and after the drop", as the specimen sees it: every plateau."""
+    """The issue's "< 5 % before and after the drop", as the specimen sees it: every plateau,
+    the ones that straddle the softening's end included. Measured 2.9 / 3.0 / 2.6 / 2.3 / 3.2 /
+    2.6 % (Fx..Mz) nominal, 2.5 / 2.5 / 2.0 / 3.7 / 2.5 / 2.8 % on the 5× stiffer specimen.
+    Before the retune transfer (engine.kernels_target.retune_transfer) the estimate catching up
+    with the ramp (~12 ms behind it, 2× the true stiffness at 0.8 s) added its deflection to
+    the integral's: 2.9 / 4.7 / 4.3 / 2.3 / 6.1 / 4.2 % and 7.6 / 5.1 / 7.2 / 15.0 / 9.0 /
+    7.9 % (Mx's plateau from 0.8 s), the worst at 0.82-0.83 s. Before shaped moves stopped
+    resting the feedback (engine.kernels_control, the slewing rest) nominal Fx reached 176 % (a
+    13.8 kN spike at 0.87 s), Fy 40 %, My 27 %, Fz 23 %, Mz 26 %; before the shaped feed-forward
+    was held to its step while the compliance moves (engine.kernels_shaping.clamp_to_step), My
+    8.6 %."""
     data, figs = _run("six-component", "rectangular", "adaptive", specimen)
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
     over = _true_overshoots(data, amps)

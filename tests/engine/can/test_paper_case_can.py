@@ -15,12 +15,13 @@ simulator:
 - 5.2 sine 1.02/1.03/1.03/0.97/1.00/1.03× / 1.01/1.05/1.03/0.97/1.01/1.03×, stiffness ≤ 0.73 %
   / 1.18 % from 0.1 s after the drop, gains ×9.9; triangle ≤ 1.13× / 1.18×; 5× stiffer sine
   ≤ 1.01× / 1.02×, triangle ≤ 1.12× / 1.14×;
-- 5.2 rectangular, overshoot before the drop 3.18/0.98/1.94/1.53/1.14/1.29 % /
-  3.34/1.05/1.89/1.18/1.15/1.07 %, after ≤ 1.83 % / 1.85 %. (7.0 % on Fx before the inertia
+- 5.2 rectangular, overshoot before the drop 3.15/0.98/1.96/1.41/1.11/1.21 % /
+  3.33/1.05/1.89/1.19/1.09/1.04 %, after ≤ 1.98 % / 2.00 %. (7.0 % on Fx before the inertia
   feed-forward predicted the drives from the present nuts and with their linear interpolation:
   the excursion 26 ms after Fy's 10 kN step.) On the 5× stiffer specimen ≤ 3.03 % / 3.08 %
-  before, and Fx 5.83, Mx 11.61 % / 5.92, 11.64 % after: the plateaus whose edge is at 0.804 s,
-  where the estimate lags the softening's end (strict xfail below, bus and simulator alike).
+  before, and Fx 4.10, Mx 5.89 % / 4.01, 5.88 % after: the plateau whose edge is at 0.804 s,
+  where the estimate settles after the softening's end (strict xfail below, bus and simulator
+  alike; 5.83, 11.61 % before the retune transfer, engine.kernels_target.retune_transfer).
 
 With one cell sample a cycle (the map before session 12) the same plant failed 5.1's triangle
 (Mz p95 12.5 %) and went unstable in 5.2 (Mx 307× its pre-drop error), docs/step-halving.md.
@@ -181,7 +182,7 @@ def test_case_5_2_rectangular_over_can_overshoots_like_the_simulator(
 
 
 def test_case_5_2_rectangular_over_can_does_not_overshoot() -> None:
-    """Measured over the bus: 3.18/0.98/1.94/1.53/1.14/1.29 % before the drop, ≤ 1.83 % after
+    """Measured over the bus: 3.15/0.98/1.96/1.41/1.11/1.21 % before the drop, ≤ 1.98 % after
     (7.02 % before the controller's inertia feed-forward predicted the drives from the present
     nuts with their linear interpolation: Fx's excursion 26 ms after Fy's step)."""
     bus, _ = _run("can-emulated", None, "six-component", "rectangular")
@@ -192,9 +193,11 @@ def test_case_5_2_rectangular_over_can_does_not_overshoot() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="engine: the softening's end on the 5× stiffer specimen (docs/step-halving.md, what "
-    "is left 4): over the bus Mx 11.6 % and Fx 5.8 % on the plateaus whose edge is at 0.804 s, "
-    "the simulator alike",
+    reason="engine: the softening's end on the 5× stiffer specimen at 510 Hz (docs/step-halving."
+    "md, what is left 4): over the bus Mx 5.9 % after the drop (true 6.3 %) on the plateau "
+    "whose edge is at 0.804 s, Fx 4.1 %; 11.6 and 5.8 % before the retune transfer "
+    "(engine.kernels_target.retune_transfer), 3.7 % at 1 kHz. What is left is the platform "
+    "running past the shaped move's end as the estimate settles (0.84 s)",
 )
 def test_case_5_2_rectangular_over_can_on_a_5x_stiffer_specimen() -> None:
     bus, _ = _run("can-emulated", None, "six-component", "rectangular", STIFF)
