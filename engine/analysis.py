@@ -14,6 +14,7 @@ Definitions (all per loaded DOF, relative to the channel's nominal amplitude A):
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,19 +54,38 @@ def loaded_mask(data: Array, i: int, amplitude: float, fraction: float = 0.1) ->
     return np.abs(_col(data, "cmd", i)) > fraction * amplitude
 
 
-def overshoot(data: Array, i: int, amplitude: float) -> float:
-    """Largest overshoot beyond the target over all plateaus of a square command, relative to A."""
+# Case 5.2's windows for square-wave overshoot (the stiffness falls between 0.7 and 0.8 s): the
+# plateaus whose edge is before the drop, and those whose edge is at its end or later (the
+# tolerance takes the row at 0.8 s, whose time is accumulated tick by tick).
+BEFORE_DROP = (0.0, 0.7)
+AFTER_DROP = (0.8 - 1e-9, math.inf)
+
+
+def overshoot(
+    data: Array, i: int, amplitude: float, window: tuple[float, float] | None = None
+) -> float:
+    """Largest overshoot beyond the target over all plateaus of a square command, relative to A.
+
+    With ``window`` = (t0, t1): the plateaus whose edge (their first row) is at t0 ≤ t < t1,
+    judged up to t1. The edges are found on the whole record, so a plateau that begins on the
+    window's first row counts (cutting the record at t0 first would leave its edge out).
+    """
     cmd = _col(data, "cmd", i)
     meas = _col(data, "meas", i)
+    t = data[:, 0]
     edges = np.flatnonzero(np.abs(np.diff(cmd)) > 0.5 * amplitude) + 1
     bounds = [*edges.tolist(), len(cmd)]
     worst = 0.0
     for start, jump in itertools.pairwise(bounds):
+        if window is not None and not window[0] <= t[start] < window[1]:
+            continue
         target = cmd[start]
         # the plateau ends where the command leaves it (the next jump, or a ramp such as the
         # unload after the program): beyond that the command is no longer the target
         left = np.flatnonzero(cmd[start:jump] != target)
         end = start + int(left[0]) if len(left) else jump
+        if window is not None:
+            end = min(end, int(np.searchsorted(t, window[1])))
         step = target - cmd[start - 1]
         direction = np.sign(step)
         over = np.max(direction * (meas[start:end] - target)) / amplitude

@@ -114,10 +114,12 @@ class RunLoop:
             the drives holding their position (at least one reading).
     """
 
-    # With the estimator's previous timing: the last tick's (command, truth), recorded with the
-    # next tick's state, which is of that instant. A class default: checkpoints from before it
-    # existed restore with None.
-    _lagged_record: tuple[Array, PlantTruth | None] | None = None
+    # With the estimator's previous timing (lag_ticks 1): the last tick's row but its state,
+    # (t, state code, command, truth, controller output), written with the next tick's state,
+    # which is of that instant: rows are stamped with the instant they describe, and the run's
+    # last instant is not recorded. None: the last tick was not recorded. A class default:
+    # checkpoints from before it existed restore with None.
+    _lagged_record: tuple[float, int, Array, PlantTruth | None, ControlOutput] | None = None
 
     def __init__(
         self,
@@ -386,12 +388,13 @@ class RunLoop:
         if trips is not None:
             self._trip(trips)
         if not self.watchdog.finite:  # nothing is computed from a non-finite value
+            self._lagged_record = None  # nor the state of the last tick's instant
             self._write(self._hold_output())
             if self.on_tick is not None:
                 self.on_tick(tick, self.state)
             return
         recording = self.state in _RECORDED
-        lagged = self.estimator.timing == "previous"  # its state may be of the previous tick
+        lagged = self.estimator.lag_ticks == 1  # its state is of the previous tick
         wanted = recording or lagged
         truth = self._truth.truth() if (wanted and self._truth is not None) else None
         state = self.estimator.update(reading)  # estimate
@@ -420,21 +423,20 @@ class RunLoop:
                 self._trip([Trip("watchdog.non_finite", "command", nan, nan, act)])
                 out = self._hold_output()
         self._write(out)  # write
-        if lagged:  # record the command and the truth of the state's own instant
-            lag, self._lagged_record = self._lagged_record, (wrench_cmd, truth)
-            if lag is not None and self.estimator.lag_ticks == 1:
-                wrench_cmd, truth = lag
+        code = STATE_CODES[rec_state]
+        if lagged:  # the row of the state's own instant: the last tick's, this tick's state
+            row = (self._t, code, wrench_cmd, truth, out) if recording else None
+            row, self._lagged_record = self._lagged_record, row
+            if row is not None:
+                t_row, code_row, cmd_row, truth_row, out_row = row
+                r = self.recorder.row()
+                fill_row(
+                    r, t_row, code_row, cmd_row, state, self.stiffness.stiffness, out_row, truth_row
+                )
+        elif recording:
+            r = self.recorder.row()
+            fill_row(r, self._t, code, wrench_cmd, state, self.stiffness.stiffness, out, truth)
         if recording:
-            fill_row(
-                self.recorder.row(),
-                self._t,
-                STATE_CODES[rec_state],
-                wrench_cmd,
-                state,
-                self.stiffness.stiffness,
-                out,
-                truth,
-            )
             self._t += self.dt_s
         if self.on_tick is not None:
             self.on_tick(tick, self.state)

@@ -168,24 +168,24 @@ def test_case_5_2_rectangular_adaptive_no_overshoot_before_drop() -> None:
     3.1 % without the shaping's acceleration limit."""
     data, figs = _run("six-component", "rectangular", "adaptive")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
-    before = data[data[:, 0] < 0.7]
     for i, a in enumerate(amps):
-        over = analysis.overshoot(before, i, a)
+        over = analysis.overshoot(data, i, a, window=analysis.BEFORE_DROP)
         assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
 
 
 def test_case_5_2_rectangular_adaptive_no_overshoot_after_drop() -> None:
-    """Measured 0.6 / 0.0 / 0.5 / 1.9 / 0.3 / 1.6 % (Fx..Mz; 0.8 / 1.0 / 1.5 / 1.6 / 0.6 / 1.8 %
-    while shaped moves rested the feedback). The measured
+    """The plateaus whose edge is at the drop's end (0.8 s) or later. Measured 0.9 / 0.0 / 0.7 /
+    1.9 / 0.3 / 1.7 % (Fx..Mz; 0.6 / 0.0 / 0.5 / 1.9 / 0.3 / 1.6 % from 0.801 s, before the
+    window took the edges at 0.8 s, engine.analysis.AFTER_DROP; 0.8 / 1.0 / 1.5 / 1.6 / 0.6 /
+    1.8 % while shaped moves rested the feedback). The measured
     Mz was 11.7 % when the strut law ignored the legs' damper: at the end of each ~65 ms shaped
     move on the tenfold softer torsion the nuts decelerate hard, and the damper's force put
     0.4 µm into the estimated leg lengths, which eq. (4) differenced twice (the true Mz
     overshot 0.5 %)."""
     data, figs = _run("six-component", "rectangular", "adaptive")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
-    after = data[data[:, 0] > 0.8]
     for i, a in enumerate(amps):
-        over = analysis.overshoot(after, i, a)
+        over = analysis.overshoot(data, i, a, window=analysis.AFTER_DROP)
         assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
 
 
@@ -279,13 +279,14 @@ def test_case_5_2_holds_on_a_5x_stiffer_specimen(variant: str) -> None:
 
 
 def test_case_5_2_rectangular_holds_on_a_5x_stiffer_specimen() -> None:
-    """Measured before the drop ≤ 3.7 %, after ≤ 2.4 %."""
+    """Measured before the drop ≤ 3.7 %, after ≤ 4.1 % (Mx's plateau from 0.8 s; 7.6 / 5.1 /
+    7.2 / 15.0 / 9.0 / 7.9 % true on that and the plateaus that straddle the softening before
+    the retune transfer)."""
     data, figs = _run("six-component", "rectangular", "adaptive", "paper-softening-5x-stiffer")
     amps = np.array([f["amplitude"] for f in figs["dofs"]])
-    t = data[:, 0]
-    for part in (data[t < 0.7], data[t > 0.8]):
+    for window in (analysis.BEFORE_DROP, analysis.AFTER_DROP):
         for i, a in enumerate(amps):
-            over = analysis.overshoot(part, i, a)
+            over = analysis.overshoot(data, i, a, window=window)
             assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"
 
 

@@ -92,8 +92,7 @@ def test_case_5_2_holds_on_a_5x_softer_specimen(variant: str) -> None:
 def test_case_5_2_rectangular_on_a_5x_softer_specimen_does_not_overshoot() -> None:
     reason, data, amplitudes = _run("rectangular", SCALE)
     assert reason == "program completed"
-    t = data[:, 0]
-    for part in (data[t < 0.7], data[t > 0.8]):
+    for window in (analysis.BEFORE_DROP, analysis.AFTER_DROP):
         for i, a in enumerate(amplitudes):
-            over = analysis.overshoot(part, i, a)
+            over = analysis.overshoot(data, i, a, window=window)
             assert over < 0.05, f"{WRENCH_NAMES[i]}: overshoot {over:.2%}"

@@ -38,9 +38,14 @@ JOIN_TIMEOUT_S = 60.0  # generous: the machine is shared; a hang is what these g
 
 
 # -- fixtures and helpers -----------------------------------------------------------------------
-@pytest.fixture
-def sim_machine(machine_config: MachineConfig, paper_steel: SpecimenConfig) -> SimMachine:
-    machine = build_machine("sim", machine_config, specimen=paper_steel, seed=0)
+@pytest.fixture(params=["default", "resolved"])
+def sim_machine(
+    request: pytest.FixtureRequest, machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> SimMachine:
+    """The default machine, and the same with its plant resolved (docs/step-halving.md), whose
+    estimator's previous timing records each row a tick late, stamped with its own instant."""
+    config = machine_config if request.param == "default" else machine_config.resolved_plant()
+    machine = build_machine("sim", config, specimen=paper_steel, seed=0)
     assert isinstance(machine, SimMachine)
     return machine
 
@@ -91,6 +96,12 @@ def state_codes(data: Array) -> Array:
     return data[:, _STATE].astype(int)
 
 
+def lag(loop: RunLoop) -> int:
+    """Rows the run is short of its recorded ticks: with the estimator's previous timing a row is
+    written with the next tick's state (of the row's instant), so the last one never is."""
+    return loop.estimator.lag_ticks
+
+
 def unload_ticks(loop: RunLoop) -> int:
     """Ticks of the controlled unload: the ramp's unload_s/dt steps plus the one at zero."""
     return round(loop.unload_s / loop.dt_s) + 1
@@ -121,7 +132,7 @@ def test_one_row_per_tick_at_the_control_period(sim_machine: SimMachine, program
 
     assert summary.end_state is RunState.FINISHED
     assert summary.end_reason == "program completed"
-    assert summary.ticks == summary.rows == len(data)
+    assert summary.ticks == summary.rows + lag(loop) == len(data) + lag(loop)
     assert abs(summary.ticks - (n_program + unload_ticks(loop))) <= 1
     assert summary.dropped_blocks == 0
     assert summary.duration_s == pytest.approx(DURATION_S, abs=1e-9)
@@ -198,7 +209,7 @@ def test_pause_holds_the_command_and_resume_continues(
     assert summary.end_state is RunState.FINISHED
     assert summary.end_reason == "program completed"
     np.testing.assert_array_equal(paused, np.arange(PAUSE_AT + 1, RESUME_AT + 1))
-    assert summary.rows == summary.ticks == n_program + len(paused) + unload_ticks(loop)
+    assert summary.rows + lag(loop) == summary.ticks == n_program + len(paused) + unload_ticks(loop)
     # the command is frozen at the last running value
     held = data[PAUSE_AT, _CMD]
     assert np.abs(held[2]) > 0.5 * AMPLITUDE[2]  # paused at a real load (t = 0.1 s: the peak)
@@ -234,13 +245,16 @@ def test_stop_unloads_under_control_and_finishes(sim_machine: SimMachine, progra
     assert summary.end_reason == "stopped by operator"
     assert stopping[0] == STOP_AT + 1
     assert abs(len(stopping) - unload_ticks(loop)) <= 1
-    assert summary.rows == summary.ticks == STOP_AT + 1 + len(stopping)
+    assert summary.rows == summary.ticks - lag(loop) == STOP_AT + 1 + len(stopping)
     assert summary.duration_s == pytest.approx((STOP_AT + 1) * loop.dt_s, abs=1e-9)
     # a linear ramp from the last command to zero over unload_s
     start = data[STOP_AT, _CMD]
     frac = np.clip(1 - loop.dt_s * np.arange(len(stopping)) / loop.unload_s, 0, 1)
     np.testing.assert_allclose(data[stopping][:, _CMD], frac[:, None] * start, rtol=0, atol=1e-6)
-    np.testing.assert_array_equal(data[-1, _CMD], 0.0)
+    # it ends at zero (with the previous timing that last instant is the one not recorded)
+    assert 1 - loop.dt_s * (len(stopping) - 1 + lag(loop)) / loop.unload_s <= 1e-9
+    if not lag(loop):
+        np.testing.assert_array_equal(data[-1, _CMD], 0.0)
     # the specimen is unloaded at the end (controller lag allowed) and the drives stay on
     assert np.abs(data[-1, _MEAS][2]) < 0.05 * AMPLITUDE[2]
     assert np.abs(data[-1, _MEAS][3]) < 0.05 * AMPLITUDE[3]
@@ -340,7 +354,7 @@ def test_abort_disables_the_drives_at_once(sim_machine: SimMachine, program: Pro
     assert summary.end_reason == "aborted by operator"
     assert not sim_machine.plant.actuators.enabled
     # no tick after the abort: nothing read, written or recorded past tick STOP_AT
-    assert summary.ticks == summary.rows == STOP_AT + 1
+    assert summary.ticks == summary.rows + lag(loop) == STOP_AT + 1
     assert machine.writes == STOP_AT + 1 + loop.tare_ticks - 1  # the tare holds between reads
     first_disable = machine.log.index("disable")
     assert "write" not in machine.log[first_disable:]
@@ -384,13 +398,13 @@ def test_exception_in_the_loop_faults_and_disables(
     else:
         completed = FAIL_ON_READ - n - 1  # read n + 1 + k is tick k's
         failing = [i for i, c in enumerate(machine.log) if c == "read"][FAIL_ON_READ - 1]
-    assert summary.ticks == summary.rows == completed
+    assert summary.ticks == summary.rows + lag(loop) == completed
     assert machine.log[failing + 1] == "disable"
     assert "write" not in machine.log[failing + 1 :]
     assert "read" not in machine.log[failing + 1 :]
     # the rows written before the fault are intact and finite
     data = samples(loop)
-    assert len(data) == completed
+    assert len(data) == completed - lag(loop)
     assert np.all(np.isfinite(data[:, _MEAS]))
 
 
@@ -416,7 +430,7 @@ def test_illegal_command_is_rejected_and_the_run_goes_on(
         assert f"'{command}' is not allowed in state '{state}'" in rejected[0].message
     assert "'pause' is not allowed in state 'paused'" in rejected[1].message
     n_program = round(DURATION_S / loop.dt_s)
-    assert summary.rows == n_program + 20 + unload_ticks(loop)  # paused ticks 101..120
+    assert summary.rows + lag(loop) == n_program + 20 + unload_ticks(loop)  # paused ticks 101..120
 
 
 def test_internal_events_are_not_operator_commands(
@@ -454,7 +468,7 @@ def test_recorder_never_blocks_the_loop(sim_machine: SimMachine, program: Progra
     summary = run_in_thread(loop)
 
     assert summary.end_state is RunState.FINISHED
-    assert summary.rows == summary.ticks
+    assert summary.rows == summary.ticks - lag(loop)
     assert summary.dropped_blocks == math.ceil(summary.rows / 10) - 1
     assert summary.dropped_blocks >= 30
     blocks = recorder.drain()
@@ -481,8 +495,8 @@ def test_worker_thread_runs_and_joins(sim_machine: SimMachine, program: Program)
     armed = sum(s is RunState.ARMED for s in script.states)
     assert armed > 0
     # ARMED ticks are not recorded; everything from the start on is
-    assert summary.rows == summary.ticks - armed
-    assert abs(summary.rows - (round(DURATION_S / loop.dt_s) + unload_ticks(loop))) <= 1
+    assert summary.rows == summary.ticks - armed - lag(loop)
+    assert abs(summary.rows + lag(loop) - (round(DURATION_S / loop.dt_s) + unload_ticks(loop))) <= 1
     assert STATE_CODES[RunState.ARMED] not in set(state_codes(samples(loop)))
 
 

@@ -19,7 +19,7 @@ simulator:
   3.33/1.05/1.89/1.19/1.09/1.04 %, after ≤ 1.98 % / 2.00 %. (7.0 % on Fx before the inertia
   feed-forward predicted the drives from the present nuts and with their linear interpolation:
   the excursion 26 ms after Fy's 10 kN step.) On the 5× stiffer specimen ≤ 3.03 % / 3.08 %
-  before, and Fx 4.10, Mx 5.89 % / 4.01, 5.88 % after: the plateau whose edge is at 0.804 s,
+  before, and Fx 4.10, Mx 5.89 % / 4.01, 5.88 % after: the plateau whose edge is at 0.802 s,
   where the estimate settles after the softening's end (strict xfail below, bus and simulator
   alike; 5.83, 11.61 % before the retune transfer, engine.kernels_target.retune_transfer).
 
@@ -78,9 +78,10 @@ def _run(
     figs = run_figures(data, ctx["program"], ctx["specimen_schedule"])
     if variant == "rectangular":
         amps = [f["amplitude"] for f in figs["dofs"]]
-        t = data[:, 0]
-        for key, part in (("before", data[t < 0.7]), ("after", data[t > 0.8])):
-            figs[f"overshoot_{key}"] = [analysis.overshoot(part, i, a) for i, a in enumerate(amps)]
+        for key, window in (("before", analysis.BEFORE_DROP), ("after", analysis.AFTER_DROP)):
+            figs[f"overshoot_{key}"] = [
+                analysis.overshoot(data, i, a, window=window) for i, a in enumerate(amps)
+            ]
     return figs, ctx["control_rate_hz"]
 
 
@@ -195,9 +196,9 @@ def test_case_5_2_rectangular_over_can_does_not_overshoot() -> None:
     strict=True,
     reason="engine: the softening's end on the 5× stiffer specimen at 510 Hz (docs/step-halving."
     "md, what is left 4): over the bus Mx 5.9 % after the drop (true 6.3 %) on the plateau "
-    "whose edge is at 0.804 s, Fx 4.1 %; 11.6 and 5.8 % before the retune transfer "
-    "(engine.kernels_target.retune_transfer), 3.7 % at 1 kHz. What is left is the platform "
-    "running past the shaped move's end as the estimate settles (0.84 s)",
+    "whose edge is at 0.802 s, Fx 4.1 %; 11.6 and 5.8 % before the retune transfer "
+    "(engine.kernels_target.retune_transfer), 2.9 % at 1 kHz on the same plant. What is left "
+    "is the platform running past the shaped move's end as the estimate settles (0.84 s)",
 )
 def test_case_5_2_rectangular_over_can_on_a_5x_stiffer_specimen() -> None:
     bus, _ = _run("can-emulated", None, "six-component", "rectangular", STIFF)
