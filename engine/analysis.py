@@ -55,10 +55,10 @@ def loaded_mask(data: Array, i: int, amplitude: float, fraction: float = 0.1) ->
 
 
 # Case 5.2's windows for square-wave overshoot (the stiffness falls between 0.7 and 0.8 s): the
-# plateaus whose edge is before the drop, and those whose edge is at its end or later (the
-# tolerance takes the row at 0.8 s, whose time is accumulated tick by tick).
+# plateaus whose edge is before the drop, and those whose edge is at its end or later.
 BEFORE_DROP = (0.0, 0.7)
-AFTER_DROP = (0.8 - 1e-9, math.inf)
+AFTER_DROP = (0.8, math.inf)
+_T_TOL = 1e-9  # s: a row's time is accumulated tick by tick; within this of a bound it is on it
 
 
 def overshoot(
@@ -66,8 +66,8 @@ def overshoot(
 ) -> float:
     """Largest overshoot beyond the target over all plateaus of a square command, relative to A.
 
-    With ``window`` = (t0, t1): the plateaus whose edge (their first row) is at t0 ≤ t < t1,
-    judged up to t1. The edges are found on the whole record, so a plateau that begins on the
+    With ``window`` = (t0, t1): the plateaus whose edge (their first row) is at t0 ≤ t < t1
+    (to within a nanosecond), judged up to t1. The edges are found on the whole record, so a plateau that begins on the
     window's first row counts (cutting the record at t0 first would leave its edge out).
     """
     cmd = _col(data, "cmd", i)
@@ -77,7 +77,7 @@ def overshoot(
     bounds = [*edges.tolist(), len(cmd)]
     worst = 0.0
     for start, jump in itertools.pairwise(bounds):
-        if window is not None and not window[0] <= t[start] < window[1]:
+        if window is not None and not window[0] - _T_TOL <= t[start] < window[1] - _T_TOL:
             continue
         target = cmd[start]
         # the plateau ends where the command leaves it (the next jump, or a ramp such as the
@@ -85,7 +85,7 @@ def overshoot(
         left = np.flatnonzero(cmd[start:jump] != target)
         end = start + int(left[0]) if len(left) else jump
         if window is not None:
-            end = min(end, int(np.searchsorted(t, window[1])))
+            end = min(end, int(np.searchsorted(t, window[1] - _T_TOL)))
         step = target - cmd[start - 1]
         direction = np.sign(step)
         over = np.max(direction * (meas[start:end] - target)) / amplitude
@@ -106,7 +106,8 @@ def dof_figures(
     Args:
         data: samples (n, N_CHANNELS).
         amplitudes: (6,) nominal amplitude per wrench channel (0 = not loaded).
-        window: optional (t0, t1) restricting the error statistics.
+        window: optional (t0, t1) restricting the error statistics, and the overshoot to the
+            plateaus whose edge is in it (:func:`overshoot`).
         stiffness_settle_s: allowance after each channel's load onset before the stiffness
             error counts.
         square: (6,) bool, which channels carry a square wave (overshoot is computed for them).
@@ -132,7 +133,9 @@ def dof_figures(
                 error_max=float(np.max(err)),
                 error_rms=float(np.sqrt(np.mean(err**2))),
                 stiffness_error_max=float(np.max(kerr)) if len(kerr) else float("nan"),
-                overshoot=overshoot(data, i, a) if square is not None and square[i] else None,
+                overshoot=(
+                    overshoot(data, i, a, window) if square is not None and square[i] else None
+                ),
             )
         )
     return out
