@@ -67,8 +67,9 @@ def overshoot(
     """Largest overshoot beyond the target over all plateaus of a square command, relative to A.
 
     With ``window`` = (t0, t1): the plateaus whose edge (their first row) is at t0 ≤ t < t1
-    (to within a nanosecond), judged up to t1. The edges are found on the whole record, so a plateau that begins on the
-    window's first row counts (cutting the record at t0 first would leave its edge out).
+    (to within a nanosecond), judged up to t1. The edges are found on the whole record, so a
+    plateau that begins on the window's first row counts (cutting the record at t0 first would
+    leave its edge out).
     """
     cmd = _col(data, "cmd", i)
     meas = _col(data, "meas", i)
