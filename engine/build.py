@@ -259,9 +259,14 @@ def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> Controlle
     filter against the one-tick delays, which grow with the period: at the CAN machine's 510 Hz
     the 1 kHz K_i = 120 /s and 80 Hz filter go unstable after the case-5.2 softening (error
     9–92× its pre-drop level), 61 /s and 41 Hz are stable (1.04–1.5× over the emulated bus).
-    The shaping's acceleration limit keeps its velocity step per tick, a·Δt, likewise: with
-    15 m/s² at 510 Hz the rectangular case 5.2 on the 5× stiffer specimen overshot 5.7 % after
-    the drop (Fz), with 7.7 m/s² ≤ 3.3 %. Unchanged at the tuned rate.
+    The shaping's acceleration limit keeps the change of the position step per tick, a·Δt²
+    (the one-tick delays of the estimate and of the drives' interpolation then cost a shaped
+    move the same per tick): 3.9 m/s² at 510 Hz. On the resolved plant at 510 Hz the
+    rectangular case 5.2 on the 5× stiffer specimen overshot 5.9 % after the drop (Mx) with
+    7.7 m/s² (a·Δt kept), ≤ 2.1 % with 3.9, and the paper's specimen's before/after ≤ 3.3 /
+    2.0 % → ≤ 1.6 / 1.3 %; the plateaus that straddle the softening, which neither window
+    judges, then reach 6.7 % (Fy, true) against 5.9 %. (15 m/s² overshot 5.7 % after the drop
+    on the one-substep plant.) Unchanged at the tuned rate.
     """
     from .can.rates import TUNED_AT_HZ, forgetting_for_rate
 
@@ -282,7 +287,7 @@ def settings_for_rate(settings: ControllerSettings, rate_hz: float) -> Controlle
             update={
                 "ki": g.ki * scale,
                 "feedback_filter_hz": g.feedback_filter_hz * scale,
-                "setpoint_accel_m_s2": g.setpoint_accel_m_s2 * scale,
+                "setpoint_accel_m_s2": g.setpoint_accel_m_s2 * scale**2,
             }
         )
     return settings.model_copy(update=update)

@@ -24,7 +24,11 @@ def test_at_the_can_rate_lambda_keeps_its_memory_time_and_ki_its_step_per_tick()
         assert here**510.2 == pytest.approx(tuned**1000.0), name
     assert at.gains.ki / 510.2 == pytest.approx(s.gains.ki / 1000.0)
     assert at.gains.feedback_filter_hz / 510.2 == pytest.approx(s.gains.feedback_filter_hz / 1e3)
-    assert at.gains.setpoint_accel_m_s2 / 510.2 == pytest.approx(s.gains.setpoint_accel_m_s2 / 1e3)
+    # the shaping's acceleration keeps a·Δt², the change of the position step per tick
+    dt_can, dt_tuned = 1.0 / 510.2, 1e-3
+    assert at.gains.setpoint_accel_m_s2 * dt_can**2 == pytest.approx(
+        s.gains.setpoint_accel_m_s2 * dt_tuned**2
+    )
     # everything else in the gains stays
     same = {
         "ki": s.gains.ki,

@@ -5,23 +5,23 @@ plant.
 The default CAN file carries the drives' filtered load cells (engine.can.machine), so the
 emulator runs the resolved plant (8 substeps, linear CSP interpolation:
 engine.can.factory.emulated_plant_config) and the simulator here does too, with its oversampled
-cells; both take the estimator's previous timing. Measured (seed 0, session 12), bus /
+cells; both take the estimator's previous timing. Measured (seed 0, session 13), bus /
 simulator:
 
-- 5.1 triangle p95 2.33/2.73/2.65 % / 2.38/2.72/2.62 % (Fz/Mx/Mz), stiffness error ≤ 0.79 %
-  / 1.16 %; 5× stiffer and 5× softer ≤ 2.90 % / 2.84 %;
-- 5.1 square overshoot 0.54/0.86/1.04 % / 0.52/0.78/0.85 %; 5× stiffer ≤ 1.10 % / 1.00 %;
-  5× softer ≤ 0.79 % / 0.79 %;
-- 5.2 sine 1.02/1.03/1.03/0.97/1.00/1.03× / 1.01/1.05/1.03/0.97/1.01/1.03×, stiffness ≤ 0.73 %
-  / 1.18 % from 0.1 s after the drop, gains ×9.9; triangle ≤ 1.13× / 1.18×; 5× stiffer sine
-  ≤ 1.01× / 1.02×, triangle ≤ 1.12× / 1.14×;
-- 5.2 rectangular, overshoot before the drop 3.15/0.98/1.96/1.41/1.11/1.21 % /
-  3.33/1.05/1.89/1.19/1.09/1.04 %, after ≤ 1.98 % / 2.00 %. (7.0 % on Fx before the inertia
+- 5.1 triangle p95 2.33/2.73/2.65 % / 2.38/2.71/2.64 % (Fz/Mx/Mz), stiffness error ≤ 0.79 %
+  / 1.16 %;
+- 5.1 square overshoot ≤ 0.86 % / 0.78 %; 5× stiffer ≤ 1.01 % / 1.12 %; 5× softer ≤ 0.86 % /
+  0.78 %;
+- 5.2 sine 0.97–1.04× / 0.97–1.05×, stiffness ≤ 0.69 % / 1.14 % from 0.1 s after the drop,
+  gains ×9.9; triangle 1.03–1.12× / 0.99–1.18× (stiffness ≤ 1.24 % / 1.57 %); 5× stiffer sine
+  ≤ 1.00× / 1.02×, triangle ≤ 1.12× / 1.14×;
+- 5.2 rectangular, overshoot before the drop 1.68/0.78/0.45/1.19/1.01/1.40 % /
+  1.56/0.89/0.47/1.15/1.14/0.60 %, after ≤ 1.40 % / 1.26 %. (7.0 % on Fx before the inertia
   feed-forward predicted the drives from the present nuts and with their linear interpolation:
-  the excursion 26 ms after Fy's 10 kN step.) On the 5× stiffer specimen ≤ 3.03 % / 3.08 %
-  before, and Fx 4.10, Mx 5.89 % / 4.01, 5.88 % after: the plateau whose edge is at 0.802 s,
-  where the estimate settles after the softening's end (strict xfail below, bus and simulator
-  alike; 5.83, 11.61 % before the retune transfer, engine.kernels_target.retune_transfer).
+  the excursion 26 ms after Fy's 10 kN step.) On the 5× stiffer specimen ≤ 2.95 % / 3.08 %
+  before and ≤ 2.33 % / 2.14 % after (Mx 11.61 % before the retune transfer,
+  engine.kernels_target.retune_transfer, and 5.89 % with it while the shaping's acceleration
+  limit was 7.7 m/s² at this rate, engine.build.settings_for_rate).
 
 With one cell sample a cycle (the map before session 12) the same plant failed 5.1's triangle
 (Mz p95 12.5 %) and went unstable in 5.2 (Mx 307× its pre-drop error), docs/step-halving.md.
@@ -183,7 +183,7 @@ def test_case_5_2_rectangular_over_can_overshoots_like_the_simulator(
 
 
 def test_case_5_2_rectangular_over_can_does_not_overshoot() -> None:
-    """Measured over the bus: 3.15/0.98/1.96/1.41/1.11/1.21 % before the drop, ≤ 1.98 % after
+    """Measured over the bus: 1.68/0.78/0.45/1.19/1.01/1.40 % before the drop, ≤ 1.40 % after
     (7.02 % before the controller's inertia feed-forward predicted the drives from the present
     nuts with their linear interpolation: Fx's excursion 26 ms after Fy's step)."""
     bus, _ = _run("can-emulated", None, "six-component", "rectangular")
@@ -192,15 +192,10 @@ def test_case_5_2_rectangular_over_can_does_not_overshoot() -> None:
         assert np.all(b < 0.05), f"{key} the drop: {np.round(100 * b, 2)} %"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="engine: the softening's end on the 5× stiffer specimen at 510 Hz (docs/step-halving."
-    "md, what is left 4): over the bus Mx 5.9 % after the drop (true 6.3 %) on the plateau "
-    "whose edge is at 0.802 s, Fx 4.1 %; 11.6 and 5.8 % before the retune transfer "
-    "(engine.kernels_target.retune_transfer), 2.9 % at 1 kHz on the same plant. What is left "
-    "is the platform running past the shaped move's end as the estimate settles (0.84 s)",
-)
 def test_case_5_2_rectangular_over_can_on_a_5x_stiffer_specimen() -> None:
+    """Measured over the bus ≤ 2.95 % before the drop and ≤ 2.33 % after. Mx after was 11.6 %
+    before the retune transfer and 5.9 % with it while the shaping's acceleration limit kept its
+    velocity step per tick at 510 Hz (7.7 m/s², now 3.9: engine.build.settings_for_rate)."""
     bus, _ = _run("can-emulated", None, "six-component", "rectangular", STIFF)
     for key in ("before", "after"):
         b = np.array(bus[f"overshoot_{key}"])
