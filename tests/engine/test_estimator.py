@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from engine.build import build_hexapod, build_machine
+from engine.build import EstimatorSettings, build_hexapod, build_machine, state_timing
 from engine.errors import MachineFault
 from engine.estimator import StateEstimator
 from engine.machine import LegCommand, Reading, SimMachine, mean_reading
@@ -57,8 +57,10 @@ def quiet_sim_machine(
 
 
 def estimator_for(machine: SimMachine) -> StateEstimator:
+    """The estimator a run builds for this machine (its ``auto`` timing, engine.build)."""
     hexapod, dynamics = build_hexapod(machine.config)
-    return StateEstimator(machine.config, hexapod, dynamics)
+    timing = state_timing(machine, EstimatorSettings())
+    return StateEstimator(machine.config, hexapod, dynamics, timing=timing)
 
 
 def rest_wrenches(machine: SimMachine, estimator: StateEstimator, ticks: int) -> Array:
@@ -205,36 +207,48 @@ def test_deformation_without_compression_correction_is_wrong(
 
 
 # -- in motion -------------------------------------------------------------------------------------
-def test_leg_lengths_in_motion_follow_the_damped_strut(quiet_sim_machine: SimMachine) -> None:
+@pytest.mark.parametrize("plant", ["default", "resolved"])
+def test_leg_lengths_in_motion_follow_the_damped_strut(
+    quiet_machine_config: MachineConfig, paper_steel: SpecimenConfig, plant: str
+) -> None:
     """Where the nuts accelerate, the legs' damper carries part of the load-cell force, and the
     static correction l = q − f/k_s is off by c_s/k_s × the compression rate plus the gap
     between the drive's velocity at the sample and the tick's mean (5 mm/s at 10 m/s²).
 
     Nut set-points jump 20 µm every 25 ms (held, so the drives accelerate hard after each
     jump): measured max 10.7 nm, rms 2.5 nm from the true lengths (the encoder's count is
-    9.5 nm), where the static law misses by up to 97 nm, rms 21 nm.
+    9.5 nm), where the static law misses by up to 97 nm, rms 21 nm. On the resolved plant the
+    strut law runs over the oversampled cells with the previous timing, against the truth of
+    the state's own instant: max 9.6 nm, rms 3.3 nm (against the present truth, or with the
+    one-sample law there, 78.9 nm: session 12's census).
     """
-    machine = quiet_sim_machine
+    config = quiet_machine_config if plant == "default" else quiet_machine_config.resolved_plant()
+    machine = build_machine("sim", config, specimen=paper_steel, seed=0)
+    assert isinstance(machine, SimMachine)
+    machine.enable()
     est = estimator_for(machine)
     est.tare(machine.read())
     hexapod = machine.plant.hexapod
     k_s = machine.config.stiffness.series_stiffness_n_m
     q = machine.plant.actuators.q.copy()
     pattern = np.array([1.0, -1.0, 0.5, -0.5, 1.0, -1.0])
-    err_damped, err_static = [], []
+    err_damped, err_static, truth = [], [], []
+    lag = est.lag_ticks  # the state is of the reading's instant, or of the one before
     for k in range(400):
         if k % 25 == 0:
             q = q + 20e-6 * pattern * (1 if (k // 25) % 2 == 0 else -1)
         machine.write(LegCommand(q, np.zeros(6)))
         reading = machine.read()
         state = est.update(reading)
-        true_lengths = hexapod.leg_lengths(machine.truth().pose)
-        err_damped.append(state.legs.lengths - true_lengths)
-        err_static.append(reading.nut_position_m - state.leg_force_n / k_s - true_lengths)
-    damped = np.max(np.abs(err_damped[1:]))
-    static = np.max(np.abs(err_static[1:]))
-    rms_damped = float(np.sqrt(np.mean(np.square(err_damped[1:]))))
-    rms_static = float(np.sqrt(np.mean(np.square(err_static[1:]))))
+        truth.append(hexapod.leg_lengths(machine.truth().pose))
+        if k > lag:
+            true_lengths = truth[k - lag]
+            err_damped.append(state.legs.lengths - true_lengths)
+            err_static.append(state.nut_position_m - state.leg_force_n / k_s - true_lengths)
+    damped = np.max(np.abs(err_damped))
+    static = np.max(np.abs(err_static))
+    rms_damped = float(np.sqrt(np.mean(np.square(err_damped))))
+    rms_static = float(np.sqrt(np.mean(np.square(err_static))))
     assert static > 50e-9 and rms_static > 10e-9, "the motion loads the dampers too little"
     assert damped < 15e-9, f"damped strut law misses by {damped * 1e9:.1f} nm"
     assert rms_damped < 4e-9, f"damped strut law: rms {rms_damped * 1e9:.1f} nm"

@@ -285,7 +285,15 @@ def test_sampled_state_satisfies_eq_4(
     correction the residual's rms on this swing was 10 / 1.2 / 64 N and 0.05 / 4.2 / 0.07 N·m
     (1.4 N·m on Mx over case 5.2's softened specimen), which the estimator cannot tell from a
     wrench; with it ≤ 0.06 N and ≤ 0.02 N·m.
+
+    One substep, whatever the default machine file says: the check is the implicit step's, whose
+    tick *is* its step. With substeps the leg modes ring within the tick, and eq. (4) holds on
+    the oversampled cells' triangle mean instead (tests/engine/test_cell_filter.py); the
+    instantaneous cells at the tick against the tick's mean acceleration leave 0.15 / 0.22 N·m
+    on Mx / Mz (session 12's census).
     """
+    rates = machine_config.rates.model_copy(update={"plant_substeps": 1})
+    machine_config = machine_config.model_copy(update={"rates": rates})
     soft = paper_steel.model_copy(update={"stiffness": [k * 0.1 for k in paper_steel.stiffness]})
     hexapod, dynamics = build_hexapod(machine_config)
     plant = Plant(machine_config, hexapod, dynamics, build_specimen(soft))

@@ -158,6 +158,8 @@ def test_auto_timing_follows_the_machines_cells(machine_config: MachineConfig) -
     the cells are not to be used; an explicit setting always wins."""
     specimen = load_specimen(PROFILES / "specimens" / "paper-steel.yaml")
     resolved = machine_config.resolved_plant(8)
+    rates = machine_config.rates.model_copy(update={"plant_substeps": 1})
+    machine_config = machine_config.model_copy(update={"rates": rates})  # whatever the default
     program = load_profile(PROFILES / "six-component.yaml").program("sine")
 
     def timing(machine: MachineConfig, **est: object) -> str:
