@@ -157,8 +157,9 @@ class LoadCellConfig(_Model):
     )
     lowpass_index: Annotated[int, Field(ge=0x2000, le=0x5FFF)] = Field(
         0x2402,
-        description="drive object (u32, ns): the time constant of the analog input's low-pass "
-        "filter behind force_lowpass, written at bring-up as c_s/k_s from the machine file",
+        description="object (u32, ns) of the drives' analog inputs, or of the load-cell nodes: "
+        "the time constant of the amplifier's low-pass filter behind force_lowpass, written at "
+        "bring-up as c_s/k_s from the machine file",
     )
 
 
@@ -212,12 +213,17 @@ class CanConfig(_Model):
                 raise ValueError("load_cells.source is nodes: do not map force on drives.tpdo")
             if lc.node_ids is None or not lc.tpdo:
                 raise ValueError("load_cells.source is nodes: give node_ids and tpdo")
-            if {e.role for p in lc.tpdo for e in p.entries} != {"force"}:
-                raise ValueError("load_cells.tpdo must map force, and only force")
+            roles = {e.role for p in lc.tpdo for e in p.entries}
+            if roles not in ({"force"}, set(FILTERED_FORCE)):
+                raise ValueError(
+                    "load_cells.tpdo must map force, or force_lowpass and force_sinc2, and "
+                    f"nothing else: got {sorted(roles)}"
+                )
             if any(p.transmission != "sync" for p in lc.tpdo):
                 raise ValueError("load_cells.tpdo: the force travels every SYNC")
         if self.filtered_cells:
-            mapped = {e.index for p in self.drives.rpdo + self.drives.tpdo for e in p.entries}
+            pdos = self.drives.rpdo + self.drives.tpdo if lc.source != "nodes" else lc.tpdo
+            mapped = {e.index for p in pdos for e in p.entries}
             if lc.lowpass_index in mapped:
                 raise ValueError(
                     f"load_cells.lowpass_index 0x{lc.lowpass_index:04X} is a mapped object: the "
@@ -230,8 +236,10 @@ class CanConfig(_Model):
 
     @property
     def filtered_cells(self) -> bool:
-        """The drives carry their amplifiers' filtered forces (force_lowpass, force_sinc2)."""
-        return any(e.role in FILTERED_FORCE for p in self.drives.tpdo for e in p.entries)
+        """The load cells come as their amplifiers' filtered forces (force_lowpass and
+        force_sinc2): from the drives' analog inputs, or from the load-cell nodes."""
+        pdos = self.load_cells.tpdo if self.load_cells.source == "nodes" else self.drives.tpdo
+        return any(e.role in FILTERED_FORCE for p in pdos for e in p.entries)
 
     @property
     def node_ids(self) -> list[int]:

@@ -120,7 +120,7 @@ class _Slave:
     position_offset: int = 0  # counts added to round(q / unit)
     homed: bool = False
     tare_n: float = 0.0  # load-cell nodes: subtracted after a tare command
-    lowpass_tau_s: float = 0.0  # drives with the filtered map: as written at bring-up
+    lowpass_tau_s: float = 0.0  # the cells' amplifiers (filtered map): as written at bring-up
     # event-driven TPDOs: number → (counts last sent, monotonic time sent)
     events: dict[int, tuple[list[int], float]] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
@@ -264,13 +264,14 @@ class DriveEmulator:
                     return  # an unexpected mapping: stay unconfigured (the master sees no PDOs)
                 if maps is node.tpdo and m.trans_type != trans:
                     return
-        if self.filtered and slave in self.drives:
+        amplifiers = self.cells or self.drives  # where the cells' amplifiers are
+        if self.filtered and slave in amplifiers:
             data = node.get_data(self.can.load_cells.lowpass_index, 0)
             slave.lowpass_tau_s = int.from_bytes(data, "little") * 1e-9
         slave.events.clear()  # every event-driven TPDO goes out at the next SYNC
         slave.configured = True
-        if self.filtered and all(d.configured for d in self.drives):
-            taus = np.array([d.lowpass_tau_s for d in self.drives])
+        if self.filtered and all(a.configured for a in amplifiers):
+            taus = np.array([a.lowpass_tau_s for a in amplifiers])
             self.amplifier = CellAmplifier(self.plant.substeps, self.dt_s, taus)
 
     # -- the cycle -----------------------------------------------------------------------------

@@ -208,6 +208,12 @@ class CanMachine:
     def _all_nodes(self) -> list[canopen.RemoteNode]:
         return [*self.drives, *self.cells]
 
+    @property
+    def amplifiers(self) -> list[canopen.RemoteNode]:
+        """The nodes whose amplifiers condition the load cells: the load-cell nodes, or the
+        drives with the cells on their analog inputs."""
+        return list(self.cells) if self.cells else list(self.drives)
+
     # -- callbacks (the notifier thread) -------------------------------------------------------
     def _report(self, fault: CanFault) -> None:
         self._pending.append(fault)

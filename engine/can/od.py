@@ -121,10 +121,15 @@ def drive_dictionary(can: CanConfig) -> cod.ObjectDictionary:
     od.add_object(
         _var("Supported drive modes", SUPPORTED_MODES, 0, cod.UNSIGNED32, default=supported)
     )
-    if can.filtered_cells:  # the analog input's low-pass time constant (ns), set at bring-up
-        index = can.load_cells.lowpass_index
-        od.add_object(_var("Force low-pass time constant", index, 0, cod.UNSIGNED32))
+    if can.filtered_cells and can.load_cells.source != "nodes":
+        _lowpass_object(od, can)  # the analog input's amplifier
     return od
+
+
+def _lowpass_object(od: cod.ObjectDictionary, can: CanConfig) -> None:
+    """The amplifier's low-pass time constant (ns), written by the master at bring-up."""
+    index = can.load_cells.lowpass_index
+    od.add_object(_var("Force low-pass time constant", index, 0, cod.UNSIGNED32))
 
 
 def load_cell_dictionary(can: CanConfig) -> cod.ObjectDictionary:
@@ -132,6 +137,8 @@ def load_cell_dictionary(can: CanConfig) -> cod.ObjectDictionary:
     od = cod.ObjectDictionary()
     _common(od, [], can.load_cells.tpdo)
     od.add_object(_var("Tare", can.load_cells.tare_index, 0, cod.UNSIGNED8))
+    if can.filtered_cells:
+        _lowpass_object(od, can)
     return od
 
 

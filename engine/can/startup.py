@@ -39,8 +39,8 @@ def bring_up(m: CanMachine) -> None:
         if node in m.drives:
             sdo_write(node, COMM_CYCLE_PERIOD, period_us)
             sdo_write(node, MODES_OF_OPERATION, MODE_CSP)
-            if m.filtered_cells:  # the analog input's low-pass: the strut's τ = c_s/k_s
-                sdo_write(node, m.can.load_cells.lowpass_index, lowpass_tau_ns(m.config))
+        if m.filtered_cells and node in m.amplifiers:  # the low-pass: the strut's τ = c_s/k_s
+            sdo_write(node, m.can.load_cells.lowpass_index, lowpass_tau_ns(m.config))
         try:
             node.rpdo.save()
             node.tpdo.save()
@@ -63,7 +63,7 @@ def bring_up(m: CanMachine) -> None:
 
 
 def lowpass_tau_ns(machine: MachineConfig) -> int:
-    """The time constant of the drives' force low-pass, in ns: the strut's c_s/k_s."""
+    """The time constant of the cells' amplifiers' low-pass, in ns: the strut's c_s/k_s."""
     st = machine.stiffness
     return round(st.leg_damping_n_s_m / st.series_stiffness_n_m * 1e9)
 

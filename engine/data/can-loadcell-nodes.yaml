@@ -1,7 +1,11 @@
 # A variant wiring: the six leg load cells are CANopen nodes of their own (CiA 404-style measuring
-# amplifiers, 32-bit force in 0.01 N), and the drives also send velocity actual. Six more frames
-# per cycle: SYNC + 6 x 6-byte commands + 6 x 8-byte drive TPDOs + 6 x 4-byte load-cell TPDOs
-# = 2125 bits, so 80 % of 1 Mbit/s allows ~372 Hz (default 371.7 Hz).
+# amplifiers, 32-bit forces in 0.01 N), and the drives also send velocity actual. Each node sends
+# its amplifier's two filtered values, as the drives' analog inputs do in can-default.yaml
+# (engine.machine.CellAmplifier): the low-pass with the strut's τ = c_s/k_s (written to the
+# nodes' lowpass_index at bring-up) and the sinc² (triangle) mean over two periods, so the
+# estimator has what the simulator's oversampled cells give it. Six more frames per cycle:
+# SYNC + 6 x 6-byte commands + 6 x 8-byte drive TPDOs + 6 x 8-byte load-cell TPDOs; 80 % of
+# 1 Mbit/s then allows ~335 Hz (with one 32-bit force sample a node, 4-byte frames: ~372 Hz).
 name: hexatest-can-loadcell-nodes
 interface: socketcan
 channel: can0
@@ -33,5 +37,6 @@ load_cells:
     - number: 1
       cob_id_base: 0x180
       entries:
-        - {role: force, index: 0x6130, subindex: 1, type: i32, unit: 0.01}                 # N per count
+        - {role: force_lowpass, index: 0x6130, subindex: 1, type: i32, unit: 0.01}         # N per count
+        - {role: force_sinc2, index: 0x6130, subindex: 2, type: i32, unit: 0.01}           # N per count
   tare_index: 0x2100

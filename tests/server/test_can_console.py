@@ -30,7 +30,9 @@ def test_run_over_the_emulated_can_bus(settings: Settings) -> None:
         assert r.json()["controller"]["estimator"]["forgetting"] == pytest.approx(0.9612, abs=1e-3)
         done = wait_for_end(c, r.json()["id"], timeout_s=300)
         assert done["state"] == "finished", done["end_reason"]
-        assert done["rows"] == done["ticks"]
+        # the filtered cells' previous timing: each row is its own instant, written a tick late,
+        # so the run's last instant has none (docs/timeseries.md)
+        assert done["rows"] == done["ticks"] - 1
         figs = {f["dof"]: f for f in done["summary"]["figures"]["dofs"]}
         assert all(f["error_p95"] < 0.04 for f in figs.values()), figs
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from engine.can import CanConfig, bus_budget, can_machine_config, classic_frame_bits, fd_frame_bits
-from engine.can.config import load_can_config
+from engine.can.config import PdoEntry, load_can_config
 from engine.errors import ConfigError
 from engine.machine_config import MachineConfig
 
@@ -49,9 +49,17 @@ def test_an_event_driven_statusword_is_background_load(can_default: CanConfig) -
 
 
 def test_load_cell_nodes_cost_six_more_frames() -> None:
-    b = bus_budget(load_can_config("engine/data/can-loadcell-nodes.yaml"))
+    """Their two filtered 32-bit forces make 8-byte frames: 335 Hz; one sample, 4 bytes: 372."""
+    can = load_can_config("engine/data/can-loadcell-nodes.yaml")
+    b = bus_budget(can)
     assert b.frames == 19
-    assert 360 < b.max_rate_hz < 380
+    assert 330 < b.max_rate_hz < 340
+    force = PdoEntry(role="force", index=0x6130, subindex=1, type="i32", unit=0.01)
+    one = can.load_cells.tpdo[0].model_copy(update={"entries": [force]})
+    cells = can.load_cells.model_copy(update={"tpdo": [one]})
+    single = bus_budget(can.model_copy(update={"load_cells": cells}))
+    assert single.frames == 19
+    assert 360 < single.max_rate_hz < 380
 
 
 def test_fd_lifts_the_limit(can_default: CanConfig) -> None:

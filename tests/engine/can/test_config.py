@@ -63,6 +63,42 @@ def test_the_low_pass_object_must_not_be_a_mapped_one(can_default: CanConfig) ->
         can_from_dict(data)
 
 
+def _nodes() -> dict:
+    from engine.can import load_can_config
+
+    return load_can_config("engine/data/can-loadcell-nodes.yaml").model_dump()
+
+
+def test_load_cell_nodes_carry_the_filtered_forces() -> None:
+    can = can_from_dict(_nodes())
+    assert can.load_cells.source == "nodes"
+    assert [e.role for e in can.load_cells.tpdo[0].entries] == ["force_lowpass", "force_sinc2"]
+    assert can.filtered_cells
+
+
+@pytest.mark.parametrize(
+    "roles",
+    [["force_lowpass"], ["force", "force_lowpass", "force_sinc2"], ["force_sinc2", "statusword"]],
+)
+def test_load_cell_nodes_map_one_force_or_both_filtered(roles: list[str]) -> None:
+    data = _nodes()
+    entry = data["load_cells"]["tpdo"][0]["entries"][0]
+    data["load_cells"]["tpdo"][0]["entries"] = [
+        {**entry, "role": r, "subindex": k + 1, "type": "i16"} for k, r in enumerate(roles)
+    ]
+    with pytest.raises(ConfigError, match=r"must map force, or force_lowpass and force_sinc2"):
+        can_from_dict(data)
+
+
+def test_a_nodes_low_pass_object_must_not_be_a_mapped_one() -> None:
+    data = _nodes()
+    for e in data["load_cells"]["tpdo"][0]["entries"]:
+        e["index"] = 0x2500  # the nodes' filtered forces in the manufacturer area
+    data["load_cells"]["lowpass_index"] = 0x2500
+    with pytest.raises(ConfigError, match=r"lowpass_index 0x2500 is a mapped object"):
+        can_from_dict(data)
+
+
 @pytest.mark.parametrize("pdo", [0, 1])
 def test_only_the_statusword_may_travel_on_change(can_default: CanConfig, pdo: int) -> None:
     """Feedback the controller needs every cycle cannot be event-driven, nor can a command."""

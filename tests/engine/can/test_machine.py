@@ -88,26 +88,20 @@ def test_readings_match_the_simulator_under_the_same_commands(
         can_m.close()
 
 
-def test_filtered_cells_match_the_simulators_amplifier_under_the_same_commands(
-    can_default: CanConfig,
-    can_exact: CanConfig,
-    machine_config: MachineConfig,
-    paper_steel: SpecimenConfig,
-) -> None:
-    """The default feedback map: the drives' filtered forces over the bus against the same
-    amplifier (engine.machine.CellAmplifier) on the simulator's oversampled cells, the
-    emulator's plant (resolved) on both sides, the low-pass τ as the master wrote it at
-    bring-up. The commands carry the velocity offset (the exact file's RPDOs), so both plants
-    move alike and only the 16-bit counts (1.53 N) differ (0.99 N at most, measured). The
-    statusword travels on change, not every cycle."""
-    drives = can_exact.drives.model_copy(update={"tpdo": can_default.drives.tpdo})
-    can_cfg = can_exact.model_copy(update={"drives": drives, "feedback_timeout_ms": 400.0})
+def _filtered_against_the_simulator(
+    can_cfg: CanConfig, machine_config: MachineConfig, specimen: SpecimenConfig, cycles: int
+) -> tuple[float, EmulatedCanMachine, list[int]]:
+    """The filtered forces over the bus against the same amplifier (engine.machine.CellAmplifier)
+    on the simulator's oversampled cells, under the same commands (a 20 µm, 5 Hz sine per
+    leg), the emulator's plant (resolved) on both sides: the largest difference (N), the closed
+    machine, and the COB-IDs the emulator sent during the sine. The commands need the velocity
+    offset (the exact file's RPDOs), so that both plants move alike."""
     cfg = can_machine_config(_quiet(machine_config), can_cfg)
     plant_cfg = emulated_plant_config(cfg, can_cfg)
     assert plant_cfg.rates.plant_substeps == 8
-    sim = build_machine("sim", plant_cfg, specimen=paper_steel)
+    sim = build_machine("sim", plant_cfg, specimen=specimen)
     assert isinstance(sim, SimMachine)
-    can_m = EmulatedCanMachine(can_cfg, cfg, paper_steel, channel=uuid.uuid4().hex)
+    can_m = EmulatedCanMachine(can_cfg, cfg, specimen, channel=uuid.uuid4().hex)
     sent: list[int] = []
     send = can_m.emulator.network.send_message
     can_m.emulator.network.send_message = lambda cob, data: (sent.append(cob), send(cob, data))  # type: ignore[method-assign]
@@ -117,7 +111,7 @@ def test_filtered_cells_match_the_simulators_amplifier_under_the_same_commands(
         st = cfg.stiffness
         tau = st.leg_damping_n_s_m / st.series_stiffness_n_m
         amplifier = can_m.emulator.amplifier
-        assert amplifier is not None
+        assert amplifier is not None  # the master wrote τ to every amplifier at bring-up
         np.testing.assert_allclose(amplifier.tau_s, tau, rtol=0, atol=1e-9)
         sim_amp = CellAmplifier(8, cfg.dt_s, np.full(6, tau))
         s0, c0 = sim.read(), can_m.read()
@@ -128,10 +122,9 @@ def test_filtered_cells_match_the_simulators_amplifier_under_the_same_commands(
         can_m.read()
         sent.clear()
         worst = 0.0
-        amp, cycles = 20e-6, 200
         for k in range(cycles):
             phase = 2 * np.pi * 5 * k * cfg.dt_s + np.arange(6)
-            dq, v = amp * np.sin(phase), amp * 2 * np.pi * 5 * np.cos(phase)
+            dq, v = 20e-6 * np.sin(phase), 20e-6 * 2 * np.pi * 5 * np.cos(phase)
             sim.write(LegCommand(s0.nut_position_m + dq, v))
             can_m.write(LegCommand(c0.nut_position_m + dq, v))
             s, c = sim.read(), can_m.read()
@@ -141,14 +134,58 @@ def test_filtered_cells_match_the_simulators_amplifier_under_the_same_commands(
             if k >= 2:  # the simulator's amplifier has seen two periods
                 worst = max(worst, float(np.max(np.abs(c.leg_force_lowpass_n - lowpass))))
                 worst = max(worst, float(np.max(np.abs(c.leg_force_sinc2_n - sinc2))))
-        assert can_m.late_cycles == 0
-        assert worst < 1.53  # N, a count; measured 0.99: half a count and the encoder counts
-        statuswords = [cob for cob in sent if 0x281 <= cob <= 0x286]
-        assert sum(0x181 <= cob <= 0x186 for cob in sent) == 6 * cycles
-        assert len(statuswords) < 6 * 10  # on change and every 500 ms, not every cycle
+        return worst, can_m, list(sent)  # what the sine took, not the close's cycle
     finally:
         sim.close()
         can_m.close()
+
+
+def test_filtered_cells_match_the_simulators_amplifier_under_the_same_commands(
+    can_default: CanConfig,
+    can_exact: CanConfig,
+    machine_config: MachineConfig,
+    paper_steel: SpecimenConfig,
+) -> None:
+    """The default feedback map: the drives' filtered forces, 16-bit counts (1.53 N; 0.99 N at
+    most, measured: half a count and the encoder counts). The statusword travels on change, not
+    every cycle."""
+    drives = can_exact.drives.model_copy(update={"tpdo": can_default.drives.tpdo})
+    can_cfg = can_exact.model_copy(update={"drives": drives, "feedback_timeout_ms": 400.0})
+    cycles = 200
+    worst, can_m, sent = _filtered_against_the_simulator(
+        can_cfg, machine_config, paper_steel, cycles
+    )
+    assert can_m.late_cycles == 0
+    assert worst < 1.53  # N, a count
+    statuswords = [cob for cob in sent if 0x281 <= cob <= 0x286]
+    assert sum(0x181 <= cob <= 0x186 for cob in sent) == 6 * cycles
+    assert len(statuswords) < 6 * 10  # on change and every 500 ms, not every cycle
+
+
+def test_load_cell_nodes_send_their_amplifiers_filtered_forces(
+    can_exact: CanConfig, machine_config: MachineConfig, paper_steel: SpecimenConfig
+) -> None:
+    """can-loadcell-nodes.yaml's nodes: the same two filtered values as the drives' analog
+    inputs, in 32-bit counts of 0.01 N (measured ≤ 0.33 N from the simulator's amplifier: the
+    encoder counts), the low-pass τ written to the nodes at bring-up."""
+    from engine.can import load_can_config
+
+    nodes = load_can_config("engine/data/can-loadcell-nodes.yaml")
+    assert nodes.filtered_cells
+    drive_tpdo = [p for p in can_exact.drives.tpdo if p.number == 1]  # no force on the drives
+    drives = can_exact.drives.model_copy(update={"tpdo": drive_tpdo})
+    can_cfg = can_exact.model_copy(
+        update={"drives": drives, "load_cells": nodes.load_cells, "feedback_timeout_ms": 400.0}
+    )
+    cycles = 100
+    worst, can_m, sent = _filtered_against_the_simulator(
+        can_cfg, machine_config, paper_steel, cycles
+    )
+    assert can_m.late_cycles == 0
+    assert all(c.lowpass_tau_s > 0 for c in can_m.emulator.cells)
+    assert all(d.lowpass_tau_s == 0 for d in can_m.emulator.drives)  # nothing filters there
+    assert sum(0x18B <= cob <= 0x190 for cob in sent) == 6 * cycles  # nodes 11-16, every SYNC
+    assert worst < 1.0  # N
 
 
 def test_zero_load_cells_on_the_analog_inputs(emulated: EmulatedCanMachine) -> None:
