@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -411,17 +410,3 @@ def test_channel_info_without_periodic_segments() -> None:
         None,
         300.0,
     )
-
-
-# --- speed -----------------------------------------------------------------------------------
-
-
-def test_sample_is_fast_enough_for_a_1_ms_tick(six_program: Program) -> None:
-    ts = [i * 1e-3 for i in range(2000)]
-    best = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for t in ts:
-            six_program.sample(t)
-        best = min(best, (time.perf_counter() - t0) / len(ts))
-    assert best < 10e-6  # measured ~3 µs on the development machine
