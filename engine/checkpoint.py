@@ -49,7 +49,7 @@ if TYPE_CHECKING:
 FORMAT = 7  # bump when the snapshot's layout changes: an old checkpoint is refused, not misread
 # Not part of a run's state: the process's plumbing around the loop.
 _PLUMBING = frozenset(
-    {"commands", "events", "checkpointer", "pacer", "recorder", "on_tick", "_thread"}
+    {"commands", "events", "checkpointer", "pacer", "recorder", "on_tick", "_thread", "_sampler"}
 )
 
 

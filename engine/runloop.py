@@ -54,6 +54,7 @@ from .states import (
     RunState,
     next_state,
 )
+from .tick_sampler import TickSampler
 
 Array = NDArray[np.float64]
 
@@ -145,6 +146,7 @@ class RunLoop:
         self.stiffness = stiffness
         self.controller = controller
         self.program = program
+        self._sampler = TickSampler(program, machine.config.dt_s)  # a cache: not checkpointed
         self.pacer = pacer or SimulatedTime()
         self.recorder = recorder or SampleRecorder()
         self.unload_s = unload_s
@@ -348,7 +350,7 @@ class RunLoop:
         s = self.state
         if s is RunState.RUNNING:
             t = self.program_time_s
-            cmd = self.program.sample(t)
+            cmd = self._sampler.sample(t)
             drive = cmd if self.compensation is None else self.compensation.drive(t, cmd)
             self.program_time_s += self.dt_s
             if self.program_time_s > self.program.duration_s - 0.5 * self.dt_s:
