@@ -125,8 +125,10 @@ def test_run_live_view_stop_and_report(
     # several seconds while the viser iframe starts (software WebGL shares its renderer)
     expect(page.locator("#sb-state")).to_have_text("running", timeout=30_000)
 
-    # live values change: Fz measured (kN) and the elapsed clock, at realtime pacing
-    expect(page.get_by_test_id("val-meas-2")).not_to_have_text("—", timeout=10_000)
+    # live values change: Fz measured (kN) and the elapsed clock, at realtime pacing (the first
+    # value waits for the same stalls as the status bar: session 13 saw it take > 10 s on a
+    # loaded host, with a second browser test running)
+    expect(page.get_by_test_id("val-meas-2")).not_to_have_text("—", timeout=30_000)
     first = _text(page, "val-meas-2")
     time.sleep(0.7)
     assert _text(page, "val-meas-2") != first
