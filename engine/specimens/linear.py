@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..units import DOF_NAMES, N_DOF
@@ -9,6 +11,14 @@ from .base import Array, ArrayIn, FractureCriterion, SpecimenBase
 from .schedule import StiffnessSchedule
 
 SYMMETRY_RTOL = 1e-9  # |K − Kᵀ| relative to max |K|
+
+
+@functools.cache
+def _fractions(n: int) -> Array:
+    """j/n for j = 0 … n − 1 (read-only; one array per substep count)."""
+    f = np.arange(n) / n
+    f.setflags(write=False)
+    return f
 
 
 def check_stiffness_matrix(k: Array) -> None:
@@ -80,7 +90,9 @@ class LinearSpecimen(SpecimenBase):
         schedule = self._schedule
         if self._t_fracture is None and (schedule is None or schedule.linear_on(start, end)):
             m0, m1 = self.stiffness_factor(start), self.stiffness_factor(end)
-            return m0 + (m1 - m0) * (np.arange(n) / n)
+            if m0 == m1:  # flat here (the usual case): m0 + 0·j/n is m0
+                return np.full(n, m0)
+            return m0 + (m1 - m0) * _fractions(n)
         return np.array([self.stiffness_factor(start + j * h) for j in range(n)])
 
     @property

@@ -54,7 +54,13 @@ class StiffnessSchedule:
 
     def linear_on(self, a: float, b: float) -> bool:
         """s(t) is linear on [a, b]: no ramp starts or ends strictly inside it."""
-        return not any(a < x < b for x in self._starts + self._ends)
+        for x in self._starts:  # plain loops, no generator: called every tick
+            if a < x < b:
+                return False
+        for x in self._ends:  # noqa: SIM110
+            if a < x < b:
+                return False
+        return True
 
     def factor(self, t: float) -> float:
         """s(t): the stiffness multiplier at time ``t`` (s)."""
