@@ -245,6 +245,8 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     leg_force: Array,
     delta: Array,
     samples: Array,
+    m_end: float,
+    f_end: Array,
 ) -> bool:
     """One control period of ``n`` substeps for a linear specimen, F_e = m(t) K0 (δ + β δ̇),
     in one call: per substep the drives (:func:`actuator_step`, or the brake when disabled),
@@ -256,7 +258,8 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     (q1 − q0)·j/n at the substep boundaries (q1 exactly at the end), else held at q1 (q0 is then
     not used). Every state array is updated in place; the
     legs' forces after each substep go to ``samples`` (n, 6). Returns False if a step matrix is
-    singular.
+    singular. ``f_end`` gets the specimen's wrench at the period's end state, m = ``m_end``
+    (what ``LinearSpecimen.evaluate`` gives there; the next period starts from it).
     """
     q_new, qd_new, f_m = np.empty(6), np.empty(6), np.empty(6)
     sat, stop = np.empty(6, dtype=np.bool_), np.empty(6, dtype=np.bool_)
@@ -312,4 +315,11 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
             p[i] = p_new[i]
             for k in range(3):
                 R[i, k] = R_new[i, k]
+    for i in range(6):  # F_e at the end: m K0 (δ + β δ̇), as the loop's start computes it
+        rate[i] = delta[i] + beta * twist[i]
+    for i in range(6):
+        acc = 0.0
+        for k in range(6):
+            acc += (m_end * k0[i, k]) * rate[k]
+        f_end[i] = acc
     return True

@@ -224,30 +224,36 @@ class Plant:
             legs.jacobian.copy(),
         )
         leg_force = self._leg_force.copy()
-        samples = np.empty((n, 6))
+        samples, f_end = np.empty((n, 6)), np.empty(6)
+        t_end = self.t
+        for _ in range(n):
+            t_end += h  # as the substep loop accumulates it
+        m_end = spec.stiffness_factor(t_end - self.clock_origin_s)  # the end's evaluation
         ref = self.unloaded_pose
         ok = kp.linear_substeps(
             n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias,
             spec.elastic_stiffness, spec.damping_s, factors, self._A, self._B, ref.p, ref.R,
             self.k_s, self.c_s, act.q_min, act.q_max, act._const, q, qd, motor, saturated, stop,
-            p, rotation, twist, lengths, units, arms, jac, leg_force, delta, samples,
+            p, rotation, twist, lengths, units, arms, jac, leg_force, delta, samples, m_end, f_end,
         )  # fmt: skip
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix")
         act.q, act.qd, act.motor_force_n = q, qd, motor
         if act.enabled:
             act.saturated, act.at_end_stop = saturated, stop
-        for _ in range(n):
-            self.t += h  # as the substep loop accumulates it
+        self.t = t_end
         self.pose = Pose(p, rotation)
         self.twist = twist
         self._legs = LegState(lengths, units, arms, jac)
         self._leg_force = leg_force
         self._cell_samples, self._cell_next = samples, 0
-        spec.commit(self.test_time_s, delta, twist)
-        f_e, k_e = spec.evaluate(self.test_time_s, delta, twist)
-        self._wrench = f_e
-        self._evaluated = _Evaluated(self.t, self.pose, twist, self.unloaded_pose, delta, f_e, k_e)
+        # spec.commit is a no-op here (no max-force criterion armed: _compiled_specimen), and
+        # f_end is spec.evaluate(t, δ, θ̇) computed in the kernel; the tangent is m K0 (cached)
+        self._wrench = f_end
+        k_e = spec.true_stiffness(self.test_time_s)
+        self._evaluated = _Evaluated(
+            self.t, self.pose, twist, self.unloaded_pose, delta, f_end, k_e
+        )
 
     def _substep(
         self,
