@@ -200,7 +200,8 @@ def test_deformation_without_compression_correction_is_wrong(
     est = estimator_for(sim_machine)
     _, _, _, true_d = load_statically(sim_machine, est, paper_steel)
     est.k_s = 1e30  # l = q: correction off (the strut law then gives the nut position)
-    state = est.update(sim_machine.read())
+    for _ in range(est.lag_ticks + 1):  # the state of an instant read after the change
+        state = est.update(sim_machine.read())
     rel = np.abs(state.deformation - true_d) / np.abs(true_d)
     assert rel[2] > 0.1  # z (seed 0: 22 %)
     assert np.max(rel[:3]) > 0.5  # x, y (seed 0: 219 %, 107 %)
@@ -267,6 +268,12 @@ def test_non_finite_reading_raises_machine_fault(
     bad_values = getattr(good, field).copy()
     bad_values[3] = value
     bad = dataclasses.replace(good, **{field: bad_values})
+    block = good.leg_force_oversampled_n
+    if field == "leg_force_n" and block is not None:
+        # an oversampling converter's fault is in its block too (the sample is its last row)
+        bad_block = block.copy()
+        bad_block[-1, 3] = value
+        bad = dataclasses.replace(bad, leg_force_oversampled_n=bad_block)
     with pytest.raises(MachineFault, match="non-finite"):
         est.update(bad)
     # the estimator is not poisoned: the next good reading estimates ~0 again
