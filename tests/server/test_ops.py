@@ -10,6 +10,7 @@ from fastapi.testclient import TestClient
 from prometheus_client.parser import text_string_to_metric_families
 
 from server.serve import configure_logging
+from tests.support.records import TICKS_2_1_S, rows_of
 
 from .conftest import wait_for_end
 
@@ -41,7 +42,7 @@ def test_metrics_follow_a_run(client: TestClient) -> None:
     r = client.post("/api/runs", json={"profile": "tension-bending-torsion", "start": True})
     done = wait_for_end(client, r.json()["id"])
     after = _metrics(client)
-    assert after["hexatest_samples_stored_total{}"] == done["rows"] == 2101
+    assert after["hexatest_samples_stored_total{}"] == done["rows"] == rows_of(TICKS_2_1_S)
     assert after["hexatest_run_state{state=idle}"] == 1.0
     assert after["hexatest_live_run{}"] == 0.0
     assert "hexatest_loop_lateness_seconds{quantile=0.99}" in after

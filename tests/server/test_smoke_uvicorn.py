@@ -18,6 +18,7 @@ import pytest
 
 from tests.support import console
 from tests.support.console import REPO
+from tests.support.records import TICKS_2_1_S, rows_of
 
 SCRIPT = REPO / "docs" / "examples" / "automate.py"
 PASSWORD = "smoke test password"
@@ -91,7 +92,7 @@ def test_readme_script_and_cli_against_real_uvicorn(server: tuple[str, Path, int
     assert out.returncode == 0, out.stdout + out.stderr
     assert list((tmp / "cli").glob("run-*-report.pdf"))
     csv = next((tmp / "cli").glob("run-*.csv")).read_text().splitlines()
-    assert csv[0].startswith("t,cmd_Fx") and len(csv) == 2102  # header + 2.1 s at 1 kHz
+    assert csv[0].startswith("t,cmd_Fx") and len(csv) == 1 + rows_of(TICKS_2_1_S)  # + header
 
     runs = httpx.get(f"{url}/api/runs", headers=admin).json()
     assert runs["total"] == 2
@@ -117,8 +118,9 @@ def test_restart_keeps_finished_runs(tmp_path: Path) -> None:
     try:
         # the signing key is kept in the data folder: the token from before the restart works
         after = httpx.get(f"{url}/api/runs/{rid}", headers=h).json()
-        assert after["state"] == "finished" and after["rows"] == before["rows"] == 2101
+        rows = rows_of(TICKS_2_1_S)
+        assert after["state"] == "finished" and after["rows"] == before["rows"] == rows
         data = httpx.get(f"{url}/api/runs/{rid}/data", params={"channels": "t"}, headers=h).text
-        assert len(data.splitlines()) == 2102
+        assert len(data.splitlines()) == 1 + rows
     finally:
         console.stop(proc)
