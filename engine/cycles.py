@@ -2,9 +2,13 @@
 
 A cycle of a loaded channel runs from one upward crossing of its command through the command's
 mean to the next (with a hysteresis of 5 % of the amplitude, so noise or a plateau at the mean
-does not split a cycle). The first cycle starts with the first sample. Per cycle and channel:
-peak and valley of the measured wrench, of the command and of the displacement, the secant
-stiffness (range of force over range of displacement) and the hysteresis energy ∮ F dx.
+does not split a cycle). The first cycle starts with the first sample. The program's end (the
+first row that is STOPPING) closes the open cycle too if it has run a whole command period and
+been below the band: a program of whole cycles ends on its last crossing, which is never
+sampled (that instant is the unload's first). A stop part-way through a cycle leaves it open;
+the unload's own crossings are not cycles. Per cycle and channel: peak and valley of the
+measured wrench, of the command and of the displacement, the secant stiffness (range of force
+over range of displacement) and the hysteresis energy ∮ F dx.
 
 Pure and incremental: :meth:`CycleCounter.feed` takes the next block of sample rows (the layout
 of :mod:`engine.channels`) and returns the cycles completed in it. The fatigue issue replaces the
@@ -20,9 +24,13 @@ from numpy.typing import NDArray
 
 from . import channels as ch
 from .commands import Program
+from .states import STATE_CODES, RunState
 
 Array = NDArray[np.float64]
 HYSTERESIS = 0.05
+_PROGRAM = (STATE_CODES[RunState.RUNNING], STATE_CODES[RunState.PAUSED])
+_STOPPING = STATE_CODES[RunState.STOPPING]
+WHOLE = 0.99  # a cycle open at the program's end is closed if it has run this much of a period
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,14 +58,16 @@ class CycleRecord:
 
 
 class _Channel:
-    def __init__(self, dof: int, name: str, mean: float, amplitude: float) -> None:
+    def __init__(self, dof: int, name: str, mean: float, amplitude: float, period_s: float) -> None:
         self.cmd_col = ch.span("cmd").start + dof
         self.meas_col = ch.span("meas").start + dof
         self.disp_col = ch.span("disp").start + dof
         self.name, self.mean, self.hyst = name, mean, HYSTERESIS * amplitude
+        self.period_s = period_s
         self.count = 0
         self.armed = False
         self.prev_cmd: float | None = None
+        self.prev_in_program = False
         self.prev_f = self.prev_x = 0.0
         self._reset(None)
 
@@ -115,7 +125,16 @@ class _Channel:
         t, c = block[:, 0], block[:, self.cmd_col]
         f, x = block[:, self.meas_col], block[:, self.disp_col]
         prev = np.concatenate(([self.prev_cmd if self.prev_cmd is not None else c[0]], c[:-1]))
-        crossings = np.flatnonzero((prev < self.mean) & (c >= self.mean))
+        state = block[:, ch.INDEX["state"]]
+        in_program = (state == _PROGRAM[0]) | (state == _PROGRAM[1])
+        # the program's crossings (the unload's are not cycles; rows without a state, 0: all)
+        counted = in_program | (state == 0)
+        is_crossing = (prev < self.mean) & (c >= self.mean) & counted
+        crossings = np.flatnonzero(is_crossing)
+        was_in = np.concatenate(([self.prev_in_program], in_program[:-1]))
+        ends = np.flatnonzero(was_in & (state == _STOPPING))  # the program's end
+        if ends.size:
+            crossings = np.union1d(crossings, ends)
         below = c < self.mean - self.hyst
         out: list[CycleRecord] = []
         start = 0
@@ -123,6 +142,10 @@ class _Channel:
             armed = self.armed or bool(below[start:k].any())
             if not armed:
                 continue
+            if k in ends and not is_crossing[k]:
+                began = self.t_start if self.t_start is not None else float(t[start])
+                if t[k] - began < WHOLE * self.period_s:
+                    continue  # a stop part-way through a cycle: it stays open
             self._accumulate(t[start:k], c[start:k], f[start:k], x[start:k])
             out.append(self._close(float(t[k])))
             self.armed = False
@@ -130,6 +153,7 @@ class _Channel:
         self._accumulate(t[start:], c[start:], f[start:], x[start:])
         self.armed = self.armed or bool(below[start:].any())
         self.prev_cmd = float(c[-1])
+        self.prev_in_program = bool(in_program[-1])
         return out
 
 
@@ -138,7 +162,7 @@ class CycleCounter:
 
     def __init__(self, program: Program) -> None:
         self._channels = [
-            _Channel(info.dof_index, info.name, info.mean, info.amplitude)
+            _Channel(info.dof_index, info.name, info.mean, info.amplitude, 1.0 / info.frequency_hz)
             for info in program.channel_info()
             if info.frequency_hz is not None and info.amplitude > 0
         ]
