@@ -5,10 +5,11 @@ mean to the next (with a hysteresis of 5 % of the amplitude, so noise or a plate
 does not split a cycle). The first cycle starts with the first sample. The program's end (the
 first row that is STOPPING) closes the open cycle too if it has run a whole command period and
 been below the band: a program of whole cycles ends on its last crossing, which is never
-sampled (that instant is the unload's first). A stop part-way through a cycle leaves it open;
-the unload's own crossings are not cycles. Per cycle and channel: peak and valley of the
-measured wrench, of the command and of the displacement, the secant stiffness (range of force
-over range of displacement) and the hysteresis energy ∮ F dx.
+sampled (that instant is the unload's first). A stop part-way through a cycle leaves it open
+(the period is judged on the program's running time: a pause does not fill it); the unload's
+own crossings are not cycles. Per cycle and channel: peak and valley of the measured wrench, of
+the command and of the displacement, the secant stiffness (range of force over range of
+displacement) and the hysteresis energy ∮ F dx.
 
 Pure and incremental: :meth:`CycleCounter.feed` takes the next block of sample rows (the layout
 of :mod:`engine.channels`) and returns the cycles completed in it. The fatigue issue replaces the
@@ -67,7 +68,9 @@ class _Channel:
         self.count = 0
         self.armed = False
         self.prev_cmd: float | None = None
-        self.prev_in_program = False
+        self.prev_in_program = self.prev_running = False
+        self.prev_t: float | None = None
+        self.ran_s = 0.0  # the program's running time in the open cycle, before this block
         self.prev_f = self.prev_x = 0.0
         self._reset(None)
 
@@ -136,24 +139,32 @@ class _Channel:
         if ends.size:
             crossings = np.union1d(crossings, ends)
         below = c < self.mean - self.hyst
+        # the program's running time (a pause holds the program clock): the interval after a
+        # RUNNING row, summed; the open cycle's at row j is offset + ran[j]
+        running = state == _PROGRAM[0]
+        was_running = np.concatenate(([self.prev_running], running[:-1]))
+        t_before = np.concatenate(([self.prev_t if self.prev_t is not None else t[0]], t[:-1]))
+        ran = np.cumsum(np.where(was_running, t - t_before, 0.0))
+        offset = self.ran_s
         out: list[CycleRecord] = []
         start = 0
         for k in crossings:
             armed = self.armed or bool(below[start:k].any())
             if not armed:
                 continue
-            if k in ends and not is_crossing[k]:
-                began = self.t_start if self.t_start is not None else float(t[start])
-                if t[k] - began < WHOLE * self.period_s:
-                    continue  # a stop part-way through a cycle: it stays open
+            if k in ends and not is_crossing[k] and offset + ran[k] < WHOLE * self.period_s:
+                continue  # a stop part-way through a cycle: it stays open
             self._accumulate(t[start:k], c[start:k], f[start:k], x[start:k])
             out.append(self._close(float(t[k])))
             self.armed = False
             start = int(k)
+            offset = -float(ran[k])
         self._accumulate(t[start:], c[start:], f[start:], x[start:])
         self.armed = self.armed or bool(below[start:].any())
         self.prev_cmd = float(c[-1])
         self.prev_in_program = bool(in_program[-1])
+        self.prev_running, self.prev_t = bool(running[-1]), float(t[-1])
+        self.ran_s = offset + float(ran[-1])
         return out
 
 

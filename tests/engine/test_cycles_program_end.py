@@ -13,6 +13,7 @@ from engine.states import STATE_CODES, RunState
 
 DT = 1e-3
 RUNNING, STOPPING = STATE_CODES[RunState.RUNNING], STATE_CODES[RunState.STOPPING]
+PAUSED = STATE_CODES[RunState.PAUSED]
 
 
 def _run_rows(program: Program, stop_s: float, unload_s: float = 0.1) -> np.ndarray:
@@ -67,4 +68,17 @@ def test_a_program_of_whole_cycles_counts_them_all(segment, cycles: int, last_ro
 def test_a_stop_part_way_through_a_cycle_leaves_it_open() -> None:
     program = Program({"Fz": Triangle(amplitude=20e3, frequency_hz=2.5)}, duration_s=2.0)
     rows = _run_rows(program, 1.9)  # stopped at 3/4 of the fifth cycle, near its valley
+    assert len(_count(program, rows)) == 4
+
+
+def test_a_pause_does_not_make_a_part_cycle_whole() -> None:
+    """Paused for 1 s a tenth of a period into the fifth cycle, then stopped: the cycle has run
+    0.1 s of its 0.4 s, whatever the wall clock says."""
+    program = Program({"Fz": Triangle(amplitude=20e3, frequency_hz=2.5)}, duration_s=2.0)
+    rows = _run_rows(program, 1.7)
+    n_prog, n_pause = round(1.7 / DT), round(1.0 / DT)
+    held = np.repeat(rows[n_prog - 1 : n_prog], n_pause, axis=0)
+    held[:, ch.INDEX["state"]] = PAUSED
+    rows = np.concatenate([rows[:n_prog], held, rows[n_prog:]])
+    rows[:, 0] = np.arange(rows.shape[0]) * DT
     assert len(_count(program, rows)) == 4
