@@ -29,8 +29,9 @@ from .states import STATE_CODES, RunState
 
 Array = NDArray[np.float64]
 HYSTERESIS = 0.05
-_PROGRAM = (STATE_CODES[RunState.RUNNING], STATE_CODES[RunState.PAUSED])
+_RUNNING, _PAUSED = STATE_CODES[RunState.RUNNING], STATE_CODES[RunState.PAUSED]
 _STOPPING = STATE_CODES[RunState.STOPPING]
+_NO_STATE = STATE_CODES[RunState.IDLE]  # 0: rows built without a state column
 WHOLE = 0.99  # a cycle open at the program's end is closed if it has run this much of a period
 
 
@@ -129,9 +130,10 @@ class _Channel:
         f, x = block[:, self.meas_col], block[:, self.disp_col]
         prev = np.concatenate(([self.prev_cmd if self.prev_cmd is not None else c[0]], c[:-1]))
         state = block[:, ch.INDEX["state"]]
-        in_program = (state == _PROGRAM[0]) | (state == _PROGRAM[1])
-        # the program's crossings (the unload's are not cycles; rows without a state, 0: all)
-        counted = in_program | (state == 0)
+        running = state == _RUNNING
+        in_program = running | (state == _PAUSED)
+        # the program's crossings (the unload's are not cycles; rows without a state: all)
+        counted = in_program | (state == _NO_STATE)
         is_crossing = (prev < self.mean) & (c >= self.mean) & counted
         crossings = np.flatnonzero(is_crossing)
         was_in = np.concatenate(([self.prev_in_program], in_program[:-1]))
@@ -141,7 +143,6 @@ class _Channel:
         below = c < self.mean - self.hyst
         # the program's running time (a pause holds the program clock): the interval after a
         # RUNNING row, summed; the open cycle's at row j is offset + ran[j]
-        running = state == _PROGRAM[0]
         was_running = np.concatenate(([self.prev_running], running[:-1]))
         t_before = np.concatenate(([self.prev_t if self.prev_t is not None else t[0]], t[:-1]))
         ran = np.cumsum(np.where(was_running, t - t_before, 0.0))
