@@ -1,29 +1,35 @@
-"""Closed-loop smoke test: the AISI 4340 fatigue specimen under the existing adaptive force
-controller (engine.build + RunLoop, as tests/engine/test_runloop.py does).
+"""Closed-loop smoke test: the AISI 4340 fatigue specimen under force control (engine.build +
+RunLoop, as tests/engine/test_runloop.py does).
 
-Fz = ±62 kN at 10 Hz (σ_a ≈ 1.23 GPa nominal; Basquin ≈ 100 cycles, but the plain loop
-delivers ~53/−58 kN, and the life is 200–300 cycles: the closed loop on this strongly
-nonlinear specimen is sensitive, a 4e-5 change of the area moved fracture from 199 to 300
-cycles). The per-cycle secant stiffness from :class:`engine.cycles.CycleCounter` is noisy
-while the adaptive loop settles (±30 % cycle to cycle in the first ~100 cycles, up to ±15 %
-later, so the drop criterion here is 30 %, not the 10 % a lab would use), stays level
-for most of the life, then falls; the specimen breaks; the force-control end-of-test criterion
-sees the drop; the loop ends without a fault: the break lets the platform run away under force
-control (as in any force-controlled break without a switch to displacement control) until the
-stroke clamp holds it or the machine's 40 mm displacement limit stops it; which one depends on
-the noise (with the tare from one reading it stopped 0.4 mm short of the limit, with the 0.1 s
-tare it crosses it by 0.06 mm).
+Fz = ±62 kN at 5 Hz, fully reversed (σ_a ≈ 1.23 GPa nominal, Basquin ≈ 100 cycles; the
+strain-life model with the plastic loops gives ~75), with the fixed-gain PID and peak/valley
+compensation, as profiles/hcf.yaml prescribes for this bar. The plain PID delivers ~0.65 of the
+command on these plastic loops (secant stiffness ~0.4 of the elastic one), so the compensator's
+amplitude factor settles near 1.6, above its default 1.5 clamp: the test allows 2.0. At 10 Hz
+even 2.0 is not enough (the loop's lag grows with the plasticity it causes).
+
+Measured (seed 0): the peaks within 0.2 % of ±62 kN from cycle 26; fracture after 73.5 cycles
+with one plant substep, 75.0 on the resolved plant (8 substeps, linear set-points); the 10-cycle
+secant-stiffness medians within 0.7 % / 1.2 % of their level; the last four cycles at 0.76 /
+0.89 of it; the stiffness-drop criterion at cycle 72 / 74. The break lets the platform run away
+under force control (as in any force-controlled break without a switch to displacement
+control) until the machine's 40 mm displacement limit stops it.
+
+The adaptive controller is not used here: on this bar it does not hold a sine
+(``test_the_adaptive_loop_holds_a_sine_on_the_plastic_bar``, a strict xfail).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from engine import channels as ch
 from engine.build import ControllerSettings, build_machine, build_run
 from engine.commands import Program, Sine
 from engine.cycles import CycleCounter
 from engine.fatigue import EndCriteria, EndOfTest, FatigueSpecimen
+from engine.fatigue.compensation import CompensationSettings, PeakValleyCompensation
 from engine.machine import SimMachine
 from engine.machine_config import MachineConfig
 from engine.specimens import load_specimen
@@ -32,8 +38,8 @@ from engine.states import RunState
 from .conftest import PROFILES
 
 AMPLITUDE_N = 62e3
-FREQUENCY_HZ = 10.0
-DURATION_S = 45.0
+FREQUENCY_HZ = 5.0
+DURATION_S = 30.0  # 150 cycles: twice the life
 
 
 def test_fatigue_specimen_softens_and_breaks_under_force_control(
@@ -47,7 +53,9 @@ def test_fatigue_specimen_softens_and_breaks_under_force_control(
     program = Program(
         {"Fz": Sine(amplitude=AMPLITUDE_N, frequency_hz=FREQUENCY_HZ)}, duration_s=DURATION_S
     )
-    loop = build_run(machine, program, ControllerSettings(kind="adaptive"))
+    settings = CompensationSettings(max_amplitude_factor=2.0)
+    comp = PeakValleyCompensation(program, {"Fz": [0]}, settings)
+    loop = build_run(machine, program, ControllerSettings(kind="pid"), compensation=comp)
     loop.submit("start")
     summary = loop.run()
 
@@ -57,23 +65,23 @@ def test_fatigue_specimen_softens_and_breaks_under_force_control(
         assert summary.end_reason.startswith("limit machine.displacement on z"), summary.end_reason
     assert spec.fracture_time_s is not None
     load_cycles = spec.fracture_time_s * FREQUENCY_HZ
-    assert 100 < load_cycles < 440  # a few hundred cycles, before the program ends
+    assert 50 < load_cycles < 110
 
     rows = np.concatenate(loop.recorder.drain())
     records = [r for r in CycleCounter(program).feed(rows) if r.channel == "Fz"]
     k = np.array([r.stiffness or 0.0 for r in records])
     n_break = int(load_cycles)
+    on_target = records[20 : n_break - 10]
+    assert max(abs(r.peak / AMPLITUDE_N - 1) for r in on_target) < 0.01  # compensated
+    assert max(abs(r.valley / AMPLITUDE_N + 1) for r in on_target) < 0.01
     medians = [float(np.median(k[i : i + 10])) for i in range(20, n_break - 15, 10)]
     stable = float(np.median(medians))
-    assert max(abs(m / stable - 1) for m in medians) < 0.15  # level for most of the life
-    # then it softens: the last four cycles read below every 10-cycle window of the life and
-    # 10 % below its level (measured 0.87 of it, the windows ≥ 0.93; seeds 1-3 0.66-0.76, the
-    # windows ≥ 0.90. It read 0.63 before session 10 held a shaped tick's feed-forward to its
-    # step, engine.kernels_shaping.clamp_to_step: near the break the estimate hits its bounds
-    # every cycle and the shaping acts; the end of this strongly nonlinear run moves with it)
+    assert max(abs(m / stable - 1) for m in medians) < 0.03  # level: measured 0.7 % / 1.2 %
+    # then it softens (from D = 0.9): the last four cycles read below every 10-cycle window of
+    # the life and 5 % below its level (measured 0.76 and 0.89 of it, the windows ≥ 0.99)
     last = float(np.median(k[n_break - 4 : n_break]))
     assert last < min(medians), (last / stable, min(medians) / stable)
-    assert last < 0.9 * stable, last / stable
+    assert last < 0.95 * stable, last / stable
     assert abs(rows[-200:, ch.span("meas").start + 2]).max() < 0.02 * AMPLITUDE_N  # broken
 
     criteria = EndCriteria(
@@ -89,3 +97,32 @@ def test_fatigue_specimen_softens_and_breaks_under_force_control(
     assert reason.kind in ("stiffness-drop", "displacement-growth")
     # the drop criterion ends the test in the last cycles before fracture
     assert load_cycles - 30 < reason.cycle <= load_cycles + 1
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue #2: the adaptive loop chatters on a plastic specimen (docs/step-halving.md)",
+)
+def test_the_adaptive_loop_holds_a_sine_on_the_plastic_bar(machine_config: MachineConfig) -> None:
+    """The adaptive controller on the 4340 bar at ±62 kN, 5 Hz: the measured Fz should be a sine
+    (its residual after a least-squares fit of mean + 5 Hz sine under 10 % of the amplitude,
+    RMS). The fixed-gain PID's is 6.1 % (one substep and the resolved plant). The adaptive
+    loop's is 43 % / 37 %, peaks of the residual 1.07 / 0.95 of the amplitude: the RLS estimate
+    of this bar's tangent swings between its bounds at every reversal (elastic unloading after a
+    plastic branch ~20× softer), and the feed-forward δ = K̂⁻¹ F_d with it."""
+    cfg = load_specimen(PROFILES / "specimens" / "smooth-steel-4340.yaml")
+    machine = build_machine("sim", machine_config, specimen=cfg, seed=0)
+    program = Program(
+        {"Fz": Sine(amplitude=AMPLITUDE_N, frequency_hz=FREQUENCY_HZ)}, duration_s=4.0
+    )
+    loop = build_run(machine, program, ControllerSettings(kind="adaptive"))
+    loop.submit("start")
+    loop.run()
+    rows = np.concatenate(loop.recorder.drain())
+    t, fz = rows[:, 0], rows[:, ch.span("meas").start + 2]
+    m = (t >= 1.0) & (t < 3.95)  # past the first loading, before the unload
+    w = 2 * np.pi * FREQUENCY_HZ
+    basis = np.column_stack([np.ones(m.sum()), np.sin(w * t[m]), np.cos(w * t[m])])
+    coef, *_ = np.linalg.lstsq(basis, fz[m], rcond=None)
+    residual = fz[m] - basis @ coef
+    assert residual.std() < 0.10 * AMPLITUDE_N, residual.std() / AMPLITUDE_N
