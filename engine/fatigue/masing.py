@@ -12,106 +12,100 @@ the older branch; the branch from the first reversal ε_1 rejoins the cyclic cur
 So closed loops are exact, a larger excursion wipes out the memory of smaller ones, and the
 stress for a given strain history depends only on its reversal points, not on the step size.
 
-``trial`` has no side effects (the plant may evaluate several trial states per step);
-``commit`` accepts the step. Rate-independent; the stable curve is used from the first cycle
-(no cyclic hardening or softening transient).
+``trial`` has no side effects on the law's state (the plant may evaluate several trial states
+per step; only the curve inverse's warm start is remembered); ``commit`` accepts the step. The
+law runs compiled on a state array (:mod:`.kernels_masing`), the one the plant's compiled
+substeps will advance. Rate-independent; the stable curve is used from the first cycle (no
+cyclic hardening or softening transient).
 """
 
 from __future__ import annotations
 
+import numpy as np
+
+from . import kernels_masing as km
 from .material import RambergOsgood
 
 
 class MasingMaterial:
-    """1-D Masing element: ``trial(ε) → (σ, dσ/dε)``, ``commit(ε)``."""
+    """1-D Masing element: ``trial(ε) → (σ, dσ/dε)``, ``commit(ε)``.
+
+    ``state`` is the element's whole state (layout in :mod:`.kernels_masing`); a compiled caller
+    advances it in place and calls :meth:`ensure_capacity` first.
+    """
 
     def __init__(self, curve: RambergOsgood) -> None:
         self.curve = curve
+        self._params = (float(curve.e_pa), float(curve.k_pa), float(curve.n))
+        self._out = np.empty(2)
         self.reset()
 
     def reset(self) -> None:
-        self._rev_e: list[float] = []  # reversal strains, oldest first (the origin is implied)
-        self._rev_s: list[float] = []
-        self._dir = 0  # +1 loading, −1 unloading, 0 before the first step
-        self._e = 0.0
-        self._s = 0.0
-        self._tangent = self.curve.e_pa
-        self._memo_x = 0.0  # last |strain| solved on the curve, and its |stress|
-        self._memo_s = 0.0
+        self.state = km.new_state(self.curve.e_pa)
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Unpickled; a checkpoint from before the compiled law (its reversal lists and
+        scalars) is converted, so an interrupted run saved then still recovers."""
+        if "state" not in state:
+            curve = state["curve"]
+            assert isinstance(curve, RambergOsgood)
+            rev_e, rev_s = state["_rev_e"], state["_rev_s"]
+            assert isinstance(rev_e, list) and isinstance(rev_s, list)
+            st = km.new_state(curve.e_pa, max(16, len(rev_e)))
+            cap = (len(st) - km.REV) // 2
+            for key, index in (("_e", km.E), ("_s", km.S), ("_tangent", km.TAN), ("_dir", km.DIR),
+                               ("_memo_x", km.MEMO_X), ("_memo_s", km.MEMO_S)):  # fmt: skip
+                st[index] = float(state[key])  # type: ignore[arg-type]
+            st[km.N_REV] = len(rev_e)
+            st[km.REV : km.REV + len(rev_e)] = rev_e
+            st[km.REV + cap : km.REV + cap + len(rev_s)] = rev_s
+            state = {
+                "curve": curve,
+                "_params": (float(curve.e_pa), float(curve.k_pa), float(curve.n)),
+                "_out": np.empty(2),
+                "state": st,
+            }
+        self.__dict__.update(state)
 
     # -- committed state ---------------------------------------------------------------------
     @property
     def strain(self) -> float:
-        return self._e
+        return float(self.state[km.E])
 
     @property
     def stress_pa(self) -> float:
-        return self._s
+        return float(self.state[km.S])
 
     @property
     def tangent_pa(self) -> float:
         """dσ/dε at the committed state."""
-        return self._tangent
+        return float(self.state[km.TAN])
 
     @property
     def reversal_count(self) -> int:
         """Reversal points held in memory (open, not yet closed loops)."""
-        return len(self._rev_e)
+        return int(self.state[km.N_REV])
+
+    @property
+    def params(self) -> tuple[float, float, float]:
+        """(E, K', n') of the curve, as the kernels take them."""
+        return self._params
+
+    def ensure_capacity(self, spare: int) -> None:
+        """Room for ``spare`` more reversals (a compiled caller's steps can each push one)."""
+        while (len(self.state) - km.REV) // 2 < int(self.state[km.N_REV]) + spare:
+            self.state = km.grown(self.state)
 
     # -- the law -----------------------------------------------------------------------------
-    def _resolve(self, eps: float) -> tuple[list[float], list[float], int]:
-        """The reversal stack and direction after a step to ``eps`` (the committed lists when
-        nothing changes, else fresh ones)."""
-        de = eps - self._e
-        if de == 0.0:
-            return self._rev_e, self._rev_s, self._dir
-        d = 1 if de > 0 else -1
-        re, rs = self._rev_e, self._rev_s
-        if self._dir not in (0, d):  # the committed point is a reversal
-            re, rs = [*re, self._e], [*rs, self._s]
-        copied = re is not self._rev_e
-        while re:
-            n = len(re)
-            # the strain at which the current branch closes its loop
-            closes_at = re[n - 2] if n >= 2 else -re[0]
-            if (eps - closes_at) * d < 0:
-                break
-            if not copied:
-                re, rs, copied = list(re), list(rs), True
-            del re[max(n - 2, 0) :]
-            del rs[max(n - 2, 0) :]
-        return re, rs, d
-
-    def _curve_stress(self, strain: float) -> float:
-        """|σ_RO| at |strain|, warm-started from (and remembered for) the previous call."""
-        x = abs(strain)
-        if x == self._memo_x:
-            return self._memo_s
-        s = self.curve.stress(x, self._memo_s if self._memo_s > 0 else None)
-        self._memo_x, self._memo_s = x, s
-        return s
-
-    def _stress(self, eps: float, re: list[float], rs: list[float], d: int) -> tuple[float, float]:
-        c = self.curve
-        if not re:  # on the cyclic curve itself
-            s = self._curve_stress(eps)
-            return (s if eps >= 0 else -s), 1.0 / c.compliance(s)
-        ds_half = self._curve_stress(0.5 * (eps - re[-1]))
-        return rs[-1] + d * 2.0 * ds_half, 1.0 / c.compliance(ds_half)
-
     def trial(self, eps: float) -> tuple[float, float]:
-        """(σ, dσ/dε) for a trial strain; no side effects."""
-        if eps == self._e:
-            return self._s, self._tangent
-        re, rs, d = self._resolve(eps)
-        return self._stress(eps, re, rs, d)
+        """(σ, dσ/dε) for a trial strain; no side effects on the law's state."""
+        e, k, n = self._params
+        return km.trial(self.state, eps, e, k, n)
 
     def commit(self, eps: float) -> tuple[float, float]:
         """Accept the step to ``eps``; returns (σ, dσ/dε)."""
-        if eps == self._e:
-            return self._s, self._tangent
-        re, rs, d = self._resolve(eps)
-        s, t = self._stress(eps, re, rs, d)
-        self._rev_e, self._rev_s, self._dir = re, rs, d
-        self._e, self._s, self._tangent = eps, s, t
-        return s, t
+        e, k, n = self._params
+        out = self._out
+        while not km.commit(self.state, eps, e, k, n, out):
+            self.state = km.grown(self.state)
+        return float(out[0]), float(out[1])
