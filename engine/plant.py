@@ -31,8 +31,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import kernels_plant as kp
+from . import kernels_plant_fatigue as kpf
 from .actuators import ActuatorBank
 from .dynamics import PlatformDynamics
+from .fatigue.specimen import FatigueSpecimen
 from .kinematics import Hexapod, LegState, Pose
 from .linalg import solve
 from .machine_config import MachineConfig
@@ -169,11 +171,17 @@ class Plant:
             if n > 1 and self._compiled_specimen():
                 self._advance_compiled((q_cmd, qd_cmd), (q_cmd, qd_cmd), False, mass, bias)
                 return
+            if n > 1 and self._compiled_fatigue():
+                self._advance_fatigue((q_cmd, qd_cmd), (q_cmd, qd_cmd), False, mass, bias)
+                return
             for _ in range(n):
                 self._substep(q_cmd, qd_cmd, None, mass, bias)
             return
         if n > 1 and self._compiled_specimen():  # the ramp's points as the loop below
             self._advance_compiled(prev, (q_cmd, qd_cmd), True, mass, bias)
+            return
+        if n > 1 and self._compiled_fatigue():
+            self._advance_fatigue(prev, (q_cmd, qd_cmd), True, mass, bias)
             return
         q0, qd0 = prev
         dq, dqd = q_cmd - q0, qd_cmd - qd0
@@ -253,6 +261,95 @@ class Plant:
         k_e = spec.true_stiffness(self.test_time_s)
         self._evaluated = _Evaluated(
             self.t, self.pose, twist, self.unloaded_pose, delta, f_end, k_e
+        )
+
+    def _compiled_fatigue(self) -> bool:
+        spec = self.specimen
+        return isinstance(spec, FatigueSpecimen) and spec.compiles
+
+    def _advance_fatigue(
+        self,
+        start: tuple[Array, Array],
+        end: tuple[Array, Array],
+        ramp: bool,
+        mass: Array,
+        bias: Array,
+    ) -> None:
+        """The period's substeps for a fatigue specimen, compiled
+        (:func:`engine.kernels_plant_fatigue.fatigue_substeps`, the arithmetic of
+        :meth:`_substep`): one call, or one more after each reversal the specimen books."""
+        spec = self.specimen
+        assert isinstance(spec, FatigueSpecimen)
+        n, h = self.substeps, self.h_s
+        present = self._present_evaluation()
+        if present is None:
+            delta = self.pose.displacement_from(self.unloaded_pose)
+            f_start, k_start = spec.evaluate(self.test_time_s, delta, self.twist)
+        else:
+            delta, f_start, k_start = present.delta.copy(), present.wrench, present.tangent
+        m_start = spec.stiffness_factor(self.test_time_s)
+        ends, t = np.empty(n), self.t
+        for j in range(n):
+            t += h  # as the substep loop accumulates it
+            ends[j] = t
+        times = ends - self.clock_origin_s
+        act, legs = self.actuators, self._legs
+        q, qd = act.q.copy(), act.qd.copy()
+        motor, saturated, stop = (
+            act.motor_force_n.copy(),
+            act.saturated.copy(),
+            act.at_end_stop.copy(),
+        )
+        p, rotation, twist = self.pose.p.copy(), self.pose.R.copy(), self.twist.copy()
+        lengths, units, arms, jac = (
+            legs.lengths.copy(),
+            legs.units.copy(),
+            legs.arms.copy(),
+            legs.jacobian.copy(),
+        )
+        leg_force = self._leg_force.copy()
+        samples, strains, stresses = np.empty((n, 6)), np.empty(n), np.empty(n)
+        f_end, k_end, m_end = np.empty(6), np.empty((6, 6)), np.empty(n)
+        ref, j = self.unloaded_pose, 0
+        while True:
+            gate = spec.prepare_substeps(n - j)
+            kd, bk, beta, axis, area, length, ea_l, curve, masing = spec.axial_law()
+            for k in range(j, n):  # the damage, and with it m, changes only at a reversal
+                m_end[k] = spec.stiffness_factor(float(times[k]))
+            code, done = kpf.fatigue_substeps(
+                j, n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias, kd,
+                bk, beta, axis, area, length, ea_l, curve, masing, gate, m_end, m_start, f_start,
+                k_start, self._A, self._B, ref.p, ref.R, self.k_s, self.c_s, act.q_min,
+                act.q_max, act._const, q, qd, motor, saturated, stop, p, rotation, twist, lengths,
+                units, arms, jac, leg_force, delta, samples, strains, stresses, f_end, k_end,
+            )  # fmt: skip
+            if code == kpf.SINGULAR:
+                raise np.linalg.LinAlgError("Singular matrix")
+            if code == kpf.FULL:
+                raise RuntimeError("the Masing memory was not made room for")
+            spec.book_substeps(times[j:done], strains[j:done], stresses[j:done])
+            if code == kpf.DONE:
+                break
+            # a reversal was booked after substep done − 1: the end evaluation with its damage
+            t_rev = float(times[done - 1])
+            f_start, k_start = spec.evaluate(t_rev, delta, twist)
+            m_start = spec.stiffness_factor(t_rev)
+            if done == n:
+                f_end, k_end = f_start, k_start
+                break
+            j = done
+        act.q, act.qd, act.motor_force_n = q, qd, motor
+        if act.enabled:
+            act.saturated, act.at_end_stop = saturated, stop
+        self.t = float(ends[-1])
+        self.pose = Pose(p, rotation)
+        self.twist = twist
+        self._legs = LegState(lengths, units, arms, jac)
+        self._leg_force = leg_force
+        self._cell_samples, self._cell_next = samples, 0
+        self._wrench = f_end
+        self._evaluated = _Evaluated(
+            self.t, self.pose, twist, self.unloaded_pose, delta, f_end, k_end
         )
 
     def _substep(

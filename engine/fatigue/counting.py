@@ -94,6 +94,18 @@ class ReversalDetector:
             return ext
         return None
 
+    def gate_values(self) -> tuple[bool, float, int, float]:
+        """(started, the start's value, direction, the running extreme's value): what
+        :func:`engine.kernels_plant_fatigue.gate_update` needs to tell where :meth:`update`
+        will confirm a reversal."""
+        start, ext = self._start, self._ext
+        return (
+            start is not None,
+            0.0 if start is None else start.value,
+            self._dir,
+            0.0 if ext is None else ext.value,
+        )
+
     def pending(self) -> Reversal | None:
         """The running extreme not yet confirmed (the last point, for a final flush)."""
         return self._ext if self._dir != 0 else None

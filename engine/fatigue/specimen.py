@@ -41,6 +41,8 @@ from .material import FatigueMaterial
 class FatigueSpecimen(SpecimenBase):
     """A diagonal specimen whose loaded axis fatigues (see the module docstring)."""
 
+    _curve_params: Array | None = None  # (E, K', n') as an array, for the compiled substeps
+
     def __init__(
         self,
         stiffness: Array,
@@ -218,16 +220,55 @@ class FatigueSpecimen(SpecimenBase):
         eps = float(delta[a]) / self._length
         sigma, _ = self._masing.commit(eps)
         if self._t_fracture is None:
-            rev = self._detector.update(t, eps, sigma)
-            if rev is not None:
-                for cycle in self._rainflow.push(rev):
-                    self._miner.add(cycle)
-                self._after_damage(t)
+            self._book(t, eps, sigma)
         if self._watch_force and self._t_fracture is None:
             m = self.stiffness_factor(t)
             force = self._kd * delta
             force[a] = self._area * sigma
             self._check_max_force(t, m * force)
+
+    def _book(self, t: float, eps: float, sigma: float) -> None:
+        rev = self._detector.update(t, eps, sigma)
+        if rev is not None:
+            for cycle in self._rainflow.push(rev):
+                self._miner.add(cycle)
+            self._after_damage(t)
+
+    # -- the plant's compiled substeps (engine.kernels_plant_fatigue) --------------------------
+    @property
+    def compiles(self) -> bool:
+        """The plant may run this specimen's substeps compiled: no max-force criterion armed
+        (its check needs every substep's force in Python)."""
+        return not (self._watch_force and self._t_fracture is None)
+
+    def axial_law(self) -> tuple[Array, Array, float, int, float, float, float, Array, Array]:
+        """(K_d, βK_d, β, axis, A, L, A/L, (E, K', n'), the Masing state) for the kernel, which
+        advances the Masing state in place (:meth:`prepare_substeps` first)."""
+        if self._curve_params is None:  # a class default: checkpoints from before it restore
+            self._curve_params = np.array(self._masing.params)
+        return (
+            self._kd, self._bk, self._beta, self._axis, self._area, self._length, self._ea_l,
+            self._curve_params, self._masing.state,
+        )  # fmt: skip
+
+    def prepare_substeps(self, n: int) -> Array:
+        """Before a compiled run of ``n`` substeps: room for n reversals in the Masing memory,
+        and the reversal gate's state (engine.kernels_plant_fatigue, G_*)."""
+        self._masing.ensure_capacity(n)
+        started, start, direction, ext = self._detector.gate_values()
+        gate = np.empty(6)
+        gate[:] = (
+            float(started), start, float(direction), ext, self._detector.gate,
+            float(self._t_fracture is None),
+        )  # fmt: skip
+        return gate
+
+    def book_substeps(self, times: Array, strains: Array, stresses: Array) -> None:
+        """After a compiled run: what :meth:`commit` does besides the Masing step (already
+        taken), for each substep's (t, ε, σ) in order."""
+        for t, eps, sigma in zip(times.tolist(), strains.tolist(), stresses.tolist(), strict=True):
+            if self._t_fracture is None:
+                self._book(t, eps, sigma)
 
     def _after_damage(self, t: float) -> None:
         d = self._miner.damage

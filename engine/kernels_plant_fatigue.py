@@ -1,0 +1,226 @@
+"""The plant's substeps for a fatigue specimen in one compiled call (engine.plant).
+
+The same arithmetic as the plant's Python substep with a
+:class:`engine.fatigue.FatigueSpecimen` (elastic on five DOFs, the Masing law of
+:mod:`engine.fatigue.kernels_masing` on its axis), operation by operation, so the two give the
+same numbers bit for bit. What stays in Python is the part of the specimen's ``commit`` that
+books damage: the reversal detector, rainflow and Miner's sum. A reversal changes the damage and
+with it the stiffness factor of the substeps after it, so the kernel stops after a substep whose
+strain the detector will confirm as a reversal (it runs the detector's gate on the values,
+:func:`gate_update`), and the plant books it and calls again for the rest of the period.
+Conventions as in :mod:`engine.kernels`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from .fatigue import kernels_masing as km
+from .kernels_plant import actuator_step, implicit_step
+
+Array = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+# The gate's state (engine.fatigue.counting.ReversalDetector, values only).
+G_STARTED, G_START, G_DIR, G_EXT, G_WIDTH, G_COUNTING = range(6)
+N_GATE = 6
+# Return codes.
+DONE, REVERSAL, SINGULAR, FULL = range(4)
+
+
+@njit(cache=True)
+def gate_update(gate: Array, value: float) -> bool:
+    """The reversal detector's ``update`` on the values alone: True where it confirms one."""
+    if gate[G_STARTED] == 0.0:
+        gate[G_STARTED], gate[G_START] = 1.0, value
+        return False
+    d = gate[G_DIR]
+    if d == 0.0:
+        if abs(value - gate[G_START]) < gate[G_WIDTH]:
+            return False
+        gate[G_DIR] = 1.0 if value > gate[G_START] else -1.0
+        gate[G_EXT] = value
+        return True
+    ext = gate[G_EXT]
+    if (value - ext) * d > 0:
+        gate[G_EXT] = value
+        return False
+    if abs(ext - value) >= gate[G_WIDTH]:
+        gate[G_DIR] = -d
+        gate[G_EXT] = value
+        return True
+    return False
+
+
+@njit(cache=True)
+def axial_evaluation(  # noqa: PLR0917 - numba kernels take positional arguments
+    kd: Array,
+    bk: Array,
+    axis: int,
+    area: float,
+    ea_l: float,
+    young: float,
+    sigma: float,
+    et: float,
+    m: float,
+    delta: Array,
+    rate: Array,
+    force: Array,
+    tangent: Array,
+) -> None:
+    """FatigueSpecimen.evaluate at the committed axis state (σ, E_t): F = m (K_d δ with the
+    axis A σ, + β K δ̇) and its tangent, m·K0 where E_t = E, else m·diag(K_d, axis (A/L) E_t)."""
+    for i in range(6):
+        force[i] = kd[i] * delta[i]
+    force[axis] = area * sigma
+    for i in range(6):
+        force[i] += bk[i] * rate[i]
+    if m != 1.0:
+        for i in range(6):
+            force[i] *= m
+    for i in range(6):
+        for k in range(6):
+            tangent[i, k] = 0.0
+    for i in range(6):
+        tangent[i, i] = m * kd[i]
+    if et != young:
+        tangent[axis, axis] = (ea_l * et) * m
+
+
+@njit(cache=True)
+def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
+    j0: int,
+    n: int,
+    h: float,
+    enabled: bool,
+    q0: Array,
+    qd0: Array,
+    q1: Array,
+    qd1: Array,
+    ramp: bool,
+    mass: Array,
+    bias: Array,
+    kd: Array,
+    bk: Array,
+    beta: float,
+    axis: int,
+    area: float,
+    length: float,
+    ea_l: float,
+    curve: Array,
+    masing: Array,
+    gate: Array,
+    m_end: Array,
+    m_start: float,
+    f_start: Array,
+    k_start: Array,
+    A: Array,
+    B: Array,
+    p_ref: Array,
+    R_ref: Array,
+    k_s: float,
+    c_s: float,
+    q_min: Array,
+    q_max: Array,
+    const: Array,
+    q: Array,
+    qd: Array,
+    motor_force: Array,
+    saturated: BoolArray,
+    at_end_stop: BoolArray,
+    p: Array,
+    R: Array,
+    twist: Array,
+    lengths: Array,
+    units: Array,
+    arms: Array,
+    jac: Array,
+    leg_force: Array,
+    delta: Array,
+    samples: Array,
+    rec_strain: Array,
+    rec_stress: Array,
+    f_end: Array,
+    k_end: Array,
+) -> tuple[int, int]:
+    """Substeps ``j0`` … ``n − 1`` of a control period (see the module docstring).
+
+    Per substep, as the Python substep: the drives (the set-point on the period's ramp from
+    ``q0`` to ``q1``, or held at ``q1``; the brake when disabled), the implicit step with the
+    specimen's force and tangent at the substep's start (``f_start``/``k_start`` for the first,
+    then each substep's end evaluation) and its damping β m K0 (m = ``m_start``, then the last
+    substep's ``m_end``), the Masing commit of the axis strain δ_a/L (its (ε, σ) into
+    ``rec_strain``/``rec_stress``), the gate, and the end evaluation with ``m_end[j]``. The
+    leg forces after each substep go to ``samples``. ``curve`` is (E, K', n').
+
+    Returns ``(code, substeps done)``: DONE with ``f_end``/``k_end`` the last end evaluation;
+    REVERSAL after a substep the detector confirms (no end evaluation: the caller books the
+    reversal, whose damage changes m, and evaluates); SINGULAR (a step matrix) or FULL (the
+    Masing memory: grow it) before the substep counted.
+    """
+    young, k_pa, n_exp = curve[0], curve[1], curve[2]
+    q_new, qd_new, f_m = np.empty(6), np.empty(6), np.empty(6)
+    sat, stop = np.empty(6, dtype=np.bool_), np.empty(6, dtype=np.bool_)
+    v_new, p_new, R_new = np.empty(6), np.empty(3), np.empty((3, 3))
+    l_new, u_new, a_new, j_new = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
+    f_new, d_new = np.empty(6), np.empty(6)
+    f_spec, k_tan, d_spec = f_start.copy(), k_start.copy(), np.zeros((6, 6))
+    out = np.empty(2)
+    m_prev = m_start
+    qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
+    for j in range(j0, n):
+        if enabled:
+            if ramp:  # the substep's ends on the period's ramp, as numpy's q0 + Δq·(j/n)
+                sa, sb = j / n, (j + 1) / n
+                for i in range(6):
+                    qa[i] = q0[i] + (q1[i] - q0[i]) * sa
+                    qda[i] = qd0[i] + (qd1[i] - qd0[i]) * sa
+                    qb[i] = q1[i] if j + 1 == n else q0[i] + (q1[i] - q0[i]) * sb
+                    qdb[i] = qd1[i] if j + 1 == n else qd0[i] + (qd1[i] - qd0[i]) * sb
+            actuator_step(
+                q, qd, qa, qda, qb, qdb, leg_force, q_min, q_max, const, q_new, qd_new, f_m,
+                sat, stop,
+            )  # fmt: skip
+            for i in range(6):
+                q[i], qd[i], motor_force[i] = q_new[i], qd_new[i], f_m[i]
+                saturated[i], at_end_stop[i] = sat[i], stop[i]
+        else:  # the holding brake locks the screw
+            for i in range(6):
+                qd[i] = 0.0
+                motor_force[i] = leg_force[i]
+        for i in range(6):  # D = β (m K0), K0 = diag(K_d)
+            d_spec[i, i] = beta * (m_prev * kd[i])
+        if not implicit_step(
+            mass, bias, jac, lengths, q, qd, twist, f_spec, k_tan, d_spec, p, R, A, B, p_ref,
+            R_ref, h, k_s, c_s, v_new, p_new, R_new, l_new, u_new, a_new, j_new, f_new, d_new,
+        ):  # fmt: skip
+            return SINGULAR, j
+        eps = d_new[axis] / length
+        if not km.commit(masing, eps, young, k_pa, n_exp, out):
+            return FULL, j  # the caller makes room for n reversals first: not reached
+        for i in range(6):
+            twist[i], lengths[i], leg_force[i], delta[i] = v_new[i], l_new[i], f_new[i], d_new[i]
+            samples[j, i] = f_new[i]
+            for k in range(3):
+                units[i, k], arms[i, k] = u_new[i, k], a_new[i, k]
+            for k in range(6):
+                jac[i, k] = j_new[i, k]
+        for i in range(3):
+            p[i] = p_new[i]
+            for k in range(3):
+                R[i, k] = R_new[i, k]
+        sigma, et = out[0], out[1]
+        rec_strain[j], rec_stress[j] = eps, sigma
+        if gate[G_COUNTING] != 0.0 and gate_update(gate, eps):
+            return REVERSAL, j + 1
+        m_prev = m_end[j]
+        axial_evaluation(
+            kd, bk, axis, area, ea_l, young, sigma, et, m_prev, delta, twist, f_spec, k_tan
+        )
+    for i in range(6):
+        f_end[i] = f_spec[i]
+        for k in range(6):
+            k_end[i, k] = k_tan[i, k]
+    return DONE, n
