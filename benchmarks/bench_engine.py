@@ -8,8 +8,9 @@ the :class:`~engine.pacing.SimulatedTime` pacer, i.e. as fast as the CPU allows,
   the machine and loading the files is not timed),
 - the speed factor, simulated seconds per wall second, against the 10× target and the 50× goal;
   simulated time is ticks × dt: the 2 s program plus the 0.1 s controlled unload ramp,
-- the same for the resolved plant (``MachineConfig.resolved_plant``, docs/step-halving.md), its
-  runs alternating with the default's, and its tick as a ratio of the default's,
+- the same for the one-substep plant (``MachineConfig.one_substep_plant``, the default before
+  session 15, docs/step-halving.md), its runs alternating with the default's, and the default's
+  tick as a ratio of its tick: what resolving the plant costs,
 - the cost per tick split into kinematics, dynamics, estimator, controller, plant and other, from
   separate *instrumented* runs (the quickest of ``--runs``) with timers wrapped around the
   component methods (exclusive time: a wrapped call inside another is charged to its own
@@ -43,9 +44,8 @@ CONTROLLER = "adaptive"
 SEED = 0
 TARGET = 10.0  # speed factor the engine must reach (simulated s per wall s)
 GOAL = 50.0  # speed factor we aim for
-# The resolved plant of docs/step-halving.md (MachineConfig.resolved_plant; not the default yet):
-# timed too, alternating with the default runs, for the cost of making it the default.
-RESOLVED_SUBSTEPS = 8
+# The one-substep plant (MachineConfig.one_substep_plant, the default before session 15): timed
+# too, alternating with the default runs, for what the default's resolved plant costs.
 
 # The split: component → its parts, each charged with the exclusive time of some wrapped methods
 # (see ``instrument``). Methods are wrapped on the instances of one run only.
@@ -72,10 +72,10 @@ def pin_to_one_core(cpu: int | None) -> str:
     return f"pinned to CPU {chosen} of {allowed}"
 
 
-def build_loop(resolved: bool = False) -> Any:
+def build_loop(one_substep: bool = False) -> Any:
     """The benchmark case, assembled exactly as ``hexatest simulate`` assembles it; with
-    ``resolved`` on the resolved plant (``MachineConfig.resolved_plant``) instead of the machine
-    file's; the estimator's ``auto`` timing follows."""
+    ``one_substep`` on the one-substep plant (``MachineConfig.one_substep_plant``) instead of the
+    machine file's; the estimator's ``auto`` timing follows."""
     from engine.build import ControllerSettings, build_machine, build_run
     from engine.machine_config import load_machine
     from engine.profile import load_profile
@@ -83,8 +83,8 @@ def build_loop(resolved: bool = False) -> Any:
 
     program = load_profile(PROFILE).program(VARIANT)
     machine_cfg = load_machine(None)
-    if resolved:
-        machine_cfg = machine_cfg.resolved_plant(RESOLVED_SUBSTEPS)
+    if one_substep:
+        machine_cfg = machine_cfg.one_substep_plant()
     machine = build_machine("sim", machine_cfg, specimen=load_specimen(SPECIMEN), seed=SEED)
     loop = build_run(machine, program, ControllerSettings(kind=CONTROLLER))
     loop.submit("start")
@@ -196,13 +196,14 @@ def instrumented_run() -> tuple[Split, RunFigures, float]:
 
 
 def measure(runs: int) -> dict[str, Any]:
-    results, resolved = [], []
+    results, coarse = [], []
     for _ in range(runs):  # alternating, so that a drift of the shared host hits both alike
         results.append(timed_run(build_loop()))
-        resolved_loop = build_loop(resolved=True)
-        resolved.append(timed_run(resolved_loop))
+        coarse_loop = build_loop(one_substep=True)
+        coarse.append(timed_run(coarse_loop))
     best = min(results, key=lambda r: r.wall_s)
-    best_resolved = min(resolved, key=lambda r: r.wall_s)
+    best_coarse = min(coarse, key=lambda r: r.wall_s)
+    default_cfg = build_loop().machine.config
     # The split from the quickest of as many instrumented runs (the machine is shared: noise only
     # ever adds time).
     split, inst, dt_s = min((instrumented_run() for _ in range(runs)), key=lambda r: r[1].wall_s)
@@ -237,14 +238,15 @@ def measure(runs: int) -> dict[str, Any]:
         "goal": GOAL,
         "ratio_to_target": speed / TARGET,
         "ratio_to_goal": speed / GOAL,
-        "resolved": {
-            "plant_substeps": RESOLVED_SUBSTEPS,
-            "setpoint_interpolation": resolved_loop.machine.config.actuator.setpoint_interpolation,
-            "state_timing": resolved_loop.estimator.timing,
-            "us_per_tick": 1e6 * best_resolved.wall_s / best_resolved.ticks,
-            "speed_factor": best_resolved.sim_s / best_resolved.wall_s,
-            "ratio_to_default": (best_resolved.wall_s / best_resolved.ticks)
-            / (best.wall_s / best.ticks),
+        "plant_substeps": default_cfg.rates.plant_substeps,
+        "setpoint_interpolation": default_cfg.actuator.setpoint_interpolation,
+        "one_substep": {
+            "plant_substeps": coarse_loop.machine.config.rates.plant_substeps,
+            "setpoint_interpolation": coarse_loop.machine.config.actuator.setpoint_interpolation,
+            "state_timing": coarse_loop.estimator.timing,
+            "us_per_tick": 1e6 * best_coarse.wall_s / best_coarse.ticks,
+            "speed_factor": best_coarse.sim_s / best_coarse.wall_s,
+            "default_ratio": (best.wall_s / best.ticks) / (best_coarse.wall_s / best_coarse.ticks),
         },
         "split_us_per_tick": breakdown,
         "parts_us_per_tick": parts,
@@ -273,12 +275,15 @@ def print_report(fig: dict[str, Any], pinning: str) -> None:
         f"{fig['ratio_to_target']:.2f} of the {fig['target']:.0f}× target, "
         f"{fig['ratio_to_goal']:.2f} of the {fig['goal']:.0f}× goal"
     )
-    res = fig["resolved"]
+    one = fig["one_substep"]
     print(
-        f"  resolved plant {res['us_per_tick']:8.1f} µs a tick, {res['speed_factor']:.2f} ×, "
-        f"{res['ratio_to_default']:.2f} of the default's tick ({res['plant_substeps']} substeps, "
-        f"{res['setpoint_interpolation']} set-points, {res['state_timing']} state timing; "
-        "not the default)"
+        f"  (the default plant: {fig['plant_substeps']} substeps a tick, "
+        f"{fig['setpoint_interpolation']} set-points)"
+    )
+    print(
+        f"  one substep    {one['us_per_tick']:8.1f} µs a tick, {one['speed_factor']:.2f} ×; the "
+        f"default's tick is {one['default_ratio']:.2f} of it ({one['setpoint_interpolation']} "
+        f"set-points, {one['state_timing']} state timing; the default before session 15)"
     )
     print()
     total = fig["instrumented_us_per_tick"]

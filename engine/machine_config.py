@@ -57,7 +57,7 @@ class ActuatorConfig(_Model):
     servo_bandwidth_hz: Positive = 60.0
     servo_damping: Positive = 0.8
     viscous_friction_n_s_m: NonNegative = 2.0e3
-    setpoint_interpolation: Literal["hold", "linear"] = "hold"
+    setpoint_interpolation: Literal["hold", "linear"] = "linear"
 
     @property
     def reflected_mass_kg(self) -> float:
@@ -96,7 +96,7 @@ class RatesConfig(_Model):
     """Control rate and plant integration."""
 
     control_rate_hz: Annotated[float, Field(gt=0, le=20_000)] = 1000.0
-    plant_substeps: Annotated[int, Field(ge=1, le=64)] = 1
+    plant_substeps: Annotated[int, Field(ge=1, le=64)] = 8
 
 
 class MachineConfig(_Model):
@@ -129,8 +129,19 @@ class MachineConfig(_Model):
         """This machine with its plant resolved (docs/step-halving.md): ``substeps`` plant
         substeps a tick, the drives interpolating their set-points linearly (CiA 402 CSP). The
         estimator's ``auto`` timing then takes the oversampled cells (engine.build.state_timing).
+        The default machine file's plant is this one at 8 substeps (since session 15).
         """
-        actuator = self.actuator.model_copy(update={"setpoint_interpolation": "linear"})
+        return self._with_plant(substeps, "linear")
+
+    def one_substep_plant(self) -> MachineConfig:
+        """This machine with the coarse plant that was the default before session 15: one
+        implicit-Euler step a tick, the set-points held. It damps the 300-700 Hz leg modes
+        numerically and does not converge in the step (docs/step-halving.md); kept for
+        comparison, and as the cheaper plant where speed matters more than convergence."""
+        return self._with_plant(1, "hold")
+
+    def _with_plant(self, substeps: int, interpolation: str) -> MachineConfig:
+        actuator = self.actuator.model_copy(update={"setpoint_interpolation": interpolation})
         rates = self.rates.model_copy(update={"plant_substeps": substeps})
         return self.model_copy(update={"actuator": actuator, "rates": rates})
 

@@ -64,10 +64,10 @@ class EmulatedCanMachine(CanMachine):
 
     With the filtered force map (the default CAN file) the drives' converters oversample the
     cells, which the emulator takes from the plant's substeps: a machine file with one substep
-    (the simulator's default, whose implicit Euler damps the leg modes numerically) is emulated
-    on its resolved plant (:meth:`MachineConfig.resolved_plant`, 8 substeps, linear CSP
-    interpolation), as a real machine's modes are not damped. A machine file that already has
-    substeps is taken as it is.
+    (:meth:`MachineConfig.one_substep_plant`, whose implicit Euler damps the leg modes
+    numerically) is emulated on its resolved plant (:meth:`MachineConfig.resolved_plant`, 8
+    substeps, linear CSP interpolation, the default machine file's since session 15), as a real
+    machine's modes are not damped. A machine file that already has substeps is taken as it is.
     """
 
     kind = "can-emulated"

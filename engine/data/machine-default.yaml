@@ -29,8 +29,9 @@ actuator:
   servo_damping: 0.8
   viscous_friction_n_s_m: 2000.0
   # hold: each cyclic set-point is held for the period (zero-order hold). linear: the drive
-  # interpolates between set-points (CiA 402 CSP); the controller's drive models still assume hold.
-  setpoint_interpolation: hold
+  # interpolates between set-points (CiA 402 CSP), as a real CSP drive does; the controller's
+  # inertia feed-forward predicts the drives either way.
+  setpoint_interpolation: linear
 stiffness:
   leg_stiffness_n_m: 3.0e8        # assumption: screw, nut, bearings and tube
   load_cell_stiffness_n_m: 2.0e9  # assumption: 50 kN strain-gauge cell
@@ -43,7 +44,11 @@ sensors:
   encoder_counts_per_rev: 1048576 # 20-bit absolute encoder: 9.5 nm per count at 10 mm lead
 rates:
   control_rate_hz: 1000.0
-  plant_substeps: 1
+  # Plant integration steps per control tick (a simulator setting, not a machine property). 8
+  # (125 µs) resolves the legs' 300-700 Hz modes: halving the step changes the six-component
+  # case's p95 following error by <= 0.15 % of amplitude (docs/step-halving.md). 1 (the default
+  # before session 15) damps them numerically and does not converge; it runs ~1.3x faster.
+  plant_substeps: 8
 assumptions:
   - Only Table 1 geometry comes from the paper; masses, actuator, stiffness and sensor data are assumed.
   - The drive rejects load force below its force limit (velocity/current loops much faster than the force loop).

@@ -208,7 +208,7 @@ def test_deformation_without_compression_correction_is_wrong(
 
 
 # -- in motion -------------------------------------------------------------------------------------
-@pytest.mark.parametrize("plant", ["default", "resolved"])
+@pytest.mark.parametrize("plant", ["one-substep", "default"])
 def test_leg_lengths_in_motion_follow_the_damped_strut(
     quiet_machine_config: MachineConfig, paper_steel: SpecimenConfig, plant: str
 ) -> None:
@@ -218,12 +218,15 @@ def test_leg_lengths_in_motion_follow_the_damped_strut(
 
     Nut set-points jump 20 µm every 25 ms (held, so the drives accelerate hard after each
     jump): measured max 10.7 nm, rms 2.5 nm from the true lengths (the encoder's count is
-    9.5 nm), where the static law misses by up to 97 nm, rms 21 nm. On the resolved plant the
-    strut law runs over the oversampled cells with the previous timing, against the truth of
-    the state's own instant: max 9.6 nm, rms 3.3 nm (against the present truth, or with the
-    one-sample law there, 78.9 nm: session 12's census).
+    9.5 nm), where the static law misses by up to 97 nm, rms 21 nm (the one-substep plant). On
+    the default (resolved) plant the strut law runs over the oversampled cells with the
+    previous timing, against the truth of the state's own instant: max 9.6 nm, rms 3.3 nm
+    (against the present truth, or with the one-sample law there, 78.9 nm: session 12's
+    census).
     """
-    config = quiet_machine_config if plant == "default" else quiet_machine_config.resolved_plant()
+    config = (
+        quiet_machine_config if plant == "default" else quiet_machine_config.one_substep_plant()
+    )
     machine = build_machine("sim", config, specimen=paper_steel, seed=0)
     assert isinstance(machine, SimMachine)
     machine.enable()

@@ -374,16 +374,17 @@ def run_six_component(machine: MachineConfig, substeps: int) -> CaseRun:
     return CaseRun(np.concatenate(loop.recorder.drain()), amplitudes)
 
 
-# Each configuration and the two step counts it is compared at: the default machine file's step
-# (1 ms, one substep) and its half; the resolved plant (MachineConfig.resolved_plant: the drives
-# interpolating their set-points, the estimator's auto timing on the oversampled cells) at 8 and
-# 16 substeps.
-HALVING_PAIRS = {"default": (1, 2), "resolved": (8, 16)}
+# Each configuration and the two step counts it is compared at: the default machine file's
+# resolved plant (8 substeps of 125 µs, the drives interpolating their set-points, the
+# estimator's auto timing on the oversampled cells) at 8 and 16 substeps; the one-substep plant
+# (MachineConfig.one_substep_plant, the default before session 15: one 1-ms implicit step, the
+# set-points held) at 1 and 2.
+HALVING_PAIRS = {"one-substep": (1, 2), "default": (8, 16)}
 
 
 @pytest.fixture(scope="module")
 def six_component_runs(machine_config: MachineConfig) -> dict[str, tuple[CaseRun, CaseRun]]:
-    machines = {"default": machine_config, "resolved": machine_config.resolved_plant()}
+    machines = {"one-substep": machine_config.one_substep_plant(), "default": machine_config}
     return {
         name: (run_six_component(machines[name], n), run_six_component(machines[name], 2 * n))
         for name, (n, _) in HALVING_PAIRS.items()
@@ -405,24 +406,26 @@ def p95_figures(run: CaseRun) -> Array:
     return np.array([f.error_p95 for f in dof_figures(run.data, run.amplitudes)])
 
 
-DEFAULT_NOT_CONVERGED = pytest.mark.xfail(
+ONE_SUBSTEP_NOT_CONVERGED = pytest.mark.xfail(
     strict=True,
     reason=(
-        "engine: the default plant (one implicit-Euler step per 1 ms tick) does not resolve the "
+        "engine: the one-substep plant (one implicit-Euler step per 1 ms tick, the default "
+        "before session 15) does not resolve the "
         "platform's 300-700 Hz leg modes; it damps them numerically and the one-sample "
         "estimator is matched to that. Six-component sine, adaptive, paper-softening, 1 vs 2 "
         "substeps (2 takes the oversampled cells and the previous timing, engine.build."
         "state_timing), session 11: p95 following error 2.35/5.08/7.84/4.44/6.49/8.57 % vs "
         "2.48/6.31/9.75/5.48/7.18/10.43 % of A (Fx..Mz); |Δ|/A RMS measured 1.2-1.9 %, true "
         "1.7-2.1 %. Before the auto timing 2 substeps went unstable after the softening "
-        "(p95 up to 2,076 %). The resolved plant (below) converges: see docs/step-halving.md "
-        "for making it the default"
+        "(p95 up to 2,076 %). The resolved plant (below, the default) converges: see "
+        "docs/step-halving.md"
     ),
 )
 RESOLVED_P99 = pytest.mark.xfail(
     strict=True,
     reason=(
-        "engine: on the resolved plant (8 vs 16 substeps, linear set-points) the p99 of |Δ|/A "
+        "engine: on the default (resolved) plant (8 vs 16 substeps, linear set-points) the p99 "
+        "of |Δ|/A "
         "is above 0.5 % at two moments, session 12: measured 0.53/0.48/0.31/0.19/0.63/0.94 % "
         "(Fx..Mz), true 0.66/0.49/0.29/0.13/0.30/0.29 % (session 11, before the inertia "
         "feed-forward's prediction from the latest nuts: 0.55-0.79 % and 0.12-0.65 %). In "
@@ -436,11 +439,11 @@ RESOLVED_P99 = pytest.mark.xfail(
 
 
 @pytest.mark.slow
-@DEFAULT_NOT_CONVERGED
-def test_step_halving_of_the_default_plant(
+@ONE_SUBSTEP_NOT_CONVERGED
+def test_step_halving_of_the_one_substep_plant(
     six_component_runs: dict[str, tuple[CaseRun, CaseRun]],
 ) -> None:
-    coarse, fine = six_component_runs["default"]
+    coarse, fine = six_component_runs["one-substep"]
     diff = np.abs(p95_figures(coarse) - p95_figures(fine))
     assert np.all(diff < HALVING_TOLERANCE), f"p95 difference: {_table(diff)}"
     for prefix in ("meas", "true"):
@@ -452,15 +455,15 @@ def test_step_halving_of_the_default_plant(
 def test_step_halving_following_error(
     six_component_runs: dict[str, tuple[CaseRun, CaseRun]],
 ) -> None:
-    """The resolved plant, 8 vs 16 substeps: the p95 following errors differ by < 0.5 % of A
-    (measured ≤ 0.15 %, Fy 6.73 against 6.89 %, session 12; ≤ 0.07 % in session 11, before the
-    inertia feed-forward predicted the drives from the latest nuts).
+    """The default (resolved) plant, 8 vs 16 substeps: the p95 following errors differ by
+    < 0.5 % of A (measured ≤ 0.15 %, Fy 6.73 against 6.89 %, session 12; ≤ 0.07 % in session
+    11, before the inertia feed-forward predicted the drives from the latest nuts).
 
     The p95 following error is already normalised by the amplitude (|cmd − meas|/A, a few % of
     A). A 0.5 % *relative* change of it is 0.01-0.05 % of A: below the load-cell noise (3 N on
     5 kN is 0.06 %) and 20-50 times stricter than the time-series criterion, which it follows
     from. So the criterion is the amplitude-normalised absolute one."""
-    coarse, fine = six_component_runs["resolved"]
+    coarse, fine = six_component_runs["default"]
     figs = p95_figures(coarse), p95_figures(fine)
     diff = np.abs(figs[0] - figs[1])
     assert np.all(diff < HALVING_TOLERANCE), (
@@ -473,10 +476,10 @@ def test_step_halving_following_error(
 def test_step_halving_wrench_time_series_rms(
     six_component_runs: dict[str, tuple[CaseRun, CaseRun]], prefix: str
 ) -> None:
-    """The resolved plant, 8 vs 16 substeps: the RMS of |Δ|/A of the wrench time series is
+    """The default (resolved) plant, 8 vs 16 substeps: the RMS of |Δ|/A of the wrench time series is
     < 0.5 % on every channel (session 12: ≤ 0.20 % on the measured wrench, ≤ 0.15 % on the
     true one; session 11 alike)."""
-    rms, _ = halving_differences(*six_component_runs["resolved"], prefix)
+    rms, _ = halving_differences(*six_component_runs["default"], prefix)
     assert np.all(rms < HALVING_TOLERANCE), f"{prefix} RMS |Δ|/A: {_table(rms)}"
 
 
@@ -486,7 +489,7 @@ def test_step_halving_wrench_time_series_rms(
 def test_step_halving_wrench_time_series_p99(
     six_component_runs: dict[str, tuple[CaseRun, CaseRun]], prefix: str
 ) -> None:
-    _, p99 = halving_differences(*six_component_runs["resolved"], prefix)
+    _, p99 = halving_differences(*six_component_runs["default"], prefix)
     assert np.all(p99 < HALVING_TOLERANCE), f"{prefix} p99 |Δ|/A: {_table(p99)}"
 
 

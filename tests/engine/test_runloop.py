@@ -38,13 +38,14 @@ JOIN_TIMEOUT_S = 60.0  # generous: the machine is shared; a hang is what these g
 
 
 # -- fixtures and helpers -----------------------------------------------------------------------
-@pytest.fixture(params=["default", "resolved"])
+@pytest.fixture(params=["default", "one-substep"])
 def sim_machine(
     request: pytest.FixtureRequest, machine_config: MachineConfig, paper_steel: SpecimenConfig
 ) -> SimMachine:
-    """The default machine, and the same with its plant resolved (docs/step-halving.md), whose
-    estimator's previous timing records each row a tick late, stamped with its own instant."""
-    config = machine_config if request.param == "default" else machine_config.resolved_plant()
+    """The default machine (its plant resolved, docs/step-halving.md: the estimator's previous
+    timing records each row a tick late, stamped with its own instant), and the same with the
+    one-substep plant (the present timing: each row in its own tick)."""
+    config = machine_config if request.param == "default" else machine_config.one_substep_plant()
     machine = build_machine("sim", config, specimen=paper_steel, seed=0)
     assert isinstance(machine, SimMachine)
     return machine
