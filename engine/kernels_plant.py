@@ -207,6 +207,98 @@ def _advance_pose(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
+def drive_substep(  # noqa: PLR0917 - numba kernels take positional arguments
+    j: int,
+    n: int,
+    enabled: bool,
+    ramp: bool,
+    q0: Array,
+    qd0: Array,
+    q1: Array,
+    qd1: Array,
+    qa: Array,
+    qda: Array,
+    qb: Array,
+    qdb: Array,
+    leg_force: Array,
+    q_min: Array,
+    q_max: Array,
+    const: Array,
+    q: Array,
+    qd: Array,
+    motor_force: Array,
+    saturated: BoolArray,
+    at_end_stop: BoolArray,
+    q_new: Array,
+    qd_new: Array,
+    f_m: Array,
+    sat: BoolArray,
+    stop: BoolArray,
+) -> None:
+    """The drives over substep ``j`` of ``n`` (:func:`actuator_step`, or the brake when
+    disabled), in place: the set-point from ``q0``/``qd0`` to ``q1``/``qd1`` linearly with
+    ``ramp`` (q0 + (q1 − q0)·j/n at the substep boundaries, q1 exactly at the end), else held at
+    q1 (``qa``… start as copies of q1 and are the ramp's scratch; ``q_new``… the step's)."""
+    if enabled:
+        if ramp:  # the substep's ends on the period's ramp, as numpy's q0 + Δq·(j/n)
+            sa, sb = j / n, (j + 1) / n
+            for i in range(6):
+                qa[i] = q0[i] + (q1[i] - q0[i]) * sa
+                qda[i] = qd0[i] + (qd1[i] - qd0[i]) * sa
+                qb[i] = q1[i] if j + 1 == n else q0[i] + (q1[i] - q0[i]) * sb
+                qdb[i] = qd1[i] if j + 1 == n else qd0[i] + (qd1[i] - qd0[i]) * sb
+        actuator_step(
+            q, qd, qa, qda, qb, qdb, leg_force, q_min, q_max, const, q_new, qd_new, f_m, sat,
+            stop,
+        )  # fmt: skip
+        for i in range(6):
+            q[i], qd[i], motor_force[i] = q_new[i], qd_new[i], f_m[i]
+            saturated[i], at_end_stop[i] = sat[i], stop[i]
+    else:  # the holding brake locks the screw
+        for i in range(6):
+            qd[i] = 0.0
+            motor_force[i] = leg_force[i]
+
+
+@njit(cache=True)
+def accept_substep(  # noqa: PLR0917 - numba kernels take positional arguments
+    j: int,
+    v_new: Array,
+    p_new: Array,
+    R_new: Array,
+    l_new: Array,
+    u_new: Array,
+    a_new: Array,
+    j_new: Array,
+    f_new: Array,
+    d_new: Array,
+    twist: Array,
+    p: Array,
+    R: Array,
+    lengths: Array,
+    units: Array,
+    arms: Array,
+    jac: Array,
+    leg_force: Array,
+    delta: Array,
+    samples: Array,
+) -> None:
+    """The state after :func:`implicit_step` becomes the plant's, in place; the legs' forces
+    go to row ``j`` of ``samples``."""
+    for i in range(6):
+        twist[i], lengths[i], leg_force[i], delta[i] = v_new[i], l_new[i], f_new[i], d_new[i]
+        samples[j, i] = f_new[i]
+        for k in range(3):
+            units[i, k], arms[i, k] = u_new[i, k], a_new[i, k]
+        for k in range(6):
+            jac[i, k] = j_new[i, k]
+    for i in range(3):
+        p[i] = p_new[i]
+        for k in range(3):
+            R[i, k] = R_new[i, k]
+
+
+@njit(cache=True)
 def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     n: int,
     h: float,
@@ -269,25 +361,10 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     f_new, d_new, rate = np.empty(6), np.empty(6), np.empty(6)
     qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
     for j in range(n):
-        if enabled:
-            if ramp:  # the substep's ends on the period's ramp, as numpy's q0 + Δq·(j/n)
-                sa, sb = j / n, (j + 1) / n
-                for i in range(6):
-                    qa[i] = q0[i] + (q1[i] - q0[i]) * sa
-                    qda[i] = qd0[i] + (qd1[i] - qd0[i]) * sa
-                    qb[i] = q1[i] if j + 1 == n else q0[i] + (q1[i] - q0[i]) * sb
-                    qdb[i] = qd1[i] if j + 1 == n else qd0[i] + (qd1[i] - qd0[i]) * sb
-            actuator_step(
-                q, qd, qa, qda, qb, qdb, leg_force, q_min, q_max, const, q_new, qd_new, f_m,
-                sat, stop,
-            )  # fmt: skip
-            for i in range(6):
-                q[i], qd[i], motor_force[i] = q_new[i], qd_new[i], f_m[i]
-                saturated[i], at_end_stop[i] = sat[i], stop[i]
-        else:  # the holding brake locks the screw
-            for i in range(6):
-                qd[i] = 0.0
-                motor_force[i] = leg_force[i]
+        drive_substep(
+            j, n, enabled, ramp, q0, qd0, q1, qd1, qa, qda, qb, qdb, leg_force, q_min, q_max,
+            const, q, qd, motor_force, saturated, at_end_stop, q_new, qd_new, f_m, sat, stop,
+        )  # fmt: skip
         m = factors[j]
         for i in range(6):
             rate[i] = delta[i] + beta * twist[i]
@@ -304,17 +381,10 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
             R_ref, h, k_s, c_s, v_new, p_new, R_new, l_new, u_new, a_new, j_new, f_new, d_new,
         ):  # fmt: skip
             return False
-        for i in range(6):
-            twist[i], lengths[i], leg_force[i], delta[i] = v_new[i], l_new[i], f_new[i], d_new[i]
-            samples[j, i] = f_new[i]
-            for k in range(3):
-                units[i, k], arms[i, k] = u_new[i, k], a_new[i, k]
-            for k in range(6):
-                jac[i, k] = j_new[i, k]
-        for i in range(3):
-            p[i] = p_new[i]
-            for k in range(3):
-                R[i, k] = R_new[i, k]
+        accept_substep(
+            j, v_new, p_new, R_new, l_new, u_new, a_new, j_new, f_new, d_new, twist, p, R,
+            lengths, units, arms, jac, leg_force, delta, samples,
+        )  # fmt: skip
     for i in range(6):  # F_e at the end: m K0 (δ + β δ̇), as the loop's start computes it
         rate[i] = delta[i] + beta * twist[i]
     for i in range(6):

@@ -18,7 +18,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from .fatigue import kernels_masing as km
-from .kernels_plant import actuator_step, implicit_step
+from .kernels_plant import accept_substep, drive_substep, implicit_step
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -171,25 +171,10 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     m_prev = m_start
     qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
     for j in range(j0, n):
-        if enabled:
-            if ramp:  # the substep's ends on the period's ramp, as numpy's q0 + Δq·(j/n)
-                sa, sb = j / n, (j + 1) / n
-                for i in range(6):
-                    qa[i] = q0[i] + (q1[i] - q0[i]) * sa
-                    qda[i] = qd0[i] + (qd1[i] - qd0[i]) * sa
-                    qb[i] = q1[i] if j + 1 == n else q0[i] + (q1[i] - q0[i]) * sb
-                    qdb[i] = qd1[i] if j + 1 == n else qd0[i] + (qd1[i] - qd0[i]) * sb
-            actuator_step(
-                q, qd, qa, qda, qb, qdb, leg_force, q_min, q_max, const, q_new, qd_new, f_m,
-                sat, stop,
-            )  # fmt: skip
-            for i in range(6):
-                q[i], qd[i], motor_force[i] = q_new[i], qd_new[i], f_m[i]
-                saturated[i], at_end_stop[i] = sat[i], stop[i]
-        else:  # the holding brake locks the screw
-            for i in range(6):
-                qd[i] = 0.0
-                motor_force[i] = leg_force[i]
+        drive_substep(
+            j, n, enabled, ramp, q0, qd0, q1, qd1, qa, qda, qb, qdb, leg_force, q_min, q_max,
+            const, q, qd, motor_force, saturated, at_end_stop, q_new, qd_new, f_m, sat, stop,
+        )  # fmt: skip
         for i in range(6):  # D = β (m K0), K0 = diag(K_d)
             d_spec[i, i] = beta * (m_prev * kd[i])
         if not implicit_step(
@@ -200,17 +185,10 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
         eps = d_new[axis] / length
         if not km.commit(masing, eps, young, k_pa, n_exp, out):
             return FULL, j  # the caller makes room for n reversals first: not reached
-        for i in range(6):
-            twist[i], lengths[i], leg_force[i], delta[i] = v_new[i], l_new[i], f_new[i], d_new[i]
-            samples[j, i] = f_new[i]
-            for k in range(3):
-                units[i, k], arms[i, k] = u_new[i, k], a_new[i, k]
-            for k in range(6):
-                jac[i, k] = j_new[i, k]
-        for i in range(3):
-            p[i] = p_new[i]
-            for k in range(3):
-                R[i, k] = R_new[i, k]
+        accept_substep(
+            j, v_new, p_new, R_new, l_new, u_new, a_new, j_new, f_new, d_new, twist, p, R,
+            lengths, units, arms, jac, leg_force, delta, samples,
+        )  # fmt: skip
         sigma, et = out[0], out[1]
         rec_strain[j], rec_stress[j] = eps, sigma
         if gate[G_COUNTING] != 0.0 and gate_update(gate, eps):

@@ -58,6 +58,24 @@ class PlantTruth:
     stiffness: Array  # (6, 6) true specimen tangent stiffness
 
 
+class _Work(NamedTuple):
+    """The state a compiled period advances in place, in the kernels' argument order."""
+
+    q: Array
+    qd: Array
+    motor: Array
+    saturated: NDArray[np.bool_]
+    stop: NDArray[np.bool_]
+    p: Array
+    rotation: Array
+    twist: Array
+    lengths: Array
+    units: Array
+    arms: Array
+    jac: Array
+    leg_force: Array
+
+
 class _Evaluated(NamedTuple):
     """The specimen evaluated at one plant state: ``evaluate`` has no side effects, so the
     result at the end of a substep is also the one the next substep starts from."""
@@ -195,6 +213,39 @@ class Plant:
         spec = self.specimen
         return isinstance(spec, LinearSpecimen) and not spec.watches_force
 
+    def _work_copies(self) -> _Work:
+        """Copies of the state a compiled period advances in place (the kernels' argument
+        order): the snapshots already handed out (a Pose, a truth) stay as they were."""
+        act, legs = self.actuators, self._legs
+        return _Work(
+            act.q.copy(),
+            act.qd.copy(),
+            act.motor_force_n.copy(),
+            act.saturated.copy(),
+            act.at_end_stop.copy(),
+            self.pose.p.copy(),
+            self.pose.R.copy(),
+            self.twist.copy(),
+            legs.lengths.copy(),
+            legs.units.copy(),
+            legs.arms.copy(),
+            legs.jacobian.copy(),
+            self._leg_force.copy(),
+        )
+
+    def _store(self, w: _Work, t_end: float, samples: Array) -> None:
+        """The state a compiled period ended in becomes the plant's."""
+        act = self.actuators
+        act.q, act.qd, act.motor_force_n = w.q, w.qd, w.motor
+        if act.enabled:
+            act.saturated, act.at_end_stop = w.saturated, w.stop
+        self.t = t_end
+        self.pose = Pose(w.p, w.rotation)
+        self.twist = w.twist
+        self._legs = LegState(w.lengths, w.units, w.arms, w.jac)
+        self._leg_force = w.leg_force
+        self._cell_samples, self._cell_next = samples, 0
+
     def _advance_compiled(
         self,
         start: tuple[Array, Array],
@@ -217,21 +268,8 @@ class Plant:
             if present is None
             else present.delta.copy()
         )
-        act, legs = self.actuators, self._legs
-        q, qd = act.q.copy(), act.qd.copy()
-        motor, saturated, stop = (
-            act.motor_force_n.copy(),
-            act.saturated.copy(),
-            act.at_end_stop.copy(),
-        )
-        p, rotation, twist = self.pose.p.copy(), self.pose.R.copy(), self.twist.copy()
-        lengths, units, arms, jac = (
-            legs.lengths.copy(),
-            legs.units.copy(),
-            legs.arms.copy(),
-            legs.jacobian.copy(),
-        )
-        leg_force = self._leg_force.copy()
+        act = self.actuators
+        w = self._work_copies()
         samples, f_end = np.empty((n, 6)), np.empty(6)
         t_end = self.t
         for _ in range(n):
@@ -241,26 +279,17 @@ class Plant:
         ok = kp.linear_substeps(
             n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias,
             spec.elastic_stiffness, spec.damping_s, factors, self._A, self._B, ref.p, ref.R,
-            self.k_s, self.c_s, act.q_min, act.q_max, act._const, q, qd, motor, saturated, stop,
-            p, rotation, twist, lengths, units, arms, jac, leg_force, delta, samples, m_end, f_end,
+            self.k_s, self.c_s, act.q_min, act.q_max, act._const, *w, delta, samples, m_end, f_end,
         )  # fmt: skip
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix")
-        act.q, act.qd, act.motor_force_n = q, qd, motor
-        if act.enabled:
-            act.saturated, act.at_end_stop = saturated, stop
-        self.t = t_end
-        self.pose = Pose(p, rotation)
-        self.twist = twist
-        self._legs = LegState(lengths, units, arms, jac)
-        self._leg_force = leg_force
-        self._cell_samples, self._cell_next = samples, 0
+        self._store(w, t_end, samples)
         # spec.commit is a no-op here (no max-force criterion armed: _compiled_specimen), and
         # f_end is spec.evaluate(t, δ, θ̇) computed in the kernel; the tangent is m K0 (cached)
         self._wrench = f_end
         k_e = spec.true_stiffness(self.test_time_s)
         self._evaluated = _Evaluated(
-            self.t, self.pose, twist, self.unloaded_pose, delta, f_end, k_e
+            self.t, self.pose, w.twist, self.unloaded_pose, delta, f_end, k_e
         )
 
     def _compiled_fatigue(self) -> bool:
@@ -293,21 +322,8 @@ class Plant:
             t += h  # as the substep loop accumulates it
             ends[j] = t
         times = ends - self.clock_origin_s
-        act, legs = self.actuators, self._legs
-        q, qd = act.q.copy(), act.qd.copy()
-        motor, saturated, stop = (
-            act.motor_force_n.copy(),
-            act.saturated.copy(),
-            act.at_end_stop.copy(),
-        )
-        p, rotation, twist = self.pose.p.copy(), self.pose.R.copy(), self.twist.copy()
-        lengths, units, arms, jac = (
-            legs.lengths.copy(),
-            legs.units.copy(),
-            legs.arms.copy(),
-            legs.jacobian.copy(),
-        )
-        leg_force = self._leg_force.copy()
+        act = self.actuators
+        w = self._work_copies()
         samples, strains, stresses = np.empty((n, 6)), np.empty(n), np.empty(n)
         f_end, k_end, m_end = np.empty(6), np.empty((6, 6)), np.empty(n)
         ref, j = self.unloaded_pose, 0
@@ -320,8 +336,7 @@ class Plant:
                 j, n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias, kd,
                 bk, beta, axis, area, length, ea_l, curve, masing, gate, m_end, m_start, f_start,
                 k_start, self._A, self._B, ref.p, ref.R, self.k_s, self.c_s, act.q_min,
-                act.q_max, act._const, q, qd, motor, saturated, stop, p, rotation, twist, lengths,
-                units, arms, jac, leg_force, delta, samples, strains, stresses, f_end, k_end,
+                act.q_max, act._const, *w, delta, samples, strains, stresses, f_end, k_end,
             )  # fmt: skip
             if code == kpf.SINGULAR:
                 raise np.linalg.LinAlgError("Singular matrix")
@@ -332,24 +347,16 @@ class Plant:
                 break
             # a reversal was booked after substep done − 1: the end evaluation with its damage
             t_rev = float(times[done - 1])
-            f_start, k_start = spec.evaluate(t_rev, delta, twist)
+            f_start, k_start = spec.evaluate(t_rev, delta, w.twist)
             m_start = spec.stiffness_factor(t_rev)
             if done == n:
                 f_end, k_end = f_start, k_start
                 break
             j = done
-        act.q, act.qd, act.motor_force_n = q, qd, motor
-        if act.enabled:
-            act.saturated, act.at_end_stop = saturated, stop
-        self.t = float(ends[-1])
-        self.pose = Pose(p, rotation)
-        self.twist = twist
-        self._legs = LegState(lengths, units, arms, jac)
-        self._leg_force = leg_force
-        self._cell_samples, self._cell_next = samples, 0
+        self._store(w, float(ends[-1]), samples)
         self._wrench = f_end
         self._evaluated = _Evaluated(
-            self.t, self.pose, twist, self.unloaded_pose, delta, f_end, k_end
+            self.t, self.pose, w.twist, self.unloaded_pose, delta, f_end, k_end
         )
 
     def _substep(

@@ -3,8 +3,10 @@
 The element's whole state is one float64 array (the layout below), so that a compiled substep
 loop of the plant can take trial states and commit steps without returning to Python, and
 :class:`.masing.MasingMaterial` runs the same functions.
-The arithmetic is the pure-Python form's operation by operation (``math.log``, ``math.exp`` and
-``**`` are the C library's in both), so the two give the same numbers bit for bit.
+The arithmetic is that of the pure-Python element they replaced (session 15) operation by
+operation (``math.log``, ``math.exp`` and ``**`` are the C library's in both): the same numbers
+bit for bit, checked on random strain histories when they were written.
+:meth:`.material.RambergOsgood.stress` calls :func:`ro_stress`.
 
 Reversal memory: the stack of reversal points (ε_k, σ_k), oldest first, sits in
 ``state[REV:REV + cap]`` (strains) and ``state[REV + cap:REV + 2 cap]`` (stresses), with

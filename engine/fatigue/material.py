@@ -27,14 +27,12 @@ All stresses are in Pa, strains dimensionless. Everything here is a pure functio
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-CyclicCurve = Literal["compatible", "fitted"]
+from . import kernels_masing as km
 
-_NEWTON_RTOL = 1e-13
-_NEWTON_MAX = 60
+CyclicCurve = Literal["compatible", "fitted"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,23 +146,8 @@ class RambergOsgood:
         min(Eε, K'ε^n') is an upper bound; a ``guess`` (|σ| of a nearby earlier solution, as
         the plant's next step is) saves most of the iterations.
         """
-        eps = abs(strain)
-        if eps == 0.0:
-            return 0.0
-        e, k, p = self.e_pa, self.k_pa, 1.0 / self.n
-        le = math.log(eps)
-        start = guess if guess is not None and guess > 0 else min(e * eps, k * eps**self.n)
-        u = math.log(start)
-        for _ in range(_NEWTON_MAX):
-            s = math.exp(u)
-            elastic, plastic = s / e, (s / k) ** p
-            total = elastic + plastic
-            step = (math.log(total) - le) * total / (elastic + p * plastic)
-            u -= step
-            if abs(step) <= _NEWTON_RTOL:
-                break
-        s = math.exp(u)
-        return s if strain >= 0 else -s
+        g = guess if guess is not None and guess > 0 else 0.0
+        return float(km.ro_stress(strain, g, self.e_pa, self.k_pa, self.n))  # compiled, same ops
 
     def plastic_strain(self, stress_pa: float) -> float:
         """(σ/K')^(1/n'), the plastic part of the curve at |σ|."""
