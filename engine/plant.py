@@ -24,6 +24,7 @@ quasi-statically; implicit Euler keeps them stable and the test-relevant respons
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -185,21 +186,15 @@ class Plant:
         self._last_command = (q_cmd, qd_cmd) if self.actuators.enabled else None
         n = self.substeps
         mass, bias = self.dynamics.terms(self.pose, self.twist)
-        if not interpolate or prev is None:
-            if n > 1 and self._compiled_specimen():
-                self._advance_compiled((q_cmd, qd_cmd), (q_cmd, qd_cmd), False, mass, bias)
-                return
-            if n > 1 and self._compiled_fatigue():
-                self._advance_fatigue((q_cmd, qd_cmd), (q_cmd, qd_cmd), False, mass, bias)
-                return
+        ramp = interpolate and prev is not None
+        compiled = self._compiled_period() if n > 1 else None
+        if compiled is not None:  # the ramp's points as the loop below
+            start = prev if ramp and prev is not None else (q_cmd, qd_cmd)
+            compiled(start, (q_cmd, qd_cmd), ramp, mass, bias)
+            return
+        if not ramp or prev is None:
             for _ in range(n):
                 self._substep(q_cmd, qd_cmd, None, mass, bias)
-            return
-        if n > 1 and self._compiled_specimen():  # the ramp's points as the loop below
-            self._advance_compiled(prev, (q_cmd, qd_cmd), True, mass, bias)
-            return
-        if n > 1 and self._compiled_fatigue():
-            self._advance_fatigue(prev, (q_cmd, qd_cmd), True, mass, bias)
             return
         q0, qd0 = prev
         dq, dqd = q_cmd - q0, qd_cmd - qd0
@@ -209,9 +204,31 @@ class Plant:
             self._substep(end[0], end[1], start, mass, bias)
             start = end
 
+    def _compiled_period(self) -> Callable[..., None] | None:
+        """The compiled period for this specimen (a linear one without a max-force criterion,
+        or a fatigue specimen), or None: the Python substeps."""
+        if self._compiled_specimen():
+            return self._advance_compiled
+        if self._compiled_fatigue():
+            return self._advance_fatigue
+        return None
+
     def _compiled_specimen(self) -> bool:
         spec = self.specimen
         return isinstance(spec, LinearSpecimen) and not spec.watches_force
+
+    def _compiled_fatigue(self) -> bool:
+        spec = self.specimen
+        return isinstance(spec, FatigueSpecimen) and spec.compiles
+
+    def _substep_ends(self) -> Array:
+        """The plant's clock at the end of each substep of the period, accumulated as the
+        Python substeps accumulate it (t += h)."""
+        ends, t, h = np.empty(self.substeps), self.t, self.h_s
+        for j in range(self.substeps):
+            t += h
+            ends[j] = t
+        return ends
 
     def _work_copies(self) -> _Work:
         """Copies of the state a compiled period advances in place (the kernels' argument
@@ -271,9 +288,7 @@ class Plant:
         act = self.actuators
         w = self._work_copies()
         samples, f_end = np.empty((n, 6)), np.empty(6)
-        t_end = self.t
-        for _ in range(n):
-            t_end += h  # as the substep loop accumulates it
+        t_end = float(self._substep_ends()[-1])
         m_end = spec.stiffness_factor(t_end - self.clock_origin_s)  # the end's evaluation
         ref = self.unloaded_pose
         ok = kp.linear_substeps(
@@ -291,10 +306,6 @@ class Plant:
         self._evaluated = _Evaluated(
             self.t, self.pose, w.twist, self.unloaded_pose, delta, f_end, k_e
         )
-
-    def _compiled_fatigue(self) -> bool:
-        spec = self.specimen
-        return isinstance(spec, FatigueSpecimen) and spec.compiles
 
     def _advance_fatigue(
         self,
@@ -317,10 +328,7 @@ class Plant:
         else:
             delta, f_start, k_start = present.delta.copy(), present.wrench, present.tangent
         m_start = spec.stiffness_factor(self.test_time_s)
-        ends, t = np.empty(n), self.t
-        for j in range(n):
-            t += h  # as the substep loop accumulates it
-            ends[j] = t
+        ends = self._substep_ends()
         times = ends - self.clock_origin_s
         act = self.actuators
         w = self._work_copies()
