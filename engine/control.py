@@ -68,7 +68,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -85,6 +84,7 @@ from .machine import LegCommand
 from .machine_config import MachineConfig
 from .modes import ControlModes
 from .observer import Biquad
+from .records import tick_record
 
 Array = NDArray[np.float64]
 ComplianceSource = Callable[[], Array]  # returns the specimen compliance K̂_e⁻¹ (6×6)
@@ -159,7 +159,7 @@ class PidGains(BaseModel):
     )
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class ControlOutput:
     command: LegCommand
     desired_leg_force_n: Array  # f_d

@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -68,11 +67,12 @@ from .kinematics import FkResult, Hexapod, LegState, Pose
 from .linalg import solve
 from .machine import LegCommand, Reading, mean_reading, sinc2_weights
 from .machine_config import MachineConfig
+from .records import tick_record
 
 Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class MachineState:
     """The estimated state at one tick (immutable)."""
 
@@ -95,7 +95,7 @@ class MachineState:
     latest_nut_velocity_m_s: Array
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class _Sample:
     """One tick's reading with what the estimator made of it (for ``timing='previous'``)."""
 
@@ -217,15 +217,12 @@ class StateEstimator:
             return 0
         return 0 if self._mean_is_present else 1
 
-    def _cell_buffers(self, n: int) -> tuple[tuple[Array, Array, Array, Array], bool]:
-        """The oversampled cells' filter state for N samples per period, and whether it was
-        made just now (on first use, or after a change of N): then it starts from the block."""
-        filters = self._filters
-        if filters is None or filters[0].shape[0] != n - 1:
-            a = np.full(6, self.c_s / (self.k_s * self.dt_s / n))  # τ/h, τ = c_s/k_s
-            self._filters = (np.zeros((n - 1, 6)), np.zeros(6), sinc2_weights(n), a)
-            return self._filters, True
-        return filters, False
+    def _cell_buffers(self, n: int) -> tuple[Array, Array, Array, Array]:
+        """New filter state for the oversampled cells at N samples per period (on first use, or
+        after a change of N): it starts from the block."""
+        a = np.full(6, self.c_s / (self.k_s * self.dt_s / n))  # τ/h, τ = c_s/k_s
+        self._filters = (np.zeros((n - 1, 6)), np.zeros(6), sinc2_weights(n), a)
+        return self._filters
 
     def _forward(self, lengths: Array) -> FkResult:
         """FK warm-started from ``self.pose``, reusing the IK of the last solution when it is
@@ -284,18 +281,19 @@ class StateEstimator:
             self._mean_is_present = False
             ok = ks.filtered_cells(
                 reading.leg_force_lowpass_n, filtered, reading.leg_force_n, self.offset_n, nut,
-                self.k_s, force, force_mean, lengths,
+                latest_qd, self.k_s, force, force_mean, lengths,
             )  # fmt: skip
-            ok = ok and math.isfinite(float(reading.nut_velocity_m_s.sum()))  # checked there too
         elif block is not None:
             force_mean = np.empty(6)
-            (tail, lowpass, weights, a), fresh = self._cell_buffers(block.shape[0])
+            filters, fresh = self._filters, False
+            if filters is None or filters[0].shape[0] != block.shape[0] - 1:
+                filters, fresh = self._cell_buffers(block.shape[0]), True
+            tail, lowpass, weights, a = filters
             self._mean_is_present = block.shape[0] == 1
             ok = ks.oversampled_cells(
-                block, self.offset_n, nut, tail, lowpass, weights, self.k_s, a,
+                block, self.offset_n, nut, latest_qd, tail, lowpass, weights, self.k_s, a,
                 prev is not None and not fresh, force, force_mean, lengths,
             )  # fmt: skip
-            ok = ok and math.isfinite(float(reading.nut_velocity_m_s.sum()))  # checked there too
         else:
             ok = ks.leg_lengths(
                 reading.leg_force_n,
@@ -316,14 +314,15 @@ class StateEstimator:
         legs = fk.state
         jac = legs.jacobian
         self._prev_lengths = lengths
-        twist, accel = np.empty(6), np.empty(6)
+        twist, accel, twist_mid = np.empty(6), np.empty(6), np.empty(6)
         difference = self.accel_source == "difference"
+        twist_prev = self._twist
         ok = ks.estimate_motion(
             lengths,
             lengths if prev is None else prev,
             prev is not None,
             jac,
-            self._twist,
+            twist_prev,
             self._accel,
             self.dt_s,
             self._a_v,
@@ -331,6 +330,7 @@ class StateEstimator:
             difference,
             twist,
             accel,
+            twist_mid,
         )  # θ̇ = J_l⁻¹ l̇, eq. (2) inverted; θ̈ by difference
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix")
@@ -344,7 +344,7 @@ class StateEstimator:
             now = _Sample(reading, force, fk, twist)
             at, self._previous = self._previous or now, now
             if at is not now:  # the previous instant; θ̇ the mean of the differences around it
-                twist = 0.5 * (at.twist + now.twist)
+                twist = twist_mid if at.twist is twist_prev else 0.5 * (at.twist + now.twist)
                 reading, force, pose, legs = at.reading, at.force, at.fk.pose, at.fk.state
                 jac = legs.jacobian
                 if force_mean is not None:  # centred on that instant (plus one sample)
@@ -390,4 +390,4 @@ def warm_up_filtered_cells() -> None:
     that warms its kernels before a paced run: a scratch run on the simulator, whose cells come
     as samples, does not reach it (server.host.child)."""
     z, out = np.zeros(6), np.empty((3, 6))
-    ks.filtered_cells(z, z, z, z, np.ones(6), 1.0, out[0], out[1], out[2])
+    ks.filtered_cells(z, z, z, z, np.ones(6), z, 1.0, out[0], out[1], out[2])

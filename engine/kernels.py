@@ -113,7 +113,14 @@ def log3(R: Array, out: Array, offset: int) -> None:
 @njit(cache=True)
 def displaced(p: Array, R: Array, step: Array, p_out: Array, R_out: Array) -> None:
     """The pose after a small generalised step [Δp, Δφ]: p + Δp, exp([Δφ]×) R (Δφ in base axes)."""
-    e = np.empty((3, 3))
+    displaced_ws(p, R, step, p_out, R_out, np.empty((3, 3)))
+
+
+@njit(cache=True)
+def displaced_ws(  # noqa: PLR0917 - numba kernels take positional arguments
+    p: Array, R: Array, step: Array, p_out: Array, R_out: Array, e: Array
+) -> None:
+    """:func:`displaced` with its scratch ``e`` (3, 3) given (a loop's workspace)."""
     exp3(step[3:], e)
     for i in range(3):
         p_out[i] = p[i] + step[i]
@@ -124,7 +131,14 @@ def displaced(p: Array, R: Array, step: Array, p_out: Array, R_out: Array) -> No
 @njit(cache=True)
 def displacement(p: Array, R: Array, p_ref: Array, R_ref: Array, out: Array) -> None:
     """[p − p_ref, log(R R_refᵀ)]: the pose's displacement from a reference pose."""
-    d = np.empty((3, 3))
+    displacement_ws(p, R, p_ref, R_ref, out, np.empty((3, 3)))
+
+
+@njit(cache=True)
+def displacement_ws(  # noqa: PLR0917 - numba kernels take positional arguments
+    p: Array, R: Array, p_ref: Array, R_ref: Array, out: Array, d: Array
+) -> None:
+    """:func:`displacement` with its scratch ``d`` (3, 3) given (a loop's workspace)."""
     for i in range(3):
         out[i] = p[i] - p_ref[i]
         for j in range(3):
@@ -133,14 +147,26 @@ def displacement(p: Array, R: Array, p_ref: Array, R_ref: Array, out: Array) -> 
 
 
 # -- a 6×6 dense solve -----------------------------------------------------------------------
+# Every solve here is 6×6 (a twist, a wrench, six legs): the size as a literal lets LLVM unroll
+# the loops, which halves the cost of a factorisation (the plant does one per substep).
+DIM = 6
+
+
+@njit(cache=True)
+def _check_dim(a: Array) -> None:
+    if a.shape[0] != DIM or a.shape[1] != DIM:
+        raise ValueError("the dense solves take 6×6 matrices")
+
+
 @njit(cache=True)
 def solve_into(a: Array, b: Array, x: Array, lu: Array) -> bool:
     """x with a x = b by Gaussian elimination with partial pivoting (LAPACK's dgesv in loops).
 
-    ``lu`` (n, n) is scratch; ``a`` and ``b`` are not modified. Returns False if a pivot is
-    exactly zero (singular matrix), as dgesv's info > 0.
+    ``a`` is 6×6; ``lu`` (6, 6) is scratch; ``a`` and ``b`` are not modified. Returns False if
+    a pivot is exactly zero (singular matrix), as dgesv's info > 0.
     """
-    n = b.shape[0]
+    _check_dim(a)
+    n = DIM
     for i in range(n):
         x[i] = b[i]
         for j in range(n):
@@ -278,9 +304,10 @@ def lu_factor(a: Array, transpose: bool, lu: Array, piv: NDArray[np.int64]) -> b
 
     The elimination of :func:`solve_into` with the multipliers kept below the diagonal of
     ``lu`` and the row exchanges in ``piv``; :func:`lu_solve` then repeats its arithmetic on a
-    right-hand side. Returns False for an exactly zero pivot (singular matrix).
+    right-hand side. Returns False for an exactly zero pivot (singular matrix). ``a`` is 6×6.
     """
-    n = a.shape[0]
+    _check_dim(a)
+    n = DIM
     for i in range(n):
         for j in range(n):
             lu[i, j] = a[j, i] if transpose else a[i, j]
@@ -309,7 +336,8 @@ def lu_factor(a: Array, transpose: bool, lu: Array, piv: NDArray[np.int64]) -> b
 @njit(cache=True)
 def lu_solve(lu: Array, piv: NDArray[np.int64], b: Array, x: Array) -> None:
     """x with a x = b from :func:`lu_factor`'s factors (``b`` is not modified)."""
-    n = b.shape[0]
+    _check_dim(lu)
+    n = DIM
     for i in range(n):
         x[i] = b[i]
     for k in range(n):

@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from .kernels import displaced, displacement, leg_state, solve_into
+from .kernels import displaced_ws, displacement_ws, leg_state, lu_factor, lu_solve
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -85,7 +85,15 @@ def actuator_step(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
-def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
+def step_workspace() -> tuple[Array, Array, NDArray[np.int64]]:
+    """Scratch for :func:`implicit_step_ws`, made once for a loop of substeps (or a plant's
+    Python substeps): (3, 6, 6) matrices (the step matrix, its LU, a rotation), (5, 6) vectors,
+    the LU's pivots."""
+    return np.empty((3, 6, 6)), np.empty((5, 6)), np.empty(6, dtype=np.int64)
+
+
+@njit(cache=True)
+def implicit_step_ws(  # noqa: PLR0917 - numba kernels take positional arguments
     mass: Array,
     bias: Array,
     jac: Array,
@@ -114,6 +122,9 @@ def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
     jac_new: Array,
     leg_force: Array,
     delta: Array,
+    mats: Array,
+    vecs: Array,
+    piv: NDArray[np.int64],
 ) -> bool:
     """The implicit Euler step of eq. (4) (see engine.plant), then the new pose's IK.
 
@@ -125,13 +136,13 @@ def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
     second order in the step (½h² vᵀ∇²l v, ~1e-8 m at 0.5 rad/s), but the legs' 2.6e8 N/m make
     that several newtons per leg, and the load cells read the exact f⁺ while the platform moved
     under the linearised one: eq. (4) evaluated on the sampled state was off by 1.4 N·m on the
-    softened case-5.2 specimen. One Newton correction with the same matrix, for the residual
-    J_l⁺ᵀ f⁺ − J_lᵀ f_lin, takes it to ~0.03 N·m. Returns False if the step matrix is singular.
+    softened case-5.2 specimen. One Newton correction with the same matrix (factored once), for
+    the residual J_l⁺ᵀ f⁺ − J_lᵀ f_lin, takes it to ~0.03 N·m. Returns False if the step matrix
+    is singular. ``mats``, ``vecs`` and ``piv`` are scratch (:func:`step_workspace`).
     """
     w = h * k_s + c_s
-    lhs = np.empty((6, 6))
-    rhs = np.empty(6)
-    f_known = np.empty(6)
+    lhs, lu, rot = mats[0], mats[1], mats[2]
+    rhs, f_known, res, dv, step = vecs[0], vecs[1], vecs[2], vecs[3], vecs[4]
     for i in range(6):
         f_known[i] = k_s * (q[i] - lengths[i]) + c_s * qd[i]
     for i in range(6):
@@ -145,14 +156,14 @@ def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
             jf += jac[j, i] * f_known[j]
             d_v += d_spec[i, j] * twist[j]
         rhs[i] = m_v / h + jf - f_spec[i] + d_v - bias[i]
-    scratch = np.empty((6, 6))
-    if not solve_into(lhs, rhs, v_new, scratch):
+    # lu_factor + lu_solve repeat solve_into's arithmetic: the same v⁺ as solving twice
+    if not lu_factor(lhs, False, lu, piv):
         return False
+    lu_solve(lu, piv, rhs, v_new)
     for newton in range(2):
         if newton:
             # Newton correction: the residual of the force balance at the new pose (the rest of
             # the equation is linear in v⁺ and already satisfied).
-            res, dv = np.empty(6), np.empty(6)
             for j in range(6):
                 acc = 0.0
                 for i in range(6):
@@ -161,15 +172,14 @@ def implicit_step(  # noqa: PLR0917 - numba kernels take positional arguments
                         jv += jac[i, k] * v_new[k]
                     acc += jac_new[i, j] * leg_force[i] - jac[i, j] * (f_known[i] - w * jv)
                 res[j] = acc
-            if not solve_into(lhs, res, dv, scratch):
-                return False
+            lu_solve(lu, piv, res, dv)
             for i in range(6):
                 v_new[i] += dv[i]
         _advance_pose(
             p, R, h, v_new, A, B, q, qd, k_s, c_s, p_new, R_new, lengths_new, units_new,
-            arms_new, jac_new, leg_force,
+            arms_new, jac_new, leg_force, step, rot,
         )  # fmt: skip
-    displacement(p_new, R_new, p_ref, R_ref, delta)
+    displacement_ws(p_new, R_new, p_ref, R_ref, delta, rot)
     return True
 
 
@@ -192,12 +202,14 @@ def _advance_pose(  # noqa: PLR0917 - numba kernels take positional arguments
     arms_new: Array,
     jac_new: Array,
     leg_force: Array,
+    step: Array,
+    rot: Array,
 ) -> None:
-    """θ⁺ = θ ⊕ h v, its legs (eq. 1–2) and their forces f = k_s (q − l⁺) + c_s (q̇ − J_l⁺ v)."""
-    step = np.empty(6)
+    """θ⁺ = θ ⊕ h v, its legs (eq. 1–2) and their forces f = k_s (q − l⁺) + c_s (q̇ − J_l⁺ v)
+    (``step`` (6) and ``rot`` (3, 3) are scratch)."""
     for i in range(6):
         step[i] = h * v[i]
-    displaced(p, R, step, p_new, R_new)
+    displaced_ws(p, R, step, p_new, R_new, rot)
     leg_state(A, B, p_new, R_new, lengths_new, units_new, arms_new, jac_new)
     for i in range(6):
         jv = 0.0
@@ -283,7 +295,7 @@ def accept_substep(  # noqa: PLR0917 - numba kernels take positional arguments
     delta: Array,
     samples: Array,
 ) -> None:
-    """The state after :func:`implicit_step` becomes the plant's, in place; the legs' forces
+    """The state after :func:`implicit_step_ws` becomes the plant's, in place; the legs' forces
     go to row ``j`` of ``samples``."""
     for i in range(6):
         twist[i], lengths[i], leg_force[i], delta[i] = v_new[i], l_new[i], f_new[i], d_new[i]
@@ -342,7 +354,7 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
 ) -> bool:
     """One control period of ``n`` substeps for a linear specimen, F_e = m(t) K0 (δ + β δ̇),
     in one call: per substep the drives (:func:`actuator_step`, or the brake when disabled),
-    the specimen at the substep's start (m = ``factors[j]``), :func:`implicit_step`.
+    the specimen at the substep's start (m = ``factors[j]``), :func:`implicit_step_ws`.
 
     The same arithmetic as engine.plant.Plant's Python substep, with M(θ) and C θ̇ + G taken
     once for the period (``mass``, ``bias``) as that loop does. The drives' set-point goes from
@@ -360,6 +372,7 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     l_new, u_new, a_new, j_new = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
     f_new, d_new, rate = np.empty(6), np.empty(6), np.empty(6)
     qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
+    mats, vecs, piv = step_workspace()
     for j in range(n):
         drive_substep(
             j, n, enabled, ramp, q0, qd0, q1, qd1, qa, qda, qb, qdb, leg_force, q_min, q_max,
@@ -376,9 +389,10 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
                 d_spec[i, k] = beta * kik
                 acc += kik * rate[k]
             f_spec[i] = acc
-        if not implicit_step(
+        if not implicit_step_ws(
             mass, bias, jac, lengths, q, qd, twist, f_spec, k_tan, d_spec, p, R, A, B, p_ref,
             R_ref, h, k_s, c_s, v_new, p_new, R_new, l_new, u_new, a_new, j_new, f_new, d_new,
+            mats, vecs, piv,
         ):  # fmt: skip
             return False
         accept_substep(

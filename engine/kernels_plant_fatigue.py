@@ -18,7 +18,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from .fatigue import kernels_masing as km
-from .kernels_plant import accept_substep, drive_substep, implicit_step
+from .kernels_plant import accept_substep, drive_substep, implicit_step_ws, step_workspace
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -170,6 +170,7 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     out = np.empty(2)
     m_prev = m_start
     qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
+    mats, vecs, piv = step_workspace()
     for j in range(j0, n):
         drive_substep(
             j, n, enabled, ramp, q0, qd0, q1, qd1, qa, qda, qb, qdb, leg_force, q_min, q_max,
@@ -177,9 +178,10 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
         )  # fmt: skip
         for i in range(6):  # D = β (m K0), K0 = diag(K_d)
             d_spec[i, i] = beta * (m_prev * kd[i])
-        if not implicit_step(
+        if not implicit_step_ws(
             mass, bias, jac, lengths, q, qd, twist, f_spec, k_tan, d_spec, p, R, A, B, p_ref,
             R_ref, h, k_s, c_s, v_new, p_new, R_new, l_new, u_new, a_new, j_new, f_new, d_new,
+            mats, vecs, piv,
         ):  # fmt: skip
             return SINGULAR, j
         eps = d_new[axis] / length

@@ -150,6 +150,7 @@ def oversampled_cells(  # noqa: PLR0917 - numba kernels take positional argument
     block: Array,
     offset: Array,
     nut: Array,
+    nut_velocity: Array,
     tail: Array,
     lowpass: Array,
     weights: Array,
@@ -170,10 +171,10 @@ def oversampled_cells(  # noqa: PLR0917 - numba kernels take positional argument
     - the triangle (sinc²) mean of the last 2N − 1 samples in ``force_mean``: the central second
       difference's own weights (engine.estimator).
 
-    Returns False if a sensor value is not finite.
+    Returns False if a sensor value (``nut_velocity`` included) is not finite.
     """
     for i in range(6):
-        if not math.isfinite(nut[i]):
+        if not (math.isfinite(nut[i]) and math.isfinite(nut_velocity[i])):
             return False
     if not cell_filters(block, offset, tail, lowpass, weights, a, started, force_mean):
         return False
@@ -191,6 +192,7 @@ def filtered_cells(  # noqa: PLR0917 - numba kernels take positional arguments
     raw: Array,
     offset: Array,
     nut: Array,
+    nut_velocity: Array,
     k_s: float,
     force: Array,
     force_mean: Array,
@@ -200,7 +202,7 @@ def filtered_cells(  # noqa: PLR0917 - numba kernels take positional arguments
     analog inputs, engine.can): its low-pass ``lowpass`` (τ = c_s/k_s) and triangle mean
     ``sinc2``, raw; the tick's value ``raw``. Tared by ``offset``; l = q − F/k_s.
 
-    Returns False if a sensor value is not finite.
+    Returns False if a sensor value (``nut_velocity`` included) is not finite.
     """
     for i in range(6):
         if not (
@@ -208,6 +210,7 @@ def filtered_cells(  # noqa: PLR0917 - numba kernels take positional arguments
             and math.isfinite(sinc2[i])
             and math.isfinite(raw[i])
             and math.isfinite(nut[i])
+            and math.isfinite(nut_velocity[i])
         ):
             return False
         force[i] = raw[i] - offset[i]
@@ -230,8 +233,10 @@ def estimate_motion(  # noqa: PLR0917 - numba kernels take positional arguments
     difference: bool,
     twist: Array,
     accel: Array,
+    twist_mid: Array,
 ) -> bool:
-    """θ̇ = lowpass(J_l⁻¹ l̇) (eq. 2 inverted) and, if ``difference``, θ̈ = lowpass(Δθ̇/Δt).
+    """θ̇ = lowpass(J_l⁻¹ l̇) (eq. 2 inverted) and, if ``difference``, θ̈ = lowpass(Δθ̇/Δt);
+    ``twist_mid`` the mean of the previous and this θ̇ (the twist at the previous instant).
 
     Returns False if J_l is singular.
     """
@@ -244,6 +249,7 @@ def estimate_motion(  # noqa: PLR0917 - numba kernels take positional arguments
         return False
     for i in range(6):
         twist[i] = twist_prev[i] + a_v * (raw[i] - twist_prev[i])
+        twist_mid[i] = 0.5 * (twist_prev[i] + twist[i])
         if difference:
             accel_raw = (twist[i] - twist_prev[i]) / dt
             accel[i] = accel_prev[i] + a_a * (accel_raw - accel_prev[i])

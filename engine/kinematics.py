@@ -8,7 +8,6 @@ Conventions (pose vector, twist, wrench) are in :mod:`engine.units`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,6 +15,7 @@ from numpy.typing import NDArray
 from . import kernels
 from .errors import KinematicsError, WorkspaceViolation
 from .machine_config import GeometryConfig
+from .records import tick_record
 
 Array = NDArray[np.float64]
 
@@ -24,7 +24,7 @@ FK_MAX_ITERATIONS = 25
 FK_MAX_STEP = 0.3  # a Newton step above 300 mm / 0.3 rad (beyond the workspace) means divergence
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class Pose:
     """Platform pose: position of P and rotation matrix, both in the base frame."""
 
@@ -58,7 +58,7 @@ class Pose:
         return out
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class LegState:
     """Everything eq. (1)–(2) give for one pose."""
 
@@ -68,7 +68,7 @@ class LegState:
     jacobian: Array  # (6, 6) J_l: l̇ = J_l θ̇, rows [e_i^T, ((R A_i) × e_i)^T]
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class FkResult:
     pose: Pose
     iterations: int

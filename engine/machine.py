@@ -8,7 +8,6 @@ implement it; which one is chosen once, in a factory (:func:`engine.build.build_
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -17,11 +16,12 @@ from numpy.typing import NDArray
 from . import kernels_sensing as ks
 from .machine_config import MachineConfig, SensorConfig
 from .plant import Plant, PlantTruth
+from .records import tick_record
 
 Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class Reading:
     """One sample of every sensor, taken at the start of a control tick."""
 
@@ -69,7 +69,7 @@ def mean_reading(readings: Sequence[Reading]) -> Reading:
     )
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class LegCommand:
     """Leg position set-points with velocity feed-forward (cyclic synchronous position)."""
 

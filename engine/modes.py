@@ -122,7 +122,7 @@ class ControlModes:
 
     @property
     def all_force(self) -> bool:
-        return all(m == "force" for m in self.modes)
+        return self.modes == ALL_FORCE  # modes is normalised to six (read every tick)
 
     @property
     def force_controlled(self) -> tuple[bool, ...]:

@@ -12,7 +12,7 @@ Per integration step h (the control period divided by ``plant_substeps``):
    i.e. one 6×6 solve of (M/h + J_lᵀ(h k_s + c_s)J_l + h K_t + D) v⁺ = rhs, and one Newton
    correction with the same matrix for what linearising l(θ) left out (the step is second
    order in the leg lengths, but the stiff legs make that newtons; see
-   :func:`engine.kernels_plant.implicit_step`): the sampled forces and motion then satisfy
+   :func:`engine.kernels_plant.implicit_step_ws`): the sampled forces and motion then satisfy
    eq. (4) to ~0.02 N·m.
 
 Why implicit: with legs of ~2.6e8 N/m and the paper's 2e8 N/m specimen the platform modes sit
@@ -25,26 +25,26 @@ quasi-statically; implicit Euler keeps them stable and the test-relevant respons
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import kernels_plant as kp
-from . import kernels_plant_fatigue as kpf
+from . import plant_periods
 from .actuators import ActuatorBank
 from .dynamics import PlatformDynamics
 from .fatigue.specimen import FatigueSpecimen
 from .kinematics import Hexapod, LegState, Pose
 from .linalg import solve
 from .machine_config import MachineConfig
+from .records import tick_record
 from .specimens import LinearSpecimen, Specimen
 
 Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True, slots=True)
+@tick_record
 class PlantTruth:
     """The simulator's ground truth at one instant (for checking results, never for control)."""
 
@@ -59,7 +59,7 @@ class PlantTruth:
     stiffness: Array  # (6, 6) true specimen tangent stiffness
 
 
-class _Work(NamedTuple):
+class PeriodWork(NamedTuple):
     """The state a compiled period advances in place, in the kernels' argument order."""
 
     q: Array
@@ -77,7 +77,7 @@ class _Work(NamedTuple):
     leg_force: Array
 
 
-class _Evaluated(NamedTuple):
+class Evaluated(NamedTuple):
     """The specimen evaluated at one plant state: ``evaluate`` has no side effects, so the
     result at the end of a substep is also the one the next substep starts from."""
 
@@ -100,6 +100,7 @@ class Plant:
     clock_origin_s = 0.0  # a class default: checkpoints from before it existed restore at 0
     _cell_samples: Array | None = None  # the same, for the oversampled cells (None: not kept)
     _cell_next = 0
+    _scratch: tuple[Array, Array, NDArray[np.int64]] | None = None  # implicit_step_ws's scratch
 
     def __init__(
         self,
@@ -139,7 +140,7 @@ class Plant:
         self.actuators.reset(self._legs.lengths + f0 / self.k_s)
         self._leg_force = f0
         self._wrench = np.zeros(6)
-        self._evaluated: _Evaluated | None = None
+        self._evaluated: Evaluated | None = None
         self._last_command: tuple[Array, Array] | None = None  # the drives' last set-point
         self._cell_samples = np.tile(f0, (self.substeps, 1))
         self._cell_next = 0  # the row the next substep writes (wraps every period)
@@ -148,6 +149,16 @@ class Plant:
         """The program starts now: the specimen's clock (its schedule) counts from here."""
         self.clock_origin_s = self.t
         self._evaluated = None
+
+    @property
+    def platform_joints(self) -> Array:
+        """A_i (6, 3), C-ordered for the kernels."""
+        return self._A
+
+    @property
+    def base_joints(self) -> Array:
+        """B_i (6, 3), C-ordered for the kernels."""
+        return self._B
 
     @property
     def test_time_s(self) -> float:
@@ -181,22 +192,22 @@ class Plant:
         resolves. A linear specimen without a fracture criterion runs the period's substeps in
         one compiled call (:func:`engine.kernels_plant.linear_substeps`, the same arithmetic).
         """
-        prev = self._last_command
-        interpolate = self._interpolate and prev is not None and self.actuators.enabled
-        self._last_command = (q_cmd, qd_cmd) if self.actuators.enabled else None
+        prev, enabled = self._last_command, self.actuators.enabled
+        self._last_command = (q_cmd, qd_cmd) if enabled else None
+        ramp_from = prev if self._interpolate and enabled else None  # None: hold the set-point
         n = self.substeps
         mass, bias = self.dynamics.terms(self.pose, self.twist)
-        ramp = interpolate and prev is not None
         compiled = self._compiled_period() if n > 1 else None
         if compiled is not None:  # the ramp's points as the loop below
-            start = prev if ramp and prev is not None else (q_cmd, qd_cmd)
-            compiled(start, (q_cmd, qd_cmd), ramp, mass, bias)
+            start = (q_cmd, qd_cmd) if ramp_from is None else ramp_from
+            ramp = ramp_from is not None
+            compiled(self, start, (q_cmd, qd_cmd), ramp=ramp, mass=mass, bias=bias)
             return
-        if not ramp or prev is None:
+        if ramp_from is None:
             for _ in range(n):
                 self._substep(q_cmd, qd_cmd, None, mass, bias)
             return
-        q0, qd0 = prev
+        q0, qd0 = ramp_from
         dq, dqd = q_cmd - q0, qd_cmd - qd0
         start = (q0, qd0)
         for j in range(1, n + 1):
@@ -205,12 +216,12 @@ class Plant:
             start = end
 
     def _compiled_period(self) -> Callable[..., None] | None:
-        """The compiled period for this specimen (a linear one without a max-force criterion,
-        or a fatigue specimen), or None: the Python substeps."""
+        """The compiled period for this specimen (:mod:`engine.plant_periods`: a linear one
+        without a max-force criterion, or a fatigue specimen), or None: the Python substeps."""
         if self._compiled_specimen():
-            return self._advance_compiled
+            return plant_periods.linear_period
         if self._compiled_fatigue():
-            return self._advance_fatigue
+            return plant_periods.fatigue_period
         return None
 
     def _compiled_specimen(self) -> bool:
@@ -221,7 +232,7 @@ class Plant:
         spec = self.specimen
         return isinstance(spec, FatigueSpecimen) and spec.compiles
 
-    def _substep_ends(self) -> Array:
+    def substep_ends(self) -> Array:
         """The plant's clock at the end of each substep of the period, accumulated as the
         Python substeps accumulate it (t += h)."""
         ends, t, h = np.empty(self.substeps), self.t, self.h_s
@@ -230,11 +241,11 @@ class Plant:
             ends[j] = t
         return ends
 
-    def _work_copies(self) -> _Work:
+    def work_copies(self) -> PeriodWork:
         """Copies of the state a compiled period advances in place (the kernels' argument
         order): the snapshots already handed out (a Pose, a truth) stay as they were."""
         act, legs = self.actuators, self._legs
-        return _Work(
+        return PeriodWork(
             act.q.copy(),
             act.qd.copy(),
             act.motor_force_n.copy(),
@@ -250,8 +261,18 @@ class Plant:
             self._leg_force.copy(),
         )
 
-    def _store(self, w: _Work, t_end: float, samples: Array) -> None:
-        """The state a compiled period ended in becomes the plant's."""
+    def finish_period(
+        self,
+        w: PeriodWork,
+        t_end: float,
+        samples: Array,
+        *,
+        delta: Array,
+        wrench: Array,
+        tangent: Array,
+    ) -> None:
+        """The state a compiled period ended in becomes the plant's, with the specimen's
+        deformation, wrench and tangent there (the next period starts from them)."""
         act = self.actuators
         act.q, act.qd, act.motor_force_n = w.q, w.qd, w.motor
         if act.enabled:
@@ -262,109 +283,9 @@ class Plant:
         self._legs = LegState(w.lengths, w.units, w.arms, w.jac)
         self._leg_force = w.leg_force
         self._cell_samples, self._cell_next = samples, 0
-
-    def _advance_compiled(
-        self,
-        start: tuple[Array, Array],
-        end: tuple[Array, Array],
-        ramp: bool,
-        mass: Array,
-        bias: Array,
-    ) -> None:
-        """The period's substeps in one compiled call (a linear specimen; see :meth:`advance`):
-        the drives' set-point ramps from ``start`` to ``end`` (the last command and this one), or
-        holds ``end`` if ``ramp`` is False."""
-        spec = self.specimen
-        assert isinstance(spec, LinearSpecimen)
-        n, h = self.substeps, self.h_s
-        t0 = self.test_time_s
-        factors = spec.stiffness_factors(t0, h, n)
-        present = self._present_evaluation()
-        delta = (
-            self.pose.displacement_from(self.unloaded_pose)
-            if present is None
-            else present.delta.copy()
-        )
-        act = self.actuators
-        w = self._work_copies()
-        samples, f_end = np.empty((n, 6)), np.empty(6)
-        t_end = float(self._substep_ends()[-1])
-        m_end = spec.stiffness_factor(t_end - self.clock_origin_s)  # the end's evaluation
-        ref = self.unloaded_pose
-        ok = kp.linear_substeps(
-            n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias,
-            spec.elastic_stiffness, spec.damping_s, factors, self._A, self._B, ref.p, ref.R,
-            self.k_s, self.c_s, act.q_min, act.q_max, act._const, *w, delta, samples, m_end, f_end,
-        )  # fmt: skip
-        if not ok:
-            raise np.linalg.LinAlgError("Singular matrix")
-        self._store(w, t_end, samples)
-        # spec.commit is a no-op here (no max-force criterion armed: _compiled_specimen), and
-        # f_end is spec.evaluate(t, δ, θ̇) computed in the kernel; the tangent is m K0 (cached)
-        self._wrench = f_end
-        k_e = spec.true_stiffness(self.test_time_s)
-        self._evaluated = _Evaluated(
-            self.t, self.pose, w.twist, self.unloaded_pose, delta, f_end, k_e
-        )
-
-    def _advance_fatigue(
-        self,
-        start: tuple[Array, Array],
-        end: tuple[Array, Array],
-        ramp: bool,
-        mass: Array,
-        bias: Array,
-    ) -> None:
-        """The period's substeps for a fatigue specimen, compiled
-        (:func:`engine.kernels_plant_fatigue.fatigue_substeps`, the arithmetic of
-        :meth:`_substep`): one call, or one more after each reversal the specimen books."""
-        spec = self.specimen
-        assert isinstance(spec, FatigueSpecimen)
-        n, h = self.substeps, self.h_s
-        present = self._present_evaluation()
-        if present is None:
-            delta = self.pose.displacement_from(self.unloaded_pose)
-            f_start, k_start = spec.evaluate(self.test_time_s, delta, self.twist)
-        else:
-            delta, f_start, k_start = present.delta.copy(), present.wrench, present.tangent
-        m_start = spec.stiffness_factor(self.test_time_s)
-        ends = self._substep_ends()
-        times = ends - self.clock_origin_s
-        act = self.actuators
-        w = self._work_copies()
-        samples, strains, stresses = np.empty((n, 6)), np.empty(n), np.empty(n)
-        f_end, k_end, m_end = np.empty(6), np.empty((6, 6)), np.empty(n)
-        ref, j = self.unloaded_pose, 0
-        while True:
-            gate = spec.prepare_substeps(n - j)
-            kd, bk, beta, axis, area, length, ea_l, curve, masing = spec.axial_law()
-            for k in range(j, n):  # the damage, and with it m, changes only at a reversal
-                m_end[k] = spec.stiffness_factor(float(times[k]))
-            code, done = kpf.fatigue_substeps(
-                j, n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias, kd,
-                bk, beta, axis, area, length, ea_l, curve, masing, gate, m_end, m_start, f_start,
-                k_start, self._A, self._B, ref.p, ref.R, self.k_s, self.c_s, act.q_min,
-                act.q_max, act._const, *w, delta, samples, strains, stresses, f_end, k_end,
-            )  # fmt: skip
-            if code == kpf.SINGULAR:
-                raise np.linalg.LinAlgError("Singular matrix")
-            if code == kpf.FULL:
-                raise RuntimeError("the Masing memory was not made room for")
-            spec.book_substeps(times[j:done], strains[j:done], stresses[j:done])
-            if code == kpf.DONE:
-                break
-            # a reversal was booked after substep done − 1: the end evaluation with its damage
-            t_rev = float(times[done - 1])
-            f_start, k_start = spec.evaluate(t_rev, delta, w.twist)
-            m_start = spec.stiffness_factor(t_rev)
-            if done == n:
-                f_end, k_end = f_start, k_start
-                break
-            j = done
-        self._store(w, float(ends[-1]), samples)
-        self._wrench = f_end
-        self._evaluated = _Evaluated(
-            self.t, self.pose, w.twist, self.unloaded_pose, delta, f_end, k_end
+        self._wrench = wrench
+        self._evaluated = Evaluated(
+            self.t, self.pose, w.twist, self.unloaded_pose, delta, wrench, tangent
         )
 
     def _substep(
@@ -383,7 +304,7 @@ class Plant:
         else:
             self.actuators.step(q_cmd, qd_cmd, self._leg_force, start[0], start[1])
         act = self.actuators
-        present = self._present_evaluation()
+        present = self.present_evaluation()
         if present is None:
             delta = pose.displacement_from(self.unloaded_pose)
             f_spec, k_tan = self.specimen.evaluate(self.test_time_s, delta, twist)
@@ -400,7 +321,8 @@ class Plant:
         )
         leg_force, delta = np.empty(6), np.empty(6)
         ref = self.unloaded_pose
-        ok = kp.implicit_step(
+        mats, vecs, piv = self._step_scratch()
+        ok = kp.implicit_step_ws(
             mass,
             bias,
             legs.jacobian,
@@ -429,6 +351,9 @@ class Plant:
             jac,
             leg_force,
             delta,
+            mats,
+            vecs,
+            piv,
         )
         if not ok:
             raise np.linalg.LinAlgError("Singular matrix")
@@ -443,9 +368,16 @@ class Plant:
         self.specimen.commit(self.test_time_s, delta, v_new)
         f_e, k_e = self.specimen.evaluate(self.test_time_s, delta, v_new)
         self._wrench = f_e
-        self._evaluated = _Evaluated(self.t, self.pose, v_new, self.unloaded_pose, delta, f_e, k_e)
+        self._evaluated = Evaluated(self.t, self.pose, v_new, self.unloaded_pose, delta, f_e, k_e)
 
-    def _present_evaluation(self) -> _Evaluated | None:
+    def _step_scratch(self) -> tuple[Array, Array, NDArray[np.int64]]:
+        """The Python substeps' scratch for :func:`engine.kernels_plant.implicit_step_ws`, made
+        once (a plant from a checkpoint taken before it existed makes it on first use)."""
+        if self._scratch is None:
+            self._scratch = kp.step_workspace()
+        return self._scratch
+
+    def present_evaluation(self) -> Evaluated | None:
         """The last substep's specimen evaluation if the state has not changed since (the usual
         case: it is where the next substep starts), else None."""
         e = self._evaluated
@@ -460,7 +392,7 @@ class Plant:
         return None
 
     def truth(self) -> PlantTruth:
-        present = self._present_evaluation()
+        present = self.present_evaluation()
         if present is None:
             delta = self.pose.displacement_from(self.unloaded_pose)
         else:

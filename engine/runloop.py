@@ -229,7 +229,7 @@ class RunLoop:
             self.end_reason = reason
 
     def _handle_commands(self) -> None:
-        while True:
+        while self.commands.qsize():  # the usual tick has none: no exception raised and caught
             try:
                 cmd = self.commands.get_nowait()
             except queue.Empty:

@@ -122,6 +122,11 @@ class SpecimenBase(ABC):
             self._d_cached = _frozen(self._beta * self._k_cached)
         return self._k_cached, self._d_cached
 
+    def scaled_stiffness(self, m: float) -> Array:
+        """m·K0 (read-only, cached): the stiffness at a factor already known, e.g. from
+        :meth:`stiffness_factor` (for a linear specimen, ``true_stiffness(t)`` at m = m(t))."""
+        return self._scaled(m)[0]
+
     def damping(self, t: float) -> Array:
         """(6, 6) D(t) = β·m(t)·K0 (read-only; copy before modifying)."""
         return self._scaled(self.stiffness_factor(t))[1]

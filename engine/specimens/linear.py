@@ -21,6 +21,13 @@ def _fractions(n: int) -> Array:
     return f
 
 
+@functools.lru_cache(maxsize=64)
+def _flat(n: int, m: float) -> Array:
+    """n times m: a flat stretch's factors, the same from tick to tick (shared: not to be
+    modified; left writeable so that the substep kernel keeps one signature)."""
+    return np.full(n, m)
+
+
 def check_stiffness_matrix(k: Array) -> None:
     """Raise ValueError unless ``k`` is a finite, symmetric, positive-definite 6×6 matrix.
 
@@ -85,13 +92,14 @@ class LinearSpecimen(SpecimenBase):
 
     def stiffness_factors(self, start: float, h: float, n: int) -> Array:
         """m(start + j h) for j = 0 … n − 1: from the ends alone where m(t) is linear there
-        (a schedule without a ramp's start or end inside and no crack), else one by one."""
+        (a schedule without a ramp's start or end inside and no crack), else one by one. Where
+        m is flat the array is shared between calls: do not modify it."""
         end = start + n * h
         schedule = self._schedule
         if self._t_fracture is None and (schedule is None or schedule.linear_on(start, end)):
             m0, m1 = self.stiffness_factor(start), self.stiffness_factor(end)
             if m0 == m1:  # flat here (the usual case): m0 + 0·j/n is m0
-                return np.full(n, m0)
+                return _flat(n, m0)
             return m0 + (m1 - m0) * _fractions(n)
         return np.array([self.stiffness_factor(start + j * h) for j in range(n)])
 

@@ -105,8 +105,8 @@ def test_the_triangle_mean_spans_two_periods() -> None:
     a = 0.6
     for k, block in enumerate(blocks):
         assert ks.oversampled_cells(
-            block, offset, nut, tail, lowpass, weights, 2.6e8, np.full(6, a), k > 0, force, mean,
-            lengths,
+            block, offset, nut, np.zeros(6), tail, lowpass, weights, 2.6e8, np.full(6, a), k > 0,
+            force, mean, lengths,
         )  # fmt: skip
     stream = np.concatenate(blocks) - offset  # oldest first
     window = stream[-(2 * n - 1) :][::-1]  # newest first

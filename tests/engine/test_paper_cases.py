@@ -156,7 +156,7 @@ def test_case_5_2_triangle_adaptive_recovers() -> None:
     """Measured (seed 0) from 0.2 s after the drop: 0.98 / 1.25 / 0.94 / 1.06 / 0.91 / 0.94×
     (Fx..Mz), from 0.1 s: ≤ 1.18×; seeds 1-4 ≤ 1.20×. It was up to 2.06× (Mx) before the plant's
     Newton correction, the damped strut law of the estimator and the inertia compression of
-    the feed-forward (see engine.kernels_plant.implicit_step, engine.kernels_sensing.leg_lengths,
+    the feed-forward (see engine.kernels_plant.implicit_step_ws, engine.kernels_sensing.leg_lengths,
     engine.kernels_control.inertia_compression)."""
     _, figs = _run("six-component", "triangle", "adaptive")
     for d in figs["drop"]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from engine import plant_periods
 from engine.build import ControllerSettings, build_machine, build_run
 from engine.commands import Program, Sine
 from engine.fatigue import FatigueSpecimen
@@ -41,17 +42,17 @@ def test_compiled_fatigue_substeps_are_the_python_ones(
     machine_config: MachineConfig, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     calls = {"compiled": 0, "python": 0}
-    compiled, python = Plant._advance_fatigue, Plant._substep
+    compiled, python = plant_periods.fatigue_period, Plant._substep
 
-    def counted_compiled(self: Plant, *args: object) -> None:
+    def counted_compiled(plant: Plant, *args: object, **kwargs: object) -> None:
         calls["compiled"] += 1
-        compiled(self, *args)  # type: ignore[arg-type]
+        compiled(plant, *args, **kwargs)  # type: ignore[arg-type]
 
     def counted_python(self: Plant, *args: object) -> None:
         calls["python"] += 1
         python(self, *args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(Plant, "_advance_fatigue", counted_compiled)
+    monkeypatch.setattr(plant_periods, "fatigue_period", counted_compiled)
     monkeypatch.setattr(Plant, "_substep", counted_python)
     fast, fast_spec, ticks = _run(machine_config)
     assert calls == {"compiled": ticks + 100 - 1, "python": 0}  # every period but the tare's first
