@@ -31,6 +31,7 @@ from .specimens import SpecimenConfig, build_specimen
 from .states import RunState
 from .stiffness import DiagonalStiffnessEstimator
 from .stiffness.common import DEFAULT_CHANGE_FORGETTING, DEFAULT_PEAK_DECAY, DETECTOR_DECAY
+from .stiffness.unloading import DEFAULT_FRACTION, UnloadingStiffness
 
 if TYPE_CHECKING:
     from .can import CanConfig
@@ -47,6 +48,20 @@ class EstimatorSettings(BaseModel):
 
     forgetting: float = Field(0.98, gt=0.5, le=1.0, description="RLS forgetting factor λ")
     affine: bool = Field(False, description="estimate an offset too (tangent compliance)")
+    adaptation: Literal["rls", "unloading"] = Field(
+        "rls",
+        description="what the adaptive law follows: 'rls', the RLS's stiffness (the paper's); "
+        "'unloading', on every cycled DOF the chord stiffness of its elastic unloading branches, "
+        "once per half cycle (engine.stiffness.unloading): for specimens that yield in every "
+        "cycle (LCF, the first cycles of HCF), where the RLS's tangent jumps at each reversal",
+    )
+    unloading_fraction: float = Field(
+        DEFAULT_FRACTION,
+        gt=0.0,
+        lt=1.0,
+        description="with adaptation 'unloading': the chord's length, a fraction of the last "
+        "half cycle's force range from the reversal",
+    )
     # The RLS's other per-sample constants (engine.stiffness.common); settings_for_rate carries
     # them to another rate with their time constants, as λ.
     change_forgetting: float = Field(
@@ -217,7 +232,14 @@ def build_run(
         detector_decay=est.detector_decay,
         peak_decay=est.peak_decay,
     )
-    stiffness = StiffnessObserver(rls, rate_hz=cfg.rates.control_rate_hz)
+    unloading = None
+    if est.adaptation == "unloading":
+        unloading = UnloadingStiffness(
+            np.array(settings.nominal_stiffness),
+            fraction=est.unloading_fraction,
+            peak_decay=est.peak_decay,
+        )
+    stiffness = StiffnessObserver(rls, rate_hz=cfg.rates.control_rate_hz, unloading=unloading)
     controller = build_controller(cfg, settings, stiffness, hexapod, dynamics, modes=modes)
     half = cfg.actuator.stroke_m / 2
     controller.set_stroke(hexapod.home_lengths - half, hexapod.home_lengths + half)

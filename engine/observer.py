@@ -20,6 +20,7 @@ from scipy.signal import butter
 from . import kernels
 from . import kernels_sensing as ks
 from .stiffness import DiagonalStiffnessEstimator
+from .stiffness.unloading import UnloadingStiffness
 from .units import N_DOF
 
 Array = NDArray[np.float64]
@@ -59,7 +60,16 @@ class Biquad:
 
 
 class StiffnessObserver:
-    """Filtered RLS stiffness estimate plus the smoothed compliance for the adaptive law."""
+    """Filtered RLS stiffness estimate plus the smoothed compliance for the adaptive law.
+
+    With ``unloading`` (:class:`~engine.stiffness.unloading.UnloadingStiffness`, the adaptation
+    ``unloading`` of :class:`engine.build.EstimatorSettings`) the adaptive law reads, on every
+    DOF that has had one, the unloading stiffness of the last cycles instead of the RLS's
+    tangent: the quantity to adapt to on a specimen that yields in every cycle. The RLS keeps
+    running (and serves the DOFs that do not cycle).
+    """
+
+    _unloading: UnloadingStiffness | None = None  # checkpoints from before it existed: none
 
     def __init__(
         self,
@@ -68,8 +78,10 @@ class StiffnessObserver:
         rate_hz: float,
         filter_hz: float = 60.0,
         smoothing_s: float = 0.004,
+        unloading: UnloadingStiffness | None = None,
     ) -> None:
         self.estimator = estimator
+        self._unloading = unloading
         self._rate_hz = rate_hz
         self._filter_hz = filter_hz
         self._alpha = 1.0 - math.exp(-1.0 / (smoothing_s * rate_hz))
@@ -77,6 +89,8 @@ class StiffnessObserver:
 
     def reset(self) -> None:
         self.estimator.reset()
+        if self._unloading is not None:
+            self._unloading.reset()
         # One filter on [F_e, δ] (12 values): the same elementwise arithmetic as two 6-wide
         # filters with the same coefficients.
         self._filter = Biquad(self._filter_hz, self._rate_hz, size=2 * N_DOF)
@@ -89,11 +103,22 @@ class StiffnessObserver:
         ks.observer_filter(wrench, deformation, f.coef, f.z, f.primed, filtered)
         f.primed = True
         self.estimator.update(filtered[:N_DOF], filtered[N_DOF:])
-        ks.smooth(self._compliance, self.estimator.compliance, self._alpha)
+        target = self.estimator.compliance
+        if self._unloading is not None:  # the raw samples: the chord needs no filter's lag
+            self._unloading.update(wrench, deformation)
+            measured = self._unloading.measured
+            target[measured] = 1.0 / self._unloading.stiffness[measured]
+        ks.smooth(self._compliance, target, self._alpha)
 
     @property
     def stiffness(self) -> Array:
-        return self.estimator.stiffness
+        """The estimate the adaptive law follows (before its smoothing), N/m and N·m/rad."""
+        if self._unloading is None:
+            return self.estimator.stiffness
+        out = self.estimator.stiffness
+        measured = self._unloading.measured
+        out[measured] = self._unloading.stiffness[measured]
+        return out
 
     def compliance_matrix(self) -> Array:
         """The smoothed diagonal compliance K̂_e⁻¹ used by the adaptive law (eq. 20)."""

@@ -16,10 +16,13 @@
 # ±30 kN limit. At these levels the first loading to the peak is plastic on the preset's cyclic
 # curve (σmax above its 0.2 % cyclic yield of ~860 MPa); the stable loops are nearly elastic.
 #
-# Controller. Run it with the fixed-gain PID (`--controller pid`): the adaptive controller scales
-# its gain by the estimated compliance, which is ~20× the elastic one during that plastic first
-# loading, and goes unstable at the first reversal (measured on the default machine; reported to
-# the controller's owners). The PID's nominal stiffness (2.0e8 N/m) is the bar's elastic one.
+# Controller. Run it with the fixed-gain PID (`--controller pid`): the adaptive controller with its
+# default adaptation (the RLS) scales its gain by the estimated compliance, which is ~20× the
+# elastic one during that plastic first loading, and chatters at every reversal (measured on the
+# default machine). The PID's nominal stiffness (2.0e8 N/m) is the bar's elastic one. The
+# adaptive controller with `--adaptation unloading` follows the bar's unloading (elastic)
+# stiffness instead and holds it as the PID does (README, "Fatigue"): the sine variant ends at
+# cycle 3,056 with it, 3,095 with the PID, peaks and valleys on target in both.
 #
 # Peak/valley compensation. At 20 Hz the plain loop overshoots: with the PID on this specimen
 # the valleys by −3 … −4 % of range after the first 20 cycles and the amplitude by ~7 %, which

@@ -26,6 +26,12 @@ def add_run_parser(sub: Any) -> None:
     p.add_argument("--variant")
     p.add_argument("--specimen-model", help="built-in simulator specimen")
     p.add_argument("--controller", choices=["pid", "adaptive"], default="adaptive")
+    p.add_argument(
+        "--adaptation",
+        choices=["rls", "unloading"],
+        default="rls",
+        help="what the adaptive controller follows (hexatest simulate --help)",
+    )
     p.add_argument("--pacing", choices=["realtime", "fast"])
     p.add_argument("--operator", default="")
     p.add_argument("--out", type=Path, default=Path("."), help="folder for report and data")
@@ -53,7 +59,7 @@ def run_remote(args: argparse.Namespace) -> int:
         "profile": args.profile,
         "variant": args.variant,
         "specimen_model": args.specimen_model,
-        "controller": {"kind": args.controller},
+        "controller": {"kind": args.controller, "estimator": {"adaptation": args.adaptation}},
         "pacing": args.pacing,
         "operator": args.operator,
         "start": True,

@@ -14,7 +14,13 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from engine.build import ControllerSettings, build_machine, build_run, settings_for_rate
+from engine.build import (
+    ControllerSettings,
+    EstimatorSettings,
+    build_machine,
+    build_run,
+    settings_for_rate,
+)
 from engine.machine_config import load_machine
 from engine.profile import find_profile, load_profile
 from engine.runloop import RunSummary
@@ -32,6 +38,14 @@ def add_simulate_parser(sub: Any) -> None:
     p.add_argument("--variant", help="profile variant (default: the profile's default)")
     p.add_argument("--specimen", help="specimen YAML file or built-in name (default: profile's)")
     p.add_argument("--controller", choices=["pid", "adaptive"], default="adaptive")
+    p.add_argument(
+        "--adaptation",
+        choices=["rls", "unloading"],
+        default="rls",
+        help="what the adaptive controller follows: rls, the RLS stiffness (the paper's); "
+        "unloading, the chord stiffness of each elastic unloading branch (specimens that yield "
+        "in every cycle: LCF, HCF's first cycles)",
+    )
     p.add_argument("--machine", help="machine YAML file (default: the built-in machine)")
     p.add_argument(
         "--machine-kind",
@@ -58,6 +72,7 @@ def simulate(
     machine_kind: str = "sim",
     can_file: str | None = None,
     control_rate_hz: float | None = None,
+    adaptation: str = "rls",
 ) -> tuple[np.ndarray, RunSummary, dict[str, Any]]:
     """Run one simulation to the end; returns (samples, summary, context)."""
     profile = load_profile(find_profile(profile_ref, paths.profile_dirs()))
@@ -78,7 +93,10 @@ def simulate(
         rates = machine_cfg.rates.model_copy(update={"control_rate_hz": control_rate_hz})
         machine_cfg = machine_cfg.model_copy(update={"rates": rates})
     settings = settings_for_rate(
-        ControllerSettings(kind=controller),  # type: ignore[arg-type]
+        ControllerSettings(
+            kind=controller,  # type: ignore[arg-type]
+            estimator=EstimatorSettings(adaptation=adaptation),  # type: ignore[arg-type]
+        ),
         machine_cfg.rates.control_rate_hz,
     )
     machine = build_machine(machine_kind, machine_cfg, specimen=specimen, seed=seed, can=can_cfg)
@@ -184,6 +202,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             variant=args.variant,
             specimen_ref=args.specimen,
             controller=args.controller,
+            adaptation=args.adaptation,
             machine_file=args.machine,
             seed=args.seed,
             progress=progress,

@@ -11,6 +11,7 @@ with a CheckpointError, never half-restored.
 
 from __future__ import annotations
 
+import base64
 import pickle
 import threading
 from pathlib import Path
@@ -18,8 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from engine.build import ControllerSettings, build_machine, build_run
+from engine.build import ControllerSettings, EstimatorSettings, build_machine, build_run
 from engine.checkpoint import FORMAT, Checkpointer, CheckpointError, snapshot
+from engine.kinematics import Pose
+from engine.machine import Reading
 from engine.machine_config import load_machine
 from engine.profile import load_profile
 from engine.runloop import RunLoop
@@ -85,22 +88,31 @@ def test_views_stay_views_of_their_buffer(split: tuple[bytes, np.ndarray]) -> No
     assert rls._theta[0] == rls._state[0, 0]
 
 
+UNLOADING = ControllerSettings(kind="adaptive", estimator=EstimatorSettings(adaptation="unloading"))
+
+
 @pytest.mark.parametrize(
-    ("profile", "variant", "specimen"),
-    [("hcf", None, "smooth-steel-4340"), ("hcf-blocks", "two-level", "smooth-steel-4340")],
+    ("profile", "variant", "specimen", "controller"),
+    [
+        ("hcf", None, "smooth-steel-4340", ControllerSettings(kind="pid")),
+        ("hcf-blocks", "two-level", "smooth-steel-4340", ControllerSettings(kind="pid")),
+        ("hcf", None, "smooth-steel-4340", UNLOADING),
+    ],
+    ids=["hcf-pid", "blocks-pid", "hcf-adaptive-unloading"],
 )
 def test_classic_pid_and_block_runs_restore_bit_for_bit(
-    profile: str, variant: str | None, specimen: str
+    profile: str, variant: str | None, specimen: str, controller: ControllerSettings
 ) -> None:
     """The HCF profiles run the classic PID (its fixed compliance must pickle) with peak/valley
-    compensation; the block program repeats one stored pass."""
+    compensation; the block program repeats one stored pass; the adaptive controller with the
+    unloading adaptation carries its reversal detector's state."""
 
     def make() -> RunLoop:
         p = load_profile(REPO / "profiles" / f"{profile}.yaml")
         v = variant or p.default_variant
         spec = load_specimen(REPO / "profiles" / "specimens" / f"{specimen}.yaml")
         machine = build_machine("sim", load_machine(), specimen=spec, seed=0)
-        return build_run(machine, p.program(v), ControllerSettings(kind="pid"),
+        return build_run(machine, p.program(v), controller,
                          compensation=p.compensation(v), end_of_test=p.end_of_test(v))  # fmt: skip
 
     loop = make()
@@ -187,3 +199,31 @@ def test_a_machine_that_cannot_be_saved_ends_checkpointing_with_one_event() -> N
     notes = [e for e in events if e.kind == "checkpoint"]
     assert len(notes) == 1 and "cannot be resumed" in notes[0].message
     assert loop.state is RunState.RUNNING  # the run itself goes on
+
+
+# A Pose and a Reading pickled by 9ce41a0, when the per-tick records were frozen dataclasses
+# (engine.records): Pose([0, 0, 0.5], I) and Reading(t=1.5, forces 0…5 N, nuts at 0.7 m).
+_FROZEN_RECORDS = (
+    "gAWVJAIAAAAAAACMEWVuZ2luZS5raW5lbWF0aWNzlIwEUG9zZZSTlCmBlF2UKIwTbnVtcHkuX2NvcmUubnVtZXJpY5SM"
+    "C19mcm9tYnVmZmVylJOUKJYYAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAADgP5SMBW51bXB5lIwFZHR5cGWUk5SM"
+    "AmY4lImIh5RSlChLA4wBPJROTk5K/////0r/////SwB0lGJLA4WUjAFDlHSUUpRoByiWSAAAAAAAAAAAAAAAAADwPwAA"
+    "AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAPA/AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA8D+UaA5LA0sD"
+    "hpRoEnSUUpRlYowOZW5naW5lLm1hY2hpbmWUjAdSZWFkaW5nlJOUKYGUXZQoRz/4AAAAAAAAaAcoljAAAAAAAAAAAAAA"
+    "AAAAAAAAAAAAAADwPwAAAAAAAABAAAAAAAAACEAAAAAAAAAQQAAAAAAAABRAlGgOSwaFlGgSdJRSlGgHKJYwAAAAAAAA"
+    "AGZmZmZmZuY/ZmZmZmZm5j9mZmZmZmbmP2ZmZmZmZuY/ZmZmZmZm5j9mZmZmZmbmP5RoDksGhZRoEnSUUpRoByiWMAAA"
+    "AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAACUaA5LBoWUaBJ0lFKUiE5O"
+    "Tk5lYoaULg=="
+)
+
+
+def test_records_pickled_while_frozen_still_restore() -> None:
+    pose, reading = pickle.loads(base64.b64decode(_FROZEN_RECORDS))
+    assert isinstance(pose, Pose) and isinstance(reading, Reading)
+    np.testing.assert_array_equal(pose.p, [0.0, 0.0, 0.5])
+    np.testing.assert_array_equal(pose.R, np.eye(3))
+    assert reading.t == 1.5 and reading.enabled and reading.fault is None
+    np.testing.assert_array_equal(reading.leg_force_n, np.arange(6.0))
+    np.testing.assert_array_equal(reading.nut_position_m, np.full(6, 0.7))
+    assert reading.leg_force_oversampled_n is None
+    # and they pickle as they did: the same bytes as then
+    assert pickle.dumps((pose, reading), protocol=5) == base64.b64decode(_FROZEN_RECORDS)

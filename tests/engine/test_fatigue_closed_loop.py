@@ -15,8 +15,12 @@ secant-stiffness medians within 0.7 % / 1.2 % of their level; the last four cycl
 under force control (as in any force-controlled break without a switch to displacement
 control) until the machine's 40 mm displacement limit stops it.
 
-The adaptive controller is not used here: on this bar it does not hold a sine
-(``test_the_adaptive_loop_holds_a_sine_on_the_plastic_bar``, a strict xfail).
+The adaptive controller runs it too, with its adaptation 'unloading' (the chord stiffness of each
+elastic unloading branch, engine.stiffness.unloading): fracture after 73.5 cycles, peaks within
+0.7 % of ±62 kN from cycle 20 (0.2 % from cycle 29), the estimate 2.13-2.17e8 N/m through the
+life and 1.94e8 in the last cycles before the break. With the RLS adaptation (the paper's) it
+does not hold a sine on this bar (``test_the_adaptive_loop_holds_a_sine_on_the_plastic_bar``, a
+strict xfail).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import numpy as np
 import pytest
 
 from engine import channels as ch
-from engine.build import ControllerSettings, build_machine, build_run
+from engine.build import ControllerSettings, EstimatorSettings, build_machine, build_run
 from engine.commands import Program, Sine
 from engine.cycles import CycleCounter
 from engine.fatigue import EndCriteria, EndOfTest, FatigueSpecimen
@@ -42,8 +46,14 @@ FREQUENCY_HZ = 5.0
 DURATION_S = 30.0  # 150 cycles: twice the life
 
 
+UNLOADING = ControllerSettings(kind="adaptive", estimator=EstimatorSettings(adaptation="unloading"))
+
+
+@pytest.mark.parametrize(
+    "controller", [ControllerSettings(kind="pid"), UNLOADING], ids=["pid", "adaptive-unloading"]
+)
 def test_fatigue_specimen_softens_and_breaks_under_force_control(
-    machine_config: MachineConfig,
+    machine_config: MachineConfig, controller: ControllerSettings
 ) -> None:
     cfg = load_specimen(PROFILES / "specimens" / "smooth-steel-4340.yaml")
     machine = build_machine("sim", machine_config, specimen=cfg, seed=0)
@@ -55,7 +65,7 @@ def test_fatigue_specimen_softens_and_breaks_under_force_control(
     )
     settings = CompensationSettings(max_amplitude_factor=2.0)
     comp = PeakValleyCompensation(program, {"Fz": [0]}, settings)
-    loop = build_run(machine, program, ControllerSettings(kind="pid"), compensation=comp)
+    loop = build_run(machine, program, controller, compensation=comp)
     loop.submit("start")
     summary = loop.run()
 
@@ -99,30 +109,56 @@ def test_fatigue_specimen_softens_and_breaks_under_force_control(
     assert load_cycles - 30 < reason.cycle <= load_cycles + 1
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue #2: the adaptive loop chatters on a plastic specimen (docs/step-halving.md)",
-)
-def test_the_adaptive_loop_holds_a_sine_on_the_plastic_bar(machine_config: MachineConfig) -> None:
-    """The adaptive controller on the 4340 bar at ±62 kN, 5 Hz: the measured Fz should be a sine
-    (its residual after a least-squares fit of mean + 5 Hz sine under 10 % of the amplitude,
-    RMS). The fixed-gain PID's is 6.1 % (one substep and the resolved plant). The adaptive
-    loop's is 43 % / 37 %, peaks of the residual 1.07 / 0.95 of the amplitude: the RLS estimate
-    of this bar's tangent swings between its bounds at every reversal (elastic unloading after a
-    plastic branch ~20× softer), and the feed-forward δ = K̂⁻¹ F_d with it."""
+def _sine_on_the_bar(
+    machine_config: MachineConfig, controller: ControllerSettings, frequency_hz: float
+) -> tuple[float, np.ndarray]:
+    """±62 kN on the 4340 bar for 4 s: the residual of the measured Fz after a least-squares
+    fit of mean + sine (RMS, a fraction of the amplitude) from 1 s on, and the recorded z
+    stiffness estimate there."""
     cfg = load_specimen(PROFILES / "specimens" / "smooth-steel-4340.yaml")
     machine = build_machine("sim", machine_config, specimen=cfg, seed=0)
     program = Program(
-        {"Fz": Sine(amplitude=AMPLITUDE_N, frequency_hz=FREQUENCY_HZ)}, duration_s=4.0
+        {"Fz": Sine(amplitude=AMPLITUDE_N, frequency_hz=frequency_hz)}, duration_s=4.0
     )
-    loop = build_run(machine, program, ControllerSettings(kind="adaptive"))
+    loop = build_run(machine, program, controller)
     loop.submit("start")
     loop.run()
     rows = np.concatenate(loop.recorder.drain())
     t, fz = rows[:, 0], rows[:, ch.span("meas").start + 2]
     m = (t >= 1.0) & (t < 3.95)  # past the first loading, before the unload
-    w = 2 * np.pi * FREQUENCY_HZ
+    w = 2 * np.pi * frequency_hz
     basis = np.column_stack([np.ones(m.sum()), np.sin(w * t[m]), np.cos(w * t[m])])
     coef, *_ = np.linalg.lstsq(basis, fz[m], rcond=None)
     residual = fz[m] - basis @ coef
-    assert residual.std() < 0.10 * AMPLITUDE_N, residual.std() / AMPLITUDE_N
+    return float(residual.std() / AMPLITUDE_N), rows[m, ch.span("kest").start + 2]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue #2: the adaptive loop with the RLS adaptation chatters on a plastic specimen "
+    "(its adaptation 'unloading' holds it: the test below)",
+)
+def test_the_adaptive_loop_holds_a_sine_on_the_plastic_bar(machine_config: MachineConfig) -> None:
+    """The adaptive controller (the RLS adaptation, the paper's) on the 4340 bar at ±62 kN,
+    5 Hz: the measured Fz should be a sine (residual under 10 % of the amplitude). The fixed-gain
+    PID's is 6.1 % (one substep and the resolved plant). The adaptive loop's is 43 % / 37 %,
+    peaks of the residual 1.07 / 0.95 of the amplitude: the RLS estimate of this bar's tangent
+    swings between its bounds at every reversal (elastic unloading after a plastic branch ~20×
+    softer), and the feed-forward δ = K̂⁻¹ F_d with it."""
+    residual, _ = _sine_on_the_bar(machine_config, ControllerSettings(kind="adaptive"), 5.0)
+    assert residual < 0.10, residual
+
+
+@pytest.mark.parametrize("frequency_hz", [5.0, 20.0])
+def test_the_adaptive_loop_with_unloading_adaptation_holds_a_sine_on_the_plastic_bar(
+    machine_config: MachineConfig, frequency_hz: float
+) -> None:
+    """The same with the adaptation 'unloading' (engine.stiffness.unloading): the law follows
+    the chord stiffness of each elastic unloading branch, once per half cycle, and holds the
+    sine as the PID does. Measured: residual 6.1 % at 5 Hz and 5.3 % at 20 Hz (the PID's 6.1 %
+    and 5.9 %); the estimate 2.110e8 / 2.198e8 N/m, steady to 0.1 %, against the bar's elastic
+    2.081e8 (the chord over a quarter of the range, from the estimator's F̂_e and δ)."""
+    residual, k = _sine_on_the_bar(machine_config, UNLOADING, frequency_hz)
+    assert residual < 0.08, residual
+    assert abs(np.median(k) / 2.081e8 - 1) < 0.08, np.median(k)
+    assert k.max() / k.min() < 1.01  # steady: no swing at the reversals

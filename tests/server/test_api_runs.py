@@ -97,6 +97,12 @@ def test_bad_run_requests_are_4xx_naming_the_field(client: TestClient) -> None:
     r = client.post("/api/runs", json={**TBT, "controller": {"kind": "magic"}})
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"][-2:] == ["controller", "kind"]
+    bad = {"kind": "adaptive", "estimator": {"adaptation": "psychic", "unloading_fraction": 1.5}}
+    r = client.post("/api/runs", json={**TBT, "controller": bad})
+    assert r.status_code == 422
+    named = {tuple(e["loc"][-3:]): e["msg"] for e in r.json()["detail"]}
+    assert "'rls' or 'unloading'" in named[("controller", "estimator", "adaptation")]
+    assert "less than 1" in named[("controller", "estimator", "unloading_fraction")]
     assert client.post("/api/runs", content=b"{not json").status_code == 422
     assert client.get("/api/runs/0").status_code == 422
     assert client.get("/api/runs/12345").status_code == 404

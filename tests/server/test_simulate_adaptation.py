@@ -1,0 +1,34 @@
+"""``hexatest simulate --adaptation unloading``: the adaptive controller following the chord
+stiffness of the unloading branches (engine.stiffness.unloading), chosen on the command line."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_simulate_with_the_unloading_adaptation(tmp_path: Path) -> None:
+    out = tmp_path / "square"
+    cmd = [
+        sys.executable, "-m", "server.cli", "simulate", "tension-bending-torsion",
+        "--variant", "square", "--adaptation", "unloading", "--no-plots", "--out", str(out),
+    ]  # fmt: skip
+    done = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controller"]["estimator"]["adaptation"] == "unloading"
+    with (out / "timeseries.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    late = [r for r in rows if float(r["t"]) > 1.0]
+    # the square wave's branches on the elastic paper specimen: its stiffness, within 5 %
+    # (measured 1.7-3.2 % high on z, 2.3-4.1 % on rx and rz: the chord just after a shaped step)
+    for dof in ("z", "rx", "rz"):
+        ratio = np.array([float(r[f"kest_{dof}"]) / float(r[f"ktrue_{dof}"]) for r in late])
+        assert abs(ratio - 1).max() < 0.05, (dof, ratio.min(), ratio.max())
