@@ -116,10 +116,14 @@ def test_run_live_view_stop_and_report(
 ) -> None:
     page.goto(live_server.url + f"/#/setup?profile={long_profile}")
     page.select_option('[data-testid="setup-pacing"]', "realtime")
+    page.select_option('[data-testid="setup-controller"]', "adaptive-unloading")
     page.fill('[data-testid="setup-operator"]', "playwright")
     page.click('[data-testid="start-run"]')
     expect(page).to_have_url(re.compile(r"#/live/\d+$"), timeout=30_000)
     run_id = int(page.url.rsplit("/", 1)[1])
+    controller = live_server.api(f"/api/runs/{run_id}")["controller"]
+    assert controller["kind"] == "adaptive"
+    assert controller["estimator"]["adaptation"] == "unloading"
     expect(page.get_by_test_id("live-state")).to_have_text("running", timeout=30_000)
     # the status bar polls every few seconds; in headless Chromium the page can stall for
     # several seconds while the viser iframe starts (software WebGL shares its renderer)

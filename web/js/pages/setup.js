@@ -16,7 +16,16 @@ export async function page(el, preselect) {
     specimens.map((s) => h("option", { value: s.id }, `${s.code} ${s.material ? `(${s.material})` : ""}`)));
   const model = h("select", { name: "specimen_model" }, h("option", { value: "" }, "(profile's specimen)"),
     models.map((m) => h("option", { value: m.name }, m.name)));
-  const controller = h("select", { name: "controller" }, h("option", { value: "adaptive" }, "adaptive PID (estimated stiffness)"),
+  // The adaptive PID follows the RLS stiffness (the paper's) or, for specimens that yield in every
+  // cycle, the unloading stiffness of each cycle (engine.stiffness.unloading).
+  const CONTROLLERS = {
+    adaptive: { kind: "adaptive" },
+    "adaptive-unloading": { kind: "adaptive", estimator: { adaptation: "unloading" } },
+    pid: { kind: "pid" },
+  };
+  const controller = h("select", { name: "controller", "data-testid": "setup-controller" },
+    h("option", { value: "adaptive" }, "adaptive PID (estimated stiffness)"),
+    h("option", { value: "adaptive-unloading" }, "adaptive PID, unloading stiffness (cyclic plasticity)"),
     h("option", { value: "pid" }, "PID (fixed nominal stiffness)"));
   const operator = h("input", { type: "text", name: "operator", value: localStorage.getItem("operator") || "", "data-testid": "setup-operator" });
   const pacing = h("select", { name: "pacing", "data-testid": "setup-pacing" }, h("option", { value: "" }, "console default"),
@@ -37,7 +46,7 @@ export async function page(el, preselect) {
     msg.textContent = "";
     localStorage.setItem("operator", operator.value);
     const body = {
-      profile: profile.value, variant: variant.value, controller: { kind: controller.value },
+      profile: profile.value, variant: variant.value, controller: CONTROLLERS[controller.value],
       operator: operator.value, start: true,
     };
     if (version.value) body.version = Number(version.value);
