@@ -26,6 +26,13 @@ Block loading and load spectra (:mod:`engine.blockspec`, :mod:`engine.fatigue.bl
 channel's last item may be ``waveform: blocks`` (constant-amplitude blocks in the order given)
 or ``waveform: spectrum`` (a table of levels ordered low-high-low, …); it becomes one pass of
 block segments that the channel repeats (``repeat`` passes, or until the run ends).
+
+A profile may recommend its controller, as a method carries its tuning: ``controller:`` holds
+:class:`engine.settings.ControllerSettings` (``kind: pid`` or ``adaptive``, gains, nominal
+stiffness, ``estimator: {adaptation: unloading}``, …). A run that names no controller runs on it
+(``Profile.controller_settings``); without the section, on the adaptive controller's defaults.
+The HCF profiles name the fixed-gain PID: on their bar, plastic in the first loading, the
+adaptive controller's RLS adaptation chatters at every reversal.
 """
 
 from __future__ import annotations
@@ -58,6 +65,7 @@ from .fatigue.monitor import FatigueMonitor
 from .fatigue.recording import WaveformLog, WaveformLogSpec
 from .fatigue.windows import span_index
 from .modes import ControlMode, normalise_modes
+from .settings import ControllerSettings
 from .waveforms import MAX_FREQUENCY_HZ
 
 PROFILE_SUFFIX = ".yaml"
@@ -272,6 +280,12 @@ class Profile(_Model):
     default_variant: str
     variants: Annotated[dict[Slug, VariantSpec], Field(min_length=1)]
     fatigue: FatigueSpec | None = Field(None, exclude_if=lambda v: v is None)
+    controller: ControllerSettings | None = Field(
+        None,
+        exclude_if=lambda v: v is None,
+        description="the controller a run takes unless it names one (default: the adaptive "
+        "controller's defaults)",
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> Profile:
@@ -360,6 +374,10 @@ class Profile(_Model):
     def specimen_for(self, variant: str | None = None) -> str | None:
         """The specimen a variant runs on: its own override, else the profile's."""
         return self.variant(variant).specimen or self.specimen
+
+    def controller_settings(self) -> ControllerSettings:
+        """The controller a run of this profile takes unless it names one."""
+        return self.controller if self.controller is not None else ControllerSettings()
 
     def program(self, variant: str | None = None) -> commands.Program:
         """The command program of a variant (the default one when ``variant`` is None)."""

@@ -40,7 +40,7 @@
 # End of test (force control), per level: the stable cycle and the 10 % stiffness drop or
 # displacement-amplitude growth are found within each level (a block change is not a failure);
 # the first 2 cycles after a level change are counted but not compared. Runout at 10^7 cycles.
-# Run it with the fixed-gain PID (`--controller pid`), as hcf.yaml explains.
+# The profile names the fixed-gain PID (`controller:` below), as hcf.yaml explains.
 name: hcf-blocks
 title: High-cycle fatigue, block loading and load spectrum, force control, R = 0.1
 description: >-
@@ -51,6 +51,7 @@ description: >-
 reference: "ASTM E466 / ISO 1099; ASTM E1049 (rainflow); Gassner block-program test; Dowling (2013) ch. 9-10, 14"
 duration_s: 1000001.0
 specimen: smooth-steel-4340
+controller: {kind: pid}
 default_variant: two-level
 fatigue:
   channel: Fz

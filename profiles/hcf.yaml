@@ -16,7 +16,8 @@
 # ±30 kN limit. At these levels the first loading to the peak is plastic on the preset's cyclic
 # curve (σmax above its 0.2 % cyclic yield of ~860 MPa); the stable loops are nearly elastic.
 #
-# Controller. Run it with the fixed-gain PID (`--controller pid`): the adaptive controller with its
+# Controller. The profile names the fixed-gain PID (`controller:` below; a run that names its
+# own controller, e.g. `--controller adaptive`, replaces it): the adaptive controller with its
 # default adaptation (the RLS) scales its gain by the estimated compliance, which is ~20× the
 # elastic one during that plastic first loading, and chatters at every reversal (measured on the
 # default machine). The PID's nominal stiffness (2.0e8 N/m) is the bar's elastic one. The
@@ -45,6 +46,7 @@ description: >-
 reference: "ASTM E466 / ISO 1099; Dowling (2013) ch. 9-10 for the life prediction"
 duration_s: 1000001.0
 specimen: smooth-steel-4340
+controller: {kind: pid}
 default_variant: sine
 fatigue:
   channel: Fz

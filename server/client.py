@@ -25,12 +25,16 @@ def add_run_parser(sub: Any) -> None:
     p.add_argument("--server", default="http://127.0.0.1:8000", help="console URL")
     p.add_argument("--variant")
     p.add_argument("--specimen-model", help="built-in simulator specimen")
-    p.add_argument("--controller", choices=["pid", "adaptive"], default="adaptive")
+    p.add_argument(
+        "--controller",
+        choices=["pid", "adaptive"],
+        help="default: the profile's controller (its `controller:`), else adaptive",
+    )
     p.add_argument(
         "--adaptation",
         choices=["rls", "unloading"],
-        default="rls",
-        help="what the adaptive controller follows (hexatest simulate --help)",
+        help="what the adaptive controller follows (hexatest simulate --help); given alone, it "
+        "selects the adaptive controller",
     )
     p.add_argument("--pacing", choices=["realtime", "fast"])
     p.add_argument("--operator", default="")
@@ -53,13 +57,24 @@ def _fail(r: httpx.Response) -> int:
     return 2
 
 
+def _controller(kind: str | None, adaptation: str | None) -> dict[str, Any] | None:
+    """The run's controller as the request names it (None: the profile's, chosen by the
+    console); the request's settings replace the profile's whole."""
+    if kind is None and adaptation is None:
+        return None
+    out: dict[str, Any] = {"kind": kind or "adaptive"}
+    if adaptation is not None:
+        out["estimator"] = {"adaptation": adaptation}
+    return out
+
+
 def run_remote(args: argparse.Namespace) -> int:
     console = Console()
     body = {
         "profile": args.profile,
         "variant": args.variant,
         "specimen_model": args.specimen_model,
-        "controller": {"kind": args.controller, "estimator": {"adaptation": args.adaptation}},
+        "controller": _controller(args.controller, args.adaptation),
         "pacing": args.pacing,
         "operator": args.operator,
         "start": True,

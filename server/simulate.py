@@ -14,15 +14,9 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from engine.build import (
-    ControllerSettings,
-    EstimatorSettings,
-    build_machine,
-    build_run,
-    settings_for_rate,
-)
+from engine.build import ControllerSettings, build_machine, build_run, settings_for_rate
 from engine.machine_config import load_machine
-from engine.profile import find_profile, load_profile
+from engine.profile import Profile, find_profile, load_profile
 from engine.runloop import RunSummary
 from engine.specimens import find_specimen, load_specimen
 from engine.units import WRENCH_NAMES, display_wrench
@@ -37,14 +31,18 @@ def add_simulate_parser(sub: Any) -> None:
     p.add_argument("profile", help="built-in profile name or a YAML file")
     p.add_argument("--variant", help="profile variant (default: the profile's default)")
     p.add_argument("--specimen", help="specimen YAML file or built-in name (default: profile's)")
-    p.add_argument("--controller", choices=["pid", "adaptive"], default="adaptive")
+    p.add_argument(
+        "--controller",
+        choices=["pid", "adaptive"],
+        help="default: the profile's controller (its `controller:`), else adaptive",
+    )
     p.add_argument(
         "--adaptation",
         choices=["rls", "unloading"],
-        default="rls",
         help="what the adaptive controller follows: rls, the RLS stiffness (the paper's); "
         "unloading, the chord stiffness of each elastic unloading branch (specimens that yield "
-        "in every cycle: LCF, HCF's first cycles)",
+        "in every cycle: LCF, HCF's first cycles). Default: the profile's, else rls; given "
+        "alone, it selects the adaptive controller",
     )
     p.add_argument("--machine", help="machine YAML file (default: the built-in machine)")
     p.add_argument(
@@ -60,21 +58,38 @@ def add_simulate_parser(sub: Any) -> None:
     p.set_defaults(func=run_simulate)
 
 
+def controller_settings(
+    profile: Profile, controller: str | None, adaptation: str | None
+) -> ControllerSettings:
+    """The profile's controller with the kind and the adaptation replaced where given (an
+    adaptation without a kind is the adaptive controller's: the PID has none)."""
+    doc = profile.controller_settings().model_dump()
+    if adaptation is not None:
+        doc["kind"] = "adaptive"
+        doc["estimator"]["adaptation"] = adaptation
+    if controller is not None:
+        doc["kind"] = controller
+    return ControllerSettings.model_validate(doc)
+
+
 def simulate(
     profile_ref: str,
     *,
     variant: str | None,
     specimen_ref: str | None,
-    controller: str,
+    controller: str | None,
     machine_file: str | None,
     seed: int,
     progress: Progress | None = None,
     machine_kind: str = "sim",
     can_file: str | None = None,
     control_rate_hz: float | None = None,
-    adaptation: str = "rls",
+    adaptation: str | None = None,
 ) -> tuple[np.ndarray, RunSummary, dict[str, Any]]:
-    """Run one simulation to the end; returns (samples, summary, context)."""
+    """Run one simulation to the end; returns (samples, summary, context).
+
+    ``controller`` (``pid``/``adaptive``) and ``adaptation`` (``rls``/``unloading``) replace the
+    profile's controller's kind and adaptation where given (None: the profile's)."""
     profile = load_profile(find_profile(profile_ref, paths.profile_dirs()))
     variant = variant or profile.default_variant
     program = profile.program(variant)
@@ -93,11 +108,7 @@ def simulate(
         rates = machine_cfg.rates.model_copy(update={"control_rate_hz": control_rate_hz})
         machine_cfg = machine_cfg.model_copy(update={"rates": rates})
     settings = settings_for_rate(
-        ControllerSettings(
-            kind=controller,  # type: ignore[arg-type]
-            estimator=EstimatorSettings(adaptation=adaptation),  # type: ignore[arg-type]
-        ),
-        machine_cfg.rates.control_rate_hz,
+        controller_settings(profile, controller, adaptation), machine_cfg.rates.control_rate_hz
     )
     machine = build_machine(machine_kind, machine_cfg, specimen=specimen, seed=seed, can=can_cfg)
     rate_hz = machine.config.rates.control_rate_hz

@@ -44,6 +44,9 @@ class ProfilePublic(BaseModel):
     title: str
     variants: list[str]
     duration_s: float
+    controller: dict[str, Any] | None = Field(
+        None, description="the controller its runs take unless they name one (null: the default)"
+    )
     updated_at: datetime
 
 
@@ -83,7 +86,11 @@ class RunCreate(_In):
     specimen_model: Annotated[str, Field(min_length=1, max_length=120)] | None = Field(
         None, description="built-in simulator specimen (default: the profile's)"
     )
-    controller: ControllerSettings = ControllerSettings()
+    controller: ControllerSettings | None = Field(
+        None,
+        description="the run's controller, whole (default: the profile's `controller:`, "
+        "else the adaptive controller's defaults)",
+    )
     limits: RunLimits | None = Field(
         None, description="the run's (specimen) limits, inside the machine's; off by default"
     )

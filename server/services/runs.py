@@ -32,7 +32,7 @@ def create_run(
     variant: str | None,
     specimen_id: int | None,
     specimen_model: str | None,
-    controller: ControllerSettings,
+    controller: ControllerSettings | None,
     operator: str,
     pacing: str,
     seed: int,
@@ -48,7 +48,8 @@ def create_run(
     """A new run (state ``created``); audited as ``actor`` (default: the operator).
 
     Run limits need a ``reason`` (Invalid naming it otherwise); they are audited as a change
-    from none.
+    from none. Without a ``controller`` the run takes the profile version's (its
+    ``controller:``, else the defaults); the run stores the one it runs.
     """
     who = actor or operator
     if limits is not None:
@@ -84,6 +85,8 @@ def create_run(
     profile_service.check_machine(single, machine, hexapod, specimen_dirs, specimen=model)
 
     program = profile.program(vname)
+    if controller is None:
+        controller = profile.controller_settings()
     run = Run(
         station=station,
         machine_kind=machine_kind,

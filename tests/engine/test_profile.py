@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from engine.build import ControllerSettings
 from engine.commands import Ramp, Sine, Square
 from engine.errors import ConfigError
 from engine.profile import (
@@ -246,6 +248,36 @@ def test_specimen_override_per_variant(minimal: dict[str, Any]) -> None:
     prof = profile_from_dict(minimal)
     assert prof.specimen_for() == "paper-steel"
     assert prof.specimen_for("soft") == "paper-softening"
+
+
+def test_a_profile_recommends_its_controller(minimal: dict[str, Any]) -> None:
+    assert "controller" not in profile_from_dict(minimal).model_dump(mode="json")
+    assert profile_from_dict(minimal).controller_settings() == ControllerSettings()
+    minimal["controller"] = {"kind": "adaptive", "estimator": {"adaptation": "unloading"}}
+    settings = profile_from_dict(minimal).controller_settings()
+    assert (settings.kind, settings.estimator.adaptation) == ("adaptive", "unloading")
+    assert settings.gains == ControllerSettings().gains  # the rest: the defaults
+    # the HCF profiles name the fixed-gain PID (the RLS adaptation chatters on their bar)
+    for name in ("hcf", "hcf-blocks"):
+        assert load_profile(PROFILES_DIR / f"{name}.yaml").controller_settings().kind == "pid"
+    assert load_profile(PROFILES_DIR / "lcf.yaml").controller is None
+
+
+@pytest.mark.parametrize(
+    ("controller", "named"),
+    [
+        ({"kind": "fuzzy"}, "controller.kind: Input should be 'pid' or 'adaptive'"),
+        ({"gains": {"kp": 11}}, "controller.gains.kp: Input should be less than or equal to 10"),
+        ({"estimator": {"adaptation": "x"}}, "controller.estimator.adaptation: Input should be"),
+        ({"kinds": "pid"}, "controller.kinds: Extra inputs are not permitted"),
+    ],
+)
+def test_bad_profile_controllers_are_named(
+    minimal: dict[str, Any], controller: dict[str, Any], named: str
+) -> None:
+    minimal["controller"] = controller
+    with pytest.raises(ConfigError, match=re.escape(named)):
+        profile_from_dict(minimal)
 
 
 def test_profiles_are_frozen(minimal: dict[str, Any]) -> None:

@@ -82,6 +82,25 @@ def test_pause_resume_stop(client: TestClient) -> None:
     assert client.post(f"/api/runs/{rid}/start").status_code == 409
 
 
+def test_a_run_that_names_no_controller_takes_the_profiles(client: TestClient) -> None:
+    listed = {p["name"]: p for p in client.get("/api/profiles").json()}
+    assert listed["hcf"]["controller"]["kind"] == "pid"
+    assert listed["tension-bending-torsion"]["controller"] is None
+    made = []
+    for body in (
+        {"profile": "hcf"},  # the profile's: the PID
+        {"profile": "hcf", "controller": {"kind": "adaptive"}},  # named: replaces it whole
+        TBT,  # no `controller:`: the adaptive controller's defaults
+    ):
+        r = client.post("/api/runs", json=body)
+        assert r.status_code == 201, r.text
+        made.append(r.json())
+    assert [m["controller"]["kind"] for m in made] == ["pid", "adaptive", "adaptive"]
+    assert made[0]["controller"]["gains"] == made[1]["controller"]["gains"]
+    for m in made:  # never started: nothing holds the machine
+        assert client.get(f"/api/runs/{m['id']}").json()["state"] == "created"
+
+
 def test_bad_run_requests_are_4xx_naming_the_field(client: TestClient) -> None:
     cases = [
         ({"profile": "nope"}, 404, "profile"),

@@ -10,6 +10,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
+
+from engine.profile import find_profile, load_profile
+from server import paths
+from server.simulate import controller_settings
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -32,3 +37,21 @@ def test_simulate_with_the_unloading_adaptation(tmp_path: Path) -> None:
     for dof in ("z", "rx", "rz"):
         ratio = np.array([float(r[f"kest_{dof}"]) / float(r[f"ktrue_{dof}"]) for r in late])
         assert abs(ratio - 1).max() < 0.05, (dof, ratio.min(), ratio.max())
+
+
+@pytest.mark.parametrize(
+    ("profile", "controller", "adaptation", "kind", "follows"),
+    [
+        ("hcf", None, None, "pid", "rls"),  # the profile's: the PID
+        ("hcf", "adaptive", None, "adaptive", "rls"),
+        ("hcf", None, "unloading", "adaptive", "unloading"),  # an adaptation: the adaptive's
+        ("hcf", "pid", "unloading", "pid", "unloading"),  # the kind named wins
+        ("six-component", None, None, "adaptive", "rls"),  # no `controller:`: the defaults
+    ],
+)
+def test_the_command_line_replaces_the_profiles_controller_where_it_names_one(
+    profile: str, controller: str | None, adaptation: str | None, kind: str, follows: str
+) -> None:
+    p = load_profile(find_profile(profile, paths.profile_dirs()))
+    settings = controller_settings(p, controller, adaptation)
+    assert (settings.kind, settings.estimator.adaptation) == (kind, follows)

@@ -68,6 +68,16 @@ def test_create_profile_with_inline_validation_error(page: Page, live_server: Li
     assert doc["variants"]["sine"]["channels"]["Fz"][0]["frequency_hz"] == 1.5
 
 
+def test_setup_offers_the_profiles_controller_first(page: Page, live_server: LiveServer) -> None:
+    page.goto(live_server.url + "/#/setup?profile=hcf")
+    choice = page.get_by_test_id("setup-controller")
+    first = choice.locator("option").first
+    expect(first).to_have_text("profile's: PID (fixed nominal stiffness)")
+    expect(choice).to_have_value("")  # selected: the request then names no controller
+    page.select_option('[data-testid="setup-profile"]', "six-component")
+    expect(first).to_have_text("profile's: adaptive PID (estimated stiffness)")
+
+
 def test_stop_without_live_run_says_so(page: Page, live_server: LiveServer) -> None:
     page.goto(live_server.url + "/#/runs")
     expect(page.get_by_test_id("statusbar")).to_contain_text("web-station")

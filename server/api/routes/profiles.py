@@ -33,6 +33,7 @@ def _public(row: ProfileRow, v: ProfileVersion, *, detail: bool = False) -> Prof
         "title": doc.get("title", ""),
         "variants": list(doc.get("variants", {})),
         "duration_s": doc.get("duration_s", 0.0),
+        "controller": doc.get("controller"),
         "updated_at": v.created_at,
     }
     return ProfileDetail(**fields, document=doc) if detail else ProfilePublic(**fields)

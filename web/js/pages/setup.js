@@ -23,10 +23,20 @@ export async function page(el, preselect) {
     "adaptive-unloading": { kind: "adaptive", estimator: { adaptation: "unloading" } },
     pid: { kind: "pid" },
   };
+  const LABELS = {
+    adaptive: "adaptive PID (estimated stiffness)",
+    "adaptive-unloading": "adaptive PID, unloading stiffness (cyclic plasticity)",
+    pid: "PID (fixed nominal stiffness)",
+  };
+  // The first option runs the profile's own controller (its `controller:`, with its gains): the
+  // request then names none and the console takes the profile version's.
+  const profileDefault = h("option", { value: "" });
   const controller = h("select", { name: "controller", "data-testid": "setup-controller" },
-    h("option", { value: "adaptive" }, "adaptive PID (estimated stiffness)"),
-    h("option", { value: "adaptive-unloading" }, "adaptive PID, unloading stiffness (cyclic plasticity)"),
-    h("option", { value: "pid" }, "PID (fixed nominal stiffness)"));
+    profileDefault, Object.entries(LABELS).map(([value, label]) => h("option", { value }, label)));
+  const controllerKey = (c) => {
+    if (c?.kind === "pid") return "pid";
+    return c?.estimator?.adaptation === "unloading" ? "adaptive-unloading" : "adaptive";
+  };
   const operator = h("input", { type: "text", name: "operator", value: localStorage.getItem("operator") || "", "data-testid": "setup-operator" });
   const pacing = h("select", { name: "pacing", "data-testid": "setup-pacing" }, h("option", { value: "" }, "console default"),
     h("option", { value: "realtime" }, "real time"), h("option", { value: "fast" }, "as fast as possible (simulation)"));
@@ -38,6 +48,7 @@ export async function page(el, preselect) {
       h("option", { value: i === 0 ? "" : v.version }, `v${v.version}${i === 0 ? " (latest)" : ""} — ${v.reason}`)));
     const p = profiles.find((x) => x.name === profile.value);
     variant.replaceChildren(...p.variants.map((v) => h("option", { value: v }, v)));
+    profileDefault.textContent = `profile's: ${LABELS[controllerKey(p.controller)]}`;
   }
   profile.addEventListener("change", fillProfile);
   await fillProfile();
@@ -46,9 +57,9 @@ export async function page(el, preselect) {
     msg.textContent = "";
     localStorage.setItem("operator", operator.value);
     const body = {
-      profile: profile.value, variant: variant.value, controller: CONTROLLERS[controller.value],
-      operator: operator.value, start: true,
+      profile: profile.value, variant: variant.value, operator: operator.value, start: true,
     };
+    if (controller.value) body.controller = CONTROLLERS[controller.value];
     if (version.value) body.version = Number(version.value);
     if (specimen.value) body.specimen_id = Number(specimen.value);
     if (model.value) body.specimen_model = model.value;
