@@ -16,6 +16,8 @@ import httpx
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+from .controller_args import add_controller_arguments
+
 TERMINAL = {"finished", "aborted", "fault", "tripped", "interrupted", "failed"}
 
 
@@ -25,17 +27,7 @@ def add_run_parser(sub: Any) -> None:
     p.add_argument("--server", default="http://127.0.0.1:8000", help="console URL")
     p.add_argument("--variant")
     p.add_argument("--specimen-model", help="built-in simulator specimen")
-    p.add_argument(
-        "--controller",
-        choices=["pid", "adaptive"],
-        help="default: the profile's controller (its `controller:`), else adaptive",
-    )
-    p.add_argument(
-        "--adaptation",
-        choices=["rls", "unloading"],
-        help="what the adaptive controller follows (hexatest simulate --help); given alone, it "
-        "selects the adaptive controller",
-    )
+    add_controller_arguments(p)
     p.add_argument("--pacing", choices=["realtime", "fast"])
     p.add_argument("--operator", default="")
     p.add_argument("--out", type=Path, default=Path("."), help="folder for report and data")
@@ -57,7 +49,7 @@ def _fail(r: httpx.Response) -> int:
     return 2
 
 
-def _controller(kind: str | None, adaptation: str | None) -> dict[str, Any] | None:
+def controller_request(kind: str | None, adaptation: str | None) -> dict[str, Any] | None:
     """The run's controller as the request names it (None: the profile's, chosen by the
     console); the request's settings replace the profile's whole."""
     if kind is None and adaptation is None:
@@ -74,7 +66,7 @@ def run_remote(args: argparse.Namespace) -> int:
         "profile": args.profile,
         "variant": args.variant,
         "specimen_model": args.specimen_model,
-        "controller": _controller(args.controller, args.adaptation),
+        "controller": controller_request(args.controller, args.adaptation),
         "pacing": args.pacing,
         "operator": args.operator,
         "start": True,

@@ -22,6 +22,7 @@ from engine.specimens import find_specimen, load_specimen
 from engine.units import WRENCH_NAMES, display_wrench
 
 from . import paths
+from .controller_args import add_controller_arguments
 from .fatigue_outputs import write_cycles_csv, write_fatigue_plots
 from .outputs import run_figures, write_plots, write_timeseries_csv
 
@@ -31,19 +32,7 @@ def add_simulate_parser(sub: Any) -> None:
     p.add_argument("profile", help="built-in profile name or a YAML file")
     p.add_argument("--variant", help="profile variant (default: the profile's default)")
     p.add_argument("--specimen", help="specimen YAML file or built-in name (default: profile's)")
-    p.add_argument(
-        "--controller",
-        choices=["pid", "adaptive"],
-        help="default: the profile's controller (its `controller:`), else adaptive",
-    )
-    p.add_argument(
-        "--adaptation",
-        choices=["rls", "unloading"],
-        help="what the adaptive controller follows: rls, the RLS stiffness (the paper's); "
-        "unloading, the chord stiffness of each elastic unloading branch (specimens that yield "
-        "in every cycle: LCF, HCF's first cycles). Default: the profile's, else rls; given "
-        "alone, it selects the adaptive controller",
-    )
+    add_controller_arguments(p)
     p.add_argument("--machine", help="machine YAML file (default: the built-in machine)")
     p.add_argument(
         "--machine-kind",

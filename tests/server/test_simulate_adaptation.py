@@ -14,6 +14,7 @@ import pytest
 
 from engine.profile import find_profile, load_profile
 from server import paths
+from server.client import controller_request
 from server.simulate import controller_settings
 
 REPO = Path(__file__).resolve().parents[2]
@@ -55,3 +56,12 @@ def test_the_command_line_replaces_the_profiles_controller_where_it_names_one(
     p = load_profile(find_profile(profile, paths.profile_dirs()))
     settings = controller_settings(p, controller, adaptation)
     assert (settings.kind, settings.estimator.adaptation) == (kind, follows)
+
+
+def test_hexatest_run_names_a_controller_only_when_asked() -> None:
+    assert controller_request(None, None) is None  # the console takes the profile's
+    assert controller_request("pid", None) == {"kind": "pid"}
+    assert controller_request(None, "unloading") == {
+        "kind": "adaptive",
+        "estimator": {"adaptation": "unloading"},
+    }
