@@ -76,6 +76,13 @@ def test_setup_offers_the_profiles_controller_first(page: Page, live_server: Liv
     expect(choice).to_have_value("")  # selected: the request then names no controller
     page.select_option('[data-testid="setup-profile"]', "six-component")
     expect(first).to_have_text("profile's: adaptive PID (estimated stiffness)")
+    # the profile's page shows its controller with the rest of its document
+    page.goto(live_server.url + "/#/profiles/hcf")
+    expect(page.locator('[data-path="controller.kind"]')).to_have_value("pid")
+    stiffness = page.locator('fieldset[data-path="controller.nominal_stiffness"] > legend')
+    expect(stiffness).to_have_text("nominal_stiffness [list]")
+    channel = page.locator('fieldset[data-path="variants.sine.channels.Fz"] > legend')
+    expect(channel).to_have_text("Fz [segment list]")
 
 
 def test_stop_without_live_run_says_so(page: Page, live_server: LiveServer) -> None:

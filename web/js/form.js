@@ -19,7 +19,7 @@ function node(key, value, path, readOnly) {
     return h(
       "fieldset",
       { class: "group", "data-path": path },
-      h("legend", { text: kind === "array" ? `${key} [segment list]` : key }),
+      h("legend", { text: kind === "array" ? `${key} [${path.includes(".channels.") ? "segment list" : "list"}]` : key }),
       h("div", { class: "field-error", "data-error-for": path }),
       entries.map(([k, v]) => node(k, v, `${path}.${k}`, readOnly)),
     );
