@@ -112,8 +112,7 @@ def fatigue_period(
     while True:
         gate = spec.prepare_substeps(n - j)
         kd, bk, beta, axis, area, length, ea_l, curve, masing = spec.axial_law()
-        for k in range(j, n):  # the damage, and with it m, changes only at a reversal
-            m_end[k] = spec.stiffness_factor(float(times[k]))
+        spec.stiffness_factors_at(times[j:], m_end[j:])  # the damage changes only at a reversal
         code, done = kpf.fatigue_substeps(
             j, n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias, kd,
             bk, beta, axis, area, length, ea_l, curve, masing, gate, m_end, m_start, f_start,

@@ -94,6 +94,39 @@ class ReversalDetector:
             return ext
         return None
 
+    def update_until_reversal(
+        self, times: list[float], values: list[float], stresses: list[float], i: int
+    ) -> tuple[Reversal | None, int]:
+        """:meth:`update` on the samples from index ``i`` on, up to and including the first
+        that confirms a reversal: (that reversal or None, the index after the last sample
+        taken). The same state and reversals as one :meth:`update` a sample, with a
+        :class:`Reversal` made only for the running extreme that the run ends on (the plant's
+        substeps book 8 samples a tick, engine.fatigue.specimen.FatigueSpecimen.book_substeps)."""
+        n = len(values)
+        while i < n and self._dir == 0:  # before the first excursion: one at a time
+            rev = self.update(times[i], values[i], stresses[i])
+            i += 1
+            if rev is not None:
+                return rev, i
+        if i >= n:
+            return None, i
+        ext = self._ext
+        assert ext is not None
+        ev, d, gate, k = ext.value, self._dir, self.gate, -1  # k: the new extreme's index
+        while i < n:
+            v = values[i]
+            if (v - ev) * d > 0:
+                ev, k = v, i
+            elif abs(ev - v) >= gate:
+                rev = ext if k < 0 else Reversal(values[k], stresses[k], times[k])
+                self._dir = -d
+                self._ext = Reversal(v, stresses[i], times[i])
+                return rev, i + 1
+            i += 1
+        if k >= 0:
+            self._ext = Reversal(values[k], stresses[k], times[k])
+        return None, i
+
     def gate_values(self) -> tuple[bool, float, int, float]:
         """(started, the start's value, direction, the running extreme's value): what
         :func:`engine.kernels_plant_fatigue.gate_update` needs to tell where :meth:`update`

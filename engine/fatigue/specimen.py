@@ -31,7 +31,7 @@ from ..specimens.base import Array, ArrayIn, FractureCriterion, SpecimenBase, _f
 from ..specimens.schedule import StiffnessSchedule
 from ..units import DOF_NAMES, N_DOF
 from .config import FatigueConfig
-from .counting import OnlineRainflow, ReversalDetector
+from .counting import OnlineRainflow, Reversal, ReversalDetector
 from .damage import CycleDamage, MinerDamage, Softening
 from .life import LifeModel
 from .masing import MasingMaterial
@@ -198,7 +198,9 @@ class FatigueSpecimen(SpecimenBase):
         k = self._kd.copy()
         k[self._axis] = self._ea_l * axis_modulus_pa
         k *= m
-        return np.diag(k)
+        out = np.zeros((6, 6))
+        out.ravel()[::7] = k  # the diagonal: np.diag(k) without its Python
+        return out
 
     def evaluate(self, t: float, delta: ArrayIn, delta_dot: ArrayIn) -> tuple[Array, Array]:
         """F_e = m(K δ with the axis on the Masing law + βK0δ̇) and its tangent."""
@@ -230,9 +232,13 @@ class FatigueSpecimen(SpecimenBase):
     def _book(self, t: float, eps: float, sigma: float) -> None:
         rev = self._detector.update(t, eps, sigma)
         if rev is not None:
-            for cycle in self._rainflow.push(rev):
-                self._miner.add(cycle)
-            self._after_damage(t)
+            self._damage(rev, t)
+
+    def _damage(self, rev: Reversal, t: float) -> None:
+        """A reversal confirmed at ``t``: rainflow → Miner damage → softening, fracture."""
+        for cycle in self._rainflow.push(rev):
+            self._miner.add(cycle)
+        self._after_damage(t)
 
     # -- the plant's compiled substeps (engine.kernels_plant_fatigue) --------------------------
     @property
@@ -265,10 +271,23 @@ class FatigueSpecimen(SpecimenBase):
 
     def book_substeps(self, times: Array, strains: Array, stresses: Array) -> None:
         """After a compiled run: what :meth:`commit` does besides the Masing step (already
-        taken), for each substep's (t, ε, σ) in order."""
-        for t, eps, sigma in zip(times.tolist(), strains.tolist(), stresses.tolist(), strict=True):
-            if self._t_fracture is None:
-                self._book(t, eps, sigma)
+        taken), for each substep's (t, ε, σ) in order: :meth:`_book` on each until a crack,
+        the detector's samples taken a run at a time up to each reversal."""
+        ts, eps, sigma = times.tolist(), strains.tolist(), stresses.tolist()
+        i, n = 0, len(ts)
+        while i < n and self._t_fracture is None:
+            rev, i = self._detector.update_until_reversal(ts, eps, sigma, i)
+            if rev is not None:
+                self._damage(rev, ts[i - 1])
+
+    def stiffness_factors_at(self, times: Array, out: Array) -> None:
+        """``out[k] = stiffness_factor(times[k])``, in one fill where m cannot depend on t (no
+        schedule, no crack: m = s(D)·1, the damage changing only at a reversal)."""
+        if self._schedule is None and self._t_fracture is None:
+            out[:] = self._soft * 1.0  # stiffness_factor's product, exactly
+            return
+        for k, t in enumerate(times.tolist()):
+            out[k] = self.stiffness_factor(t)
 
     def _after_damage(self, t: float) -> None:
         d = self._miner.damage

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import Counter
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -72,3 +73,31 @@ def test_detector_gate_ignores_dither_and_keeps_extremes() -> None:
     assert found == [0.0, 1.0, -1.0]  # the start point, then the confirmed extremes
     pending = det.pending()
     assert pending is not None and pending.value == 1.0
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_a_run_of_samples_detects_what_one_sample_at_a_time_does(seed: int) -> None:
+    """update_until_reversal (the plant's substeps, 8 a tick) against update: the same
+    reversals at the same samples and the same state after, on random walks with plateaus
+    (equal values: the first of a tied extreme is the reversal) and runs of every length."""
+    rng = np.random.default_rng(seed)
+    steps = rng.normal(0.0, 1.0, 400) * (rng.random(400) < 0.8)  # ~20 % repeated values
+    values = np.cumsum(steps).tolist()
+    times = (np.arange(400) * 1e-3).tolist()
+    stresses = (np.array(values) * 7.0).tolist()
+    one, run = ReversalDetector(gate=2.0), ReversalDetector(gate=2.0)
+    expected = [(i, r) for i, r in enumerate(one.update(t, v, s) for t, v, s in
+                zip(times, values, stresses, strict=True)) if r is not None]  # fmt: skip
+    got, i, lengths = [], 0, rng.integers(1, 12, 400)
+    for length in lengths:  # the samples in runs of random length, as the kernel hands them
+        end = min(i + int(length), len(values))
+        while i < end:
+            rev, i = run.update_until_reversal(times[:end], values[:end], stresses[:end], i)
+            if rev is not None:
+                got.append((i - 1, rev))
+        if i >= len(values):
+            break
+    assert len(expected) > 20
+    assert got == expected
+    assert run.gate_values() == one.gate_values()
+    assert run.pending() == one.pending()

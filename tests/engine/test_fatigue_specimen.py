@@ -231,3 +231,22 @@ def test_goodman_needs_stress_life_in_file() -> None:
         specimen_from_dict(data)
     data["fatigue"]["life_model"] = "stress-life"
     assert specimen_from_dict(data).fatigue is not None
+
+
+@pytest.mark.parametrize("with_schedule", [False, True])
+def test_the_substeps_factors_are_stiffness_factor_at_each_time(with_schedule: bool) -> None:
+    """stiffness_factors_at (the plant's period) fills m(t) in one go where m cannot depend on t
+    and calls stiffness_factor at each time otherwise: the same floats either way, also after
+    damage has softened the bar."""
+    doc = dict(read_yaml_mapping(STEEL, "specimen file"))
+    if with_schedule:
+        doc["schedule"] = [{"start_s": 0.10, "end_s": 0.20, "factor": 0.5}]
+    spec = build_specimen(specimen_from_dict(doc))
+    assert isinstance(spec, FatigueSpecimen)
+    spec._soft = 0.8125  # as after Miner damage past the softening onset (engine.fatigue.damage)
+    times = 0.095 + np.arange(1, 40) * 1e-3  # across the ramp's start
+    out = np.full(len(times), np.nan)
+    spec.stiffness_factors_at(times, out)
+    expected = np.array([spec.stiffness_factor(float(t)) for t in times])
+    np.testing.assert_array_equal(out, expected)
+    assert (len(set(expected.tolist())) > 1) == with_schedule  # the ramp shows in the factors
