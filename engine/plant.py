@@ -391,12 +391,16 @@ class Plant:
             return e
         return None
 
-    def truth(self) -> PlantTruth:
+    def present_deformation(self) -> Array:
+        """δ of the present state (a new array): the last evaluation's where it is still the
+        present one, else from the pose."""
         present = self.present_evaluation()
         if present is None:
-            delta = self.pose.displacement_from(self.unloaded_pose)
-        else:
-            delta = present.delta.copy()
+            return self.pose.displacement_from(self.unloaded_pose)
+        return present.delta.copy()
+
+    def truth(self) -> PlantTruth:
+        delta = self.present_deformation()
         return PlantTruth(
             t=self.t,
             pose=self.pose,

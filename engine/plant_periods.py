@@ -51,12 +51,7 @@ def linear_period(
     n, h = plant.substeps, plant.h_s
     t0 = plant.test_time_s
     factors = spec.stiffness_factors(t0, h, n)
-    present = plant.present_evaluation()
-    delta = (
-        plant.pose.displacement_from(plant.unloaded_pose)
-        if present is None
-        else present.delta.copy()
-    )
+    delta = plant.present_deformation()
     act = plant.actuators
     w = plant.work_copies()
     samples, f_end = np.empty((n, 6)), np.empty(6)
