@@ -19,20 +19,18 @@ export async function page(el, preselect) {
   // The adaptive PID follows the RLS stiffness (the paper's) or, for specimens that yield in every
   // cycle, the unloading stiffness of each cycle (engine.stiffness.unloading).
   const CONTROLLERS = {
-    adaptive: { kind: "adaptive" },
-    "adaptive-unloading": { kind: "adaptive", estimator: { adaptation: "unloading" } },
-    pid: { kind: "pid" },
-  };
-  const LABELS = {
-    adaptive: "adaptive PID (estimated stiffness)",
-    "adaptive-unloading": "adaptive PID, unloading stiffness (cyclic plasticity)",
-    pid: "PID (fixed nominal stiffness)",
+    adaptive: { label: "adaptive PID (estimated stiffness)", body: { kind: "adaptive" } },
+    "adaptive-unloading": {
+      label: "adaptive PID, unloading stiffness (cyclic plasticity)",
+      body: { kind: "adaptive", estimator: { adaptation: "unloading" } },
+    },
+    pid: { label: "PID (fixed nominal stiffness)", body: { kind: "pid" } },
   };
   // The first option runs the profile's own controller (its `controller:`, with its gains): the
   // request then names none and the console takes the profile version's.
   const profileDefault = h("option", { value: "" });
   const controller = h("select", { name: "controller", "data-testid": "setup-controller" },
-    profileDefault, Object.entries(LABELS).map(([value, label]) => h("option", { value }, label)));
+    profileDefault, Object.entries(CONTROLLERS).map(([value, c]) => h("option", { value }, c.label)));
   const controllerKey = (c) => {
     if (c?.kind === "pid") return "pid";
     return c?.estimator?.adaptation === "unloading" ? "adaptive-unloading" : "adaptive";
@@ -48,7 +46,7 @@ export async function page(el, preselect) {
       h("option", { value: i === 0 ? "" : v.version }, `v${v.version}${i === 0 ? " (latest)" : ""} — ${v.reason}`)));
     const p = profiles.find((x) => x.name === profile.value);
     variant.replaceChildren(...p.variants.map((v) => h("option", { value: v }, v)));
-    profileDefault.textContent = `profile's: ${LABELS[controllerKey(p.controller)]}`;
+    profileDefault.textContent = `profile's: ${CONTROLLERS[controllerKey(p.controller)].label}`;
   }
   profile.addEventListener("change", fillProfile);
   await fillProfile();
@@ -59,7 +57,7 @@ export async function page(el, preselect) {
     const body = {
       profile: profile.value, variant: variant.value, operator: operator.value, start: true,
     };
-    if (controller.value) body.controller = CONTROLLERS[controller.value];
+    if (controller.value) body.controller = CONTROLLERS[controller.value].body;
     if (version.value) body.version = Number(version.value);
     if (specimen.value) body.specimen_id = Number(specimen.value);
     if (model.value) body.specimen_model = model.value;
