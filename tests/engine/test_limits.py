@@ -364,6 +364,7 @@ def test_the_site_limits_file_replaces_the_shipped_one(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """``HEXATEST_LIMITS_FILE`` names the machine limits the console and every run load."""
+    monkeypatch.delenv(LIMITS_FILE_ENV, raising=False)  # a test console's file (tests/support)
     shipped = load_limits()
     site = tmp_path / "site.yaml"
     site.write_text("limits:\n  watchdog:\n    deadlines: {enabled: true, count: 200}\n")
