@@ -44,10 +44,19 @@ independent Newton–Euler computation).
 For a single free-flyer, M_pin (what CRBA returns) is the body's spatial inertia Y in its own
 frame, the same for every q. Xᵀ M_pin X is then Y turned by the pure rotation (R, 0),
 blockdiag(R, R) Y blockdiag(R, R)ᵀ, which ``pin.SE3(R, 0).act(Y)`` computes by Y's parts (mass,
-lever, rotational inertia); the compiled kernel does the same (tests check it against CRBA). In
-``terms``, the run loop's fast path, the quaternion, X θ̇, Ẋ θ̇, Y's rotation and Xᵀ τ are two
-compiled calls around ``pin.rnea`` (:mod:`engine.kernels_dynamics`): the ~10 binding calls they
-replace were most of its cost (6.9 → 2.5 µs a call).
+lever, rotational inertia); the compiled kernel does the same (tests check it against CRBA).
+
+The run loop's fast path, ``terms`` (the plant's and the estimator's, once a tick each), is RNEA
+written out for this one body: Newton–Euler about P in base axes,
+
+    bias = [m ω×(ω×c) + m g ẑ;  ω×(I_P ω) + c×(m g ẑ)]      (c = R·lever, I_P about P)
+
+in one compiled call (:func:`engine.kernels_dynamics.platform_terms`): 0.8 µs, where
+``pin.rnea`` with its frame conversions (``terms_rnea``, two compiled calls around the binding)
+takes 2.7 µs, most of it the binding's argument conversions. Pinocchio stays the model and the
+reference: the body's inertia is its composition of the parts, ``gravity`` and ``terms_rnea``
+are its algorithms, and tests hold ``terms`` to ``terms_rnea`` and CRBA within 1e-12 relative
+over random poses and twists (tests/engine/test_dynamics.py).
 """
 
 from __future__ import annotations
@@ -113,6 +122,13 @@ class PlatformDynamics:
         return PlatformDynamics, self._args
 
     @property
+    def body(self) -> tuple[float, Array, Array, float]:
+        """(mass, COM lever, rotational inertia about the COM, g): the arguments of
+        :func:`engine.kernels_dynamics.platform_terms` after R and θ̇, for a kernel that computes
+        :meth:`terms` inside its own call (the estimator's)."""
+        return self._mass, self._lever, self._inertia_c, GRAVITY_M_S2
+
+    @property
     def total_mass_kg(self) -> float:
         """Platform plus the six lumped upper leg parts."""
         return float(self._body.mass)
@@ -174,6 +190,10 @@ class PlatformDynamics:
     def terms(self, pose: Pose, twist: Array) -> tuple[Array, Array]:
         """Mass matrix and bias in one pass (the run loop's fast path).
 
+        For the one free-flyer body RNEA reduces to Newton–Euler about P in closed form: one
+        compiled call (:func:`engine.kernels_dynamics.platform_terms`, 0.8 µs against 2.7 µs
+        for :meth:`terms_rnea`, whose result it equals to ~1e-15 relative; tests check it).
+
         Args:
             pose: Platform pose.
             twist: (6,) [v_P, ω] in base-frame axes.
@@ -181,6 +201,22 @@ class PlatformDynamics:
         Returns:
             ``(M, bias)``: (6, 6) mass matrix as from :meth:`mass_matrix` and (6,) bias wrench
             C θ̇ + G about P in base-frame axes.
+        """
+        matrix, bias = np.empty((N_DOF, N_DOF)), np.empty(N_DOF)
+        kd.platform_terms(
+            pose.R, twist, self._mass, self._lever, self._inertia_c, GRAVITY_M_S2, matrix, bias
+        )
+        return matrix, bias
+
+    def terms_rnea(self, pose: Pose, twist: Array) -> tuple[Array, Array]:
+        """:meth:`terms` by Pinocchio's RNEA on the model (the reference it is checked against).
+
+        Args:
+            pose: Platform pose.
+            twist: (6,) [v_P, ω] in base-frame axes.
+
+        Returns:
+            ``(M, bias)`` as :meth:`terms`.
         """
         R = pose.R
         q, v_pin, a = self._q, self._v, self._xdot_v

@@ -349,23 +349,25 @@ class StateEstimator:
                 jac = legs.jacobian
                 if force_mean is not None:  # centred on that instant (plus one sample)
                     force = force_mean
-        mass, bias = self.dynamics.terms(pose, twist)
+        mass, bias = np.empty((6, 6)), np.empty(6)
         platform, wrench, deformation = np.empty(6), np.empty(6), np.empty(6)
         ref = self.unloaded_pose
-        ks.estimate_wrench(
-            mass,
+        ks.estimate_wrench_terms(
+            twist,
+            *self.dynamics.body,
             accel,
-            bias,
             jac,
             force,
             pose.p,
             pose.R,
             ref.p,
             ref.R,
+            mass,
+            bias,
             platform,
             wrench,
             deformation,
-        )  # eq. (4): F_e = J_lᵀ f − M θ̈ − C θ̇ − G
+        )  # M and C θ̇ + G as PlatformDynamics.terms; eq. (4): F_e = J_lᵀ f − M θ̈ − C θ̇ − G
         return MachineState(
             t=reading.t,
             pose=pose,

@@ -1,9 +1,9 @@
-"""Compiled frame bookkeeping around Pinocchio's RNEA (``PlatformDynamics.terms``).
+"""Compiled dynamics of the one-body platform (``PlatformDynamics``, engine.dynamics).
 
-Pinocchio computes the dynamics; these kernels only move vectors between the project's
-base-frame twist coordinates and the free-flyer's local ones (module docstring of
-:mod:`engine.dynamics`): ~10 binding calls per ``terms`` became two compiled ones. Conventions
-as in :mod:`engine.kernels`.
+The run loop's M(θ) and C θ̇ + G in closed form (:func:`platform_terms`), and the frame
+bookkeeping around Pinocchio's RNEA for the reference path (``PlatformDynamics.terms_rnea``):
+vectors moved between the project's base-frame twist coordinates and the free-flyer's local ones
+(module docstring of :mod:`engine.dynamics`). Conventions as in :mod:`engine.kernels`.
 """
 
 from __future__ import annotations
@@ -70,10 +70,11 @@ def free_flyer_input(  # noqa: PLR0917 - numba kernels take positional arguments
 
 
 @njit(cache=True)
-def free_flyer_terms(  # noqa: PLR0917 - numba kernels take positional arguments
-    R: Array, mass: float, lever: Array, inertia: Array, tau: Array, matrix: Array, bias: Array
+def spatial_inertia(  # noqa: PLR0917 - numba kernels take positional arguments
+    R: Array, mass: float, lever: Array, inertia: Array, matrix: Array, c: Array
 ) -> None:
-    """M = Xᵀ Y X and bias = Xᵀ τ_pin, with Xᵀ = blockdiag(R, R).
+    """M = Xᵀ Y X into ``matrix`` and the COM offset c = R·lever into ``c``, with
+    Xᵀ = blockdiag(R, R).
 
     Y is the body's spatial inertia (``mass``, COM ``lever`` and rotational ``inertia`` about the
     COM, in its frame). It is turned by R as ``pin.SE3(R, 0).act(Y)`` does, by its parts:
@@ -82,7 +83,6 @@ def free_flyer_terms(  # noqa: PLR0917 - numba kernels take positional arguments
     assembled 6 × 6 instead left ~1e-16·m of rounding in m·R Rᵀ, which a finite difference of M
     along a motion turns into nanowatts of spurious power (tests/engine/test_dynamics.py).
     """
-    c = np.empty(3)
     for i in range(3):
         acc = 0.0
         for k in range(3):
@@ -110,9 +110,61 @@ def free_flyer_terms(  # noqa: PLR0917 - numba kernels take positional arguments
         for j in range(3):
             matrix[3 + i, j] = mass * cx[i][j]
             matrix[i, 3 + j] = -mass * cx[i][j]
+
+
+@njit(cache=True)
+def free_flyer_terms(  # noqa: PLR0917 - numba kernels take positional arguments
+    R: Array, mass: float, lever: Array, inertia: Array, tau: Array, matrix: Array, bias: Array
+) -> None:
+    """M = Xᵀ Y X (:func:`spatial_inertia`) and bias = Xᵀ τ_pin, with Xᵀ = blockdiag(R, R)."""
+    spatial_inertia(R, mass, lever, inertia, matrix, np.empty(3))
     for b in range(2):
         for i in range(3):
             acc = 0.0
             for k in range(3):
                 acc += R[i, k] * tau[3 * b + k]
             bias[3 * b + i] = acc
+
+
+@njit(cache=True)
+def platform_terms(  # noqa: PLR0917 - numba kernels take positional arguments
+    R: Array,
+    twist: Array,
+    mass: float,
+    lever: Array,
+    inertia: Array,
+    gravity: float,
+    matrix: Array,
+    bias: Array,
+) -> None:
+    """M(θ) (:func:`spatial_inertia`) and the bias C(θ, θ̇) θ̇ + G(θ) of the single rigid body
+    in closed form, what RNEA reduces to for one free-flyer (engine.dynamics):
+
+        bias = [m ω×(ω×c) + m g ẑ;  ω×(I_P ω) + c×(m g ẑ)]
+
+    with c = R·lever the COM offset from P and I_P the rotational block of M (the inertia about
+    P in base axes). It does not depend on v_P: θ̈ = [v̇_P; ω̇] is the acceleration of the body
+    point P. Tests check it against ``pin.rnea`` (tests/engine/test_dynamics.py).
+    """
+    c = np.empty(3)
+    spatial_inertia(R, mass, lever, inertia, matrix, c)
+    wx, wy, wz = twist[3], twist[4], twist[5]
+    # ω × c, then ω × (ω × c)
+    ux = wy * c[2] - wz * c[1]
+    uy = wz * c[0] - wx * c[2]
+    uz = wx * c[1] - wy * c[0]
+    fx = mass * (wy * uz - wz * uy)
+    fy = mass * (wz * ux - wx * uz)
+    fz = mass * (wx * uy - wy * ux)
+    weight = mass * gravity
+    # I_P ω
+    hx = matrix[3, 3] * wx + matrix[3, 4] * wy + matrix[3, 5] * wz
+    hy = matrix[4, 3] * wx + matrix[4, 4] * wy + matrix[4, 5] * wz
+    hz = matrix[5, 3] * wx + matrix[5, 4] * wy + matrix[5, 5] * wz
+    bias[0] = fx
+    bias[1] = fy
+    bias[2] = fz + weight
+    # ω × (I_P ω) + c × (0, 0, m g)
+    bias[3] = (wy * hz - wz * hy) + c[1] * weight
+    bias[4] = (wz * hx - wx * hz) - c[0] * weight
+    bias[5] = wx * hy - wy * hx

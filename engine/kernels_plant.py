@@ -11,6 +11,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from .kernels import displaced_ws, displacement_ws, leg_state, lu_factor, lu_solve
+from .kernels_dynamics import platform_terms
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -320,8 +321,10 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     q1: Array,
     qd1: Array,
     ramp: bool,
-    mass: Array,
-    bias: Array,
+    body_mass: float,
+    lever: Array,
+    inertia: Array,
+    gravity: float,
     k0: Array,
     beta: float,
     factors: Array,
@@ -357,11 +360,12 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     the specimen at the substep's start (m = ``factors[j]``), :func:`implicit_step_ws`.
 
     The same arithmetic as engine.plant.Plant's Python substep, with M(θ) and C θ̇ + G taken
-    once for the period (``mass``, ``bias``) as that loop does. The drives' set-point goes from
-    ``q0``/``qd0`` (the last command) to ``q1``/``qd1`` (this one): with ``ramp`` linearly, q0 +
-    (q1 − q0)·j/n at the substep boundaries (q1 exactly at the end), else held at q1 (q0 is then
-    not used). Every state array is updated in place; the
-    legs' forces after each substep go to ``samples`` (n, 6). Returns False if a step matrix is
+    once for the period at its start, as that loop does (``PlatformDynamics.terms``: the body's
+    ``body_mass``, ``lever``, ``inertia`` and ``gravity``, ``PlatformDynamics.body``). The
+    drives' set-point goes from ``q0``/``qd0`` (the last command) to ``q1``/``qd1`` (this one):
+    with ``ramp`` linearly, q0 + (q1 − q0)·j/n at the substep boundaries (q1 exactly at the end),
+    else held at q1 (q0 is then not used). Every state array is updated in place; the legs'
+    forces after each substep go to ``samples`` (n, 6). Returns False if a step matrix is
     singular. ``f_end`` gets the specimen's wrench at the period's end state, m = ``m_end``
     (what ``LinearSpecimen.evaluate`` gives there; the next period starts from it).
     """
@@ -373,6 +377,8 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     f_new, d_new, rate = np.empty(6), np.empty(6), np.empty(6)
     qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
     mats, vecs, piv = step_workspace()
+    mass, bias = np.empty((6, 6)), np.empty(6)
+    platform_terms(R, twist, body_mass, lever, inertia, gravity, mass, bias)
     for j in range(n):
         drive_substep(
             j, n, enabled, ramp, q0, qd0, q1, qd1, qa, qda, qb, qdb, leg_force, q_min, q_max,

@@ -14,6 +14,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from .kernels import biquad, displacement, solve_into
+from .kernels_dynamics import platform_terms
 
 Array = NDArray[np.float64]
 
@@ -284,6 +285,35 @@ def estimate_wrench(  # noqa: PLR0917 - numba kernels take positional arguments
             s += jac[j, i] * force[j]
         wrench[i] = s - platform[i]
     displacement(p, R, p_ref, R_ref, deformation)
+
+
+@njit(cache=True)
+def estimate_wrench_terms(  # noqa: PLR0917 - numba kernels take positional arguments
+    twist: Array,
+    body_mass: float,
+    lever: Array,
+    inertia: Array,
+    gravity: float,
+    accel: Array,
+    jac: Array,
+    force: Array,
+    p: Array,
+    R: Array,
+    p_ref: Array,
+    R_ref: Array,
+    mass: Array,
+    bias: Array,
+    platform: Array,
+    wrench: Array,
+    deformation: Array,
+) -> None:
+    """M(θ) and C θ̇ + G at the pose (``PlatformDynamics.terms``: the body's ``body_mass``,
+    ``lever``, ``inertia`` and ``gravity``, :attr:`engine.dynamics.PlatformDynamics.body`) into
+    ``mass`` and ``bias``, then :func:`estimate_wrench`: one call for both."""
+    platform_terms(R, twist, body_mass, lever, inertia, gravity, mass, bias)
+    estimate_wrench(
+        mass, accel, bias, jac, force, p, R, p_ref, R_ref, platform, wrench, deformation
+    )
 
 
 # -- stiffness observer (engine.observer) ---------------------------------------------------------

@@ -196,13 +196,13 @@ class Plant:
         self._last_command = (q_cmd, qd_cmd) if enabled else None
         ramp_from = prev if self._interpolate and enabled else None  # None: hold the set-point
         n = self.substeps
-        mass, bias = self.dynamics.terms(self.pose, self.twist)
         compiled = self._compiled_period() if n > 1 else None
-        if compiled is not None:  # the ramp's points as the loop below
+        if compiled is not None:  # the ramp's points as the loop below; M and bias its own
             start = (q_cmd, qd_cmd) if ramp_from is None else ramp_from
             ramp = ramp_from is not None
-            compiled(self, start, (q_cmd, qd_cmd), ramp=ramp, mass=mass, bias=bias)
+            compiled(self, start, (q_cmd, qd_cmd), ramp=ramp)
             return
+        mass, bias = self.dynamics.terms(self.pose, self.twist)
         if ramp_from is None:
             for _ in range(n):
                 self._substep(q_cmd, qd_cmd, None, mass, bias)
@@ -240,6 +240,13 @@ class Plant:
             t += h
             ends[j] = t
         return ends
+
+    def period_end(self) -> float:
+        """The last of :meth:`substep_ends`, accumulated the same way, without the array."""
+        t, h = self.t, self.h_s
+        for _ in range(self.substeps):
+            t += h
+        return t
 
     def work_copies(self) -> PeriodWork:
         """Copies of the state a compiled period advances in place (the kernels' argument

@@ -40,12 +40,11 @@ def linear_period(
     end: tuple[Array, Array],
     *,
     ramp: bool,
-    mass: Array,
-    bias: Array,
 ) -> None:
     """The period's substeps in one compiled call (a linear specimen; see
     :meth:`engine.plant.Plant.advance`): the drives' set-point ramps from ``start`` to ``end``
-    (the last command and this one), or holds ``end`` if ``ramp`` is False."""
+    (the last command and this one), or holds ``end`` if ``ramp`` is False. The kernel takes
+    M(θ) and C θ̇ + G at the period's start itself (``PlatformDynamics.terms``)."""
     spec = plant.specimen
     assert isinstance(spec, LinearSpecimen)
     n, h = plant.substeps, plant.h_s
@@ -55,12 +54,13 @@ def linear_period(
     act = plant.actuators
     w = plant.work_copies()
     samples, f_end = np.empty((n, 6)), np.empty(6)
-    t_end = float(plant.substep_ends()[-1])
+    t_end = plant.period_end()
     m_end = spec.stiffness_factor(t_end - plant.clock_origin_s)  # the end's evaluation
     ref = plant.unloaded_pose
+    body_mass, lever, inertia, gravity = plant.dynamics.body  # M and C θ̇ + G: the kernel's own
     ok = kp.linear_substeps(
-        n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias,
-        spec.elastic_stiffness, spec.damping_s, factors, plant.platform_joints,
+        n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, body_mass, lever, inertia,
+        gravity, spec.elastic_stiffness, spec.damping_s, factors, plant.platform_joints,
         plant.base_joints, ref.p, ref.R, plant.k_s, plant.c_s, act.q_min, act.q_max, act._const,
         *w, delta, samples, m_end, f_end,
     )  # fmt: skip
@@ -80,13 +80,12 @@ def fatigue_period(
     end: tuple[Array, Array],
     *,
     ramp: bool,
-    mass: Array,
-    bias: Array,
 ) -> None:
     """The period's substeps for a fatigue specimen, compiled
     (:func:`engine.kernels_plant_fatigue.fatigue_substeps`, the arithmetic of
     :meth:`engine.plant.Plant._substep`): one call, or one more after each reversal the
     specimen books."""
+    mass, bias = plant.dynamics.terms(plant.pose, plant.twist)  # once for the period
     spec = plant.specimen
     assert isinstance(spec, FatigueSpecimen)
     n, h = plant.substeps, plant.h_s

@@ -98,3 +98,21 @@ def test_a_force_watching_specimen_takes_the_python_loop(
     plain = build_machine("sim", config, specimen=paper_steel, seed=0)
     assert isinstance(plain, SimMachine)
     assert plain.plant._compiled_specimen()
+
+
+def test_the_period_end_is_the_last_substep_end(machine_config: MachineConfig) -> None:
+    """The linear period's end time is accumulated as the substeps accumulate it (t += h per
+    substep, not t + n h), so that the next period and the truth see the same clock bit for bit;
+    0.1 is not a binary fraction, so the two sums differ after enough periods."""
+    rates = machine_config.rates.model_copy(update={"plant_substeps": 8})
+    config = machine_config.model_copy(update={"rates": rates})
+    spec = load_specimen(PROFILES / "specimens" / "paper-softening.yaml")
+    machine = build_machine("sim", config, specimen=spec, seed=0)
+    assert isinstance(machine, SimMachine)
+    plant = machine.plant
+    differs = 0
+    for t in np.linspace(0.0, 3.0, 301):
+        plant.t = float(t)
+        assert plant.period_end() == plant.substep_ends()[-1]
+        differs += plant.period_end() != plant.t + plant.substeps * plant.h_s
+    assert differs > 0
