@@ -51,7 +51,7 @@ GOAL = 50.0  # speed factor we aim for
 # (see ``instrument``). Methods are wrapped on the instances of one run only.
 COMPONENTS: dict[str, tuple[str, ...]] = {
     "kinematics": ("ik", "fk"),  # Hexapod.legs from anywhere; Newton FK apart from its IK
-    "dynamics": ("terms",),  # PlatformDynamics (Pinocchio), estimator and plant
+    "dynamics": ("terms",),  # PlatformDynamics from Python, plus its compiled form in kernels
     "estimator": ("state", "stiffness"),  # StateEstimator.update, StiffnessObserver.update
     "controller": ("update",),  # ForceController.update
     "plant": ("advance",),  # Plant.advance: drives, specimen, integration
@@ -189,6 +189,36 @@ def timer_overhead_s() -> float:
     return max(0.0, (time.perf_counter() - t0 - bare) / n)
 
 
+def kernel_dynamics_s(calls: int = 1_000_000) -> float:
+    """Seconds per M(θ) and C θ̇ + G computed inside a kernel
+    (:func:`engine.kernels_dynamics.platform_terms`, called from compiled code, as the estimator's
+    wrench kernel and the plant's linear period do once a tick each): timed apart in a compiled
+    loop, since no Python timer reaches inside a kernel."""
+    import numpy as np
+    from numba import njit
+
+    from engine.dynamics import PlatformDynamics
+    from engine.kernels_dynamics import platform_terms
+
+    @njit
+    def repeat(n, R, twist, mass, lever, inertia, g, matrix, bias):  # type: ignore[no-untyped-def]
+        acc = 0.0
+        for i in range(n):
+            twist[3] = 1e-9 * i  # a new input each call: nothing to hoist out of the loop
+            platform_terms(R, twist, mass, lever, inertia, g, matrix, bias)
+            acc += bias[3]
+        return acc
+
+    loop = build_loop()
+    dynamics: PlatformDynamics = loop.estimator.dynamics
+    pose = loop.machine.plant.pose
+    args = (pose.R, np.full(6, 0.1), *dynamics.body, np.empty((6, 6)), np.empty(6))
+    repeat(10, *args)  # compile
+    t0 = time.perf_counter()
+    repeat(calls, *args)
+    return (time.perf_counter() - t0) / calls
+
+
 def instrumented_run() -> tuple[Split, RunFigures, float]:
     loop = build_loop()
     split = instrument(loop)
@@ -213,6 +243,13 @@ def measure(runs: int) -> dict[str, Any]:
         for c, names in COMPONENTS.items()
         for p in names
     }
+    # The dynamics computed inside kernels, once a tick in the estimator's and once in the
+    # plant's (the wrapped ``terms`` only sees the Python callers: the fatigue and Python
+    # substep paths): timed apart, moved from those components' exclusive time to dynamics.
+    inner_us = 1e6 * kernel_dynamics_s()
+    parts["dynamics/terms"] += 2 * inner_us
+    parts["estimator/state"] -= inner_us
+    parts["plant/advance"] -= inner_us
     # What the wrapped calls do not cover: RunLoop.run's own loop (pacer, command queue poll).
     parts["other/run"] = max(0.0, 1e6 * inst.wall_s / ticks - sum(parts.values()))
     breakdown = {c: sum(parts[f"{c}/{p}"] for p in names) for c, names in COMPONENTS.items()}
@@ -252,6 +289,7 @@ def measure(runs: int) -> dict[str, Any]:
         "parts_us_per_tick": parts,
         "instrumented_us_per_tick": 1e6 * inst.wall_s / ticks,
         "timer_overhead_us_per_tick": 1e6 * timer_overhead_s() * n_calls / ticks,
+        "kernel_dynamics_us_per_call": inner_us,
         "wrapped_calls_per_tick": n_calls / ticks,
     }
 
@@ -295,6 +333,10 @@ def print_report(fig: dict[str, Any], pinning: str) -> None:
         for key, v in parts if len(parts) > 1 else []:
             print(f"    {key.split('/', 1)[1]:<12}{v:9.1f}{100 * v / total:8.1f}%")
     print(f"  {'total':<14}{total:9.1f}")
+    print(
+        f"  (dynamics: M and C θ̇ + G inside the estimator's and the plant's kernels, "
+        f"{fig['kernel_dynamics_us_per_call']:.2f} µs each, timed apart)"
+    )
     print(
         f"  (timers: {fig['wrapped_calls_per_tick']:.1f} wrapped calls per tick, "
         f"≈{fig['timer_overhead_us_per_tick']:.1f} µs/tick of overhead inside the split)"
