@@ -201,7 +201,9 @@ def kernel_dynamics_s(calls: int = 1_000_000) -> float:
     from engine.kernels_dynamics import platform_terms
 
     @njit
-    def repeat(n, R, twist, mass, lever, inertia, g, matrix, bias):  # type: ignore[no-untyped-def]
+    def repeat(  # type: ignore[no-untyped-def]  # noqa: PLR0917 - positional, as kernels
+        n, R, twist, mass, lever, inertia, g, matrix, bias
+    ):
         acc = 0.0
         for i in range(n):
             twist[3] = 1e-9 * i  # a new input each call: nothing to hoist out of the loop

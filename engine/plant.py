@@ -248,6 +248,16 @@ class Plant:
             t += h
         return t
 
+    def substep_test_times(self) -> list[float]:
+        """:meth:`substep_ends` on the test's clock (each minus ``clock_origin_s``), as a list:
+        what the fatigue specimen books its substeps at."""
+        t, h, origin = self.t, self.h_s, self.clock_origin_s
+        times = []
+        for _ in range(self.substeps):
+            t += h
+            times.append(t - origin)
+        return times
+
     def work_copies(self) -> PeriodWork:
         """Copies of the state a compiled period advances in place (the kernels' argument
         order): the snapshots already handed out (a Pose, a truth) stay as they were."""

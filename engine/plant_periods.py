@@ -96,8 +96,7 @@ def fatigue_period(
     else:
         delta, f_start, k_start = present.delta.copy(), present.wrench, present.tangent
     m_start = spec.stiffness_factor(plant.test_time_s)
-    ends = plant.substep_ends()
-    times = ends - plant.clock_origin_s
+    t_end, times = plant.period_end(), plant.substep_test_times()
     act = plant.actuators
     w = plant.work_copies()
     samples, strains, stresses = np.empty((n, 6)), np.empty(n), np.empty(n)
@@ -122,11 +121,11 @@ def fatigue_period(
         if code == kpf.DONE:
             break
         # a reversal was booked after substep done − 1: the end evaluation with its damage
-        t_rev = float(times[done - 1])
+        t_rev = times[done - 1]
         f_start, k_start = spec.evaluate(t_rev, delta, w.twist)
         m_start = spec.stiffness_factor(t_rev)
         if done == n:
             f_end, k_end = f_start, k_start
             break
         j = done
-    plant.finish_period(w, float(ends[-1]), samples, delta=delta, wrench=f_end, tangent=k_end)
+    plant.finish_period(w, t_end, samples, delta=delta, wrench=f_end, tangent=k_end)

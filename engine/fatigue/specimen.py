@@ -24,6 +24,7 @@ for later.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -269,25 +270,25 @@ class FatigueSpecimen(SpecimenBase):
         )  # fmt: skip
         return gate
 
-    def book_substeps(self, times: Array, strains: Array, stresses: Array) -> None:
+    def book_substeps(self, times: Sequence[float], strains: Array, stresses: Array) -> None:
         """After a compiled run: what :meth:`commit` does besides the Masing step (already
         taken), for each substep's (t, ε, σ) in order: :meth:`_book` on each until a crack,
         the detector's samples taken a run at a time up to each reversal."""
-        ts, eps, sigma = times.tolist(), strains.tolist(), stresses.tolist()
+        ts, eps, sigma = list(times), strains.tolist(), stresses.tolist()
         i, n = 0, len(ts)
         while i < n and self._t_fracture is None:
             rev, i = self._detector.update_until_reversal(ts, eps, sigma, i)
             if rev is not None:
                 self._damage(rev, ts[i - 1])
 
-    def stiffness_factors_at(self, times: Array, out: Array) -> None:
+    def stiffness_factors_at(self, times: Sequence[float], out: Array) -> None:
         """``out[k] = stiffness_factor(times[k])``, in one fill where m cannot depend on t (no
         schedule, no crack: m = s(D)·1, the damage changing only at a reversal)."""
         if self._schedule is None and self._t_fracture is None:
             out[:] = self._soft * 1.0  # stiffness_factor's product, exactly
             return
-        for k, t in enumerate(times.tolist()):
-            out[k] = self.stiffness_factor(t)
+        for k, t in enumerate(times):
+            out[k] = self.stiffness_factor(float(t))
 
     def _after_damage(self, t: float) -> None:
         d = self._miner.damage

@@ -246,7 +246,7 @@ def test_the_substeps_factors_are_stiffness_factor_at_each_time(with_schedule: b
     spec._soft = 0.8125  # as after Miner damage past the softening onset (engine.fatigue.damage)
     times = 0.095 + np.arange(1, 40) * 1e-3  # across the ramp's start
     out = np.full(len(times), np.nan)
-    spec.stiffness_factors_at(times, out)
+    spec.stiffness_factors_at(times.tolist(), out)  # a list, as the plant's period passes
     expected = np.array([spec.stiffness_factor(float(t)) for t in times])
     np.testing.assert_array_equal(out, expected)
     assert (len(set(expected.tolist())) > 1) == with_schedule  # the ramp shows in the factors
