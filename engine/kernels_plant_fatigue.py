@@ -4,10 +4,11 @@ The same arithmetic as the plant's Python substep with a
 :class:`engine.fatigue.FatigueSpecimen` (elastic on five DOFs, the Masing law of
 :mod:`engine.fatigue.kernels_masing` on its axis), operation by operation, so the two give the
 same numbers bit for bit. What stays in Python is the part of the specimen's ``commit`` that
-books damage: the reversal detector, rainflow and Miner's sum. A reversal changes the damage and
-with it the stiffness factor of the substeps after it, so the kernel stops after a substep whose
-strain the detector will confirm as a reversal (it runs the detector's gate on the values,
-:func:`gate_update`), and the plant books it and calls again for the rest of the period.
+books damage: rainflow and Miner's sum. The reversal detector runs here
+(:func:`gate_update`, :meth:`engine.fatigue.counting.ReversalDetector.update` on its state as
+floats, handed back after the call). A reversal changes the damage and with it the stiffness
+factor of the substeps after it, so the kernel stops after a substep whose strain the detector
+confirms as a reversal, and the plant books it and calls again for the rest of the period.
 Conventions as in :mod:`engine.kernels`.
 """
 
@@ -18,38 +19,59 @@ from numba import njit
 from numpy.typing import NDArray
 
 from .fatigue import kernels_masing as km
+from .fatigue.counting import (
+    G_COUNTING,
+    G_DIR,
+    G_EXT,
+    G_EXT_STRESS,
+    G_EXT_T,
+    G_REV,
+    G_REV_STRESS,
+    G_REV_T,
+    G_START,
+    G_START_STRESS,
+    G_START_T,
+    G_STARTED,
+    G_WIDTH,
+)
 from .kernels_plant import accept_substep, drive_substep, implicit_step_ws, step_workspace
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-# The gate's state (engine.fatigue.counting.ReversalDetector, values only).
-G_STARTED, G_START, G_DIR, G_EXT, G_WIDTH, G_COUNTING = range(6)
-N_GATE = 6
+# The gate's layout: engine.fatigue.counting (G_*, N_GATE).
 # Return codes.
 DONE, REVERSAL, SINGULAR, FULL = range(4)
 
 
 @njit(cache=True)
-def gate_update(gate: Array, value: float) -> bool:
-    """The reversal detector's ``update`` on the values alone: True where it confirms one."""
+def gate_update(gate: Array, value: float, stress: float, t: float) -> bool:
+    """ReversalDetector.update on the gate's state, rule for rule: True where it confirms a
+    reversal, which it writes to G_REV… (value, stress, time)."""
     if gate[G_STARTED] == 0.0:
-        gate[G_STARTED], gate[G_START] = 1.0, value
+        gate[G_STARTED] = 1.0
+        gate[G_START], gate[G_START_STRESS], gate[G_START_T] = value, stress, t
         return False
     d = gate[G_DIR]
     if d == 0.0:
         if abs(value - gate[G_START]) < gate[G_WIDTH]:
             return False
         gate[G_DIR] = 1.0 if value > gate[G_START] else -1.0
-        gate[G_EXT] = value
+        gate[G_EXT], gate[G_EXT_STRESS], gate[G_EXT_T] = value, stress, t
+        gate[G_REV], gate[G_REV_STRESS], gate[G_REV_T] = (
+            gate[G_START],
+            gate[G_START_STRESS],
+            gate[G_START_T],
+        )
         return True
     ext = gate[G_EXT]
     if (value - ext) * d > 0:
-        gate[G_EXT] = value
+        gate[G_EXT], gate[G_EXT_STRESS], gate[G_EXT_T] = value, stress, t
         return False
     if abs(ext - value) >= gate[G_WIDTH]:
         gate[G_DIR] = -d
-        gate[G_EXT] = value
+        gate[G_REV], gate[G_REV_STRESS], gate[G_REV_T] = ext, gate[G_EXT_STRESS], gate[G_EXT_T]
+        gate[G_EXT], gate[G_EXT_STRESS], gate[G_EXT_T] = value, stress, t
         return True
     return False
 
@@ -94,6 +116,8 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     j0: int,
     n: int,
     h: float,
+    t0: float,
+    origin: float,
     enabled: bool,
     q0: Array,
     qd0: Array,
@@ -140,8 +164,6 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     leg_force: Array,
     delta: Array,
     samples: Array,
-    rec_strain: Array,
-    rec_stress: Array,
     f_end: Array,
     k_end: Array,
 ) -> tuple[int, int]:
@@ -151,9 +173,11 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     ``q0`` to ``q1``, or held at ``q1``; the brake when disabled), the implicit step with the
     specimen's force and tangent at the substep's start (``f_start``/``k_start`` for the first,
     then each substep's end evaluation) and its damping β m K0 (m = ``m_start``, then the last
-    substep's ``m_end``), the Masing commit of the axis strain δ_a/L (its (ε, σ) into
-    ``rec_strain``/``rec_stress``), the gate, and the end evaluation with ``m_end[j]``. The
-    leg forces after each substep go to ``samples``. ``curve`` is (E, K', n').
+    substep's ``m_end``), the Masing commit of the axis strain δ_a/L, the reversal detector
+    (``gate``, while it counts) at the substep's end on the test clock (the plant's clock ``t0``
+    plus h a substep, less the test's ``origin``: ``Plant.substep_test_times``), and the end
+    evaluation with ``m_end[j]``. The leg forces after each substep go to ``samples``.
+    ``curve`` is (E, K', n').
 
     Returns ``(code, substeps done)``: DONE with ``f_end``/``k_end`` the last end evaluation;
     REVERSAL after a substep the detector confirms (no end evaluation: the caller books the
@@ -171,7 +195,11 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     m_prev = m_start
     qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
     mats, vecs, piv = step_workspace()
+    t_end = t0
+    for _ in range(j0):
+        t_end += h  # the plant's clock at the end of substep j0 − 1, as Python accumulates it
     for j in range(j0, n):
+        t_end += h
         drive_substep(
             j, n, enabled, ramp, q0, qd0, q1, qd1, qa, qda, qb, qdb, leg_force, q_min, q_max,
             const, q, qd, motor_force, saturated, at_end_stop, q_new, qd_new, f_m, sat, stop,
@@ -192,8 +220,7 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
             lengths, units, arms, jac, leg_force, delta, samples,
         )  # fmt: skip
         sigma, et = out[0], out[1]
-        rec_strain[j], rec_stress[j] = eps, sigma
-        if gate[G_COUNTING] != 0.0 and gate_update(gate, eps):
+        if gate[G_COUNTING] != 0.0 and gate_update(gate, eps, sigma, t_end - origin):
             return REVERSAL, j + 1
         m_prev = m_end[j]
         axial_evaluation(

@@ -99,7 +99,7 @@ def fatigue_period(
     t_end, times = plant.period_end(), plant.substep_test_times()
     act = plant.actuators
     w = plant.work_copies()
-    samples, strains, stresses = np.empty((n, 6)), np.empty(n), np.empty(n)
+    samples = np.empty((n, 6))
     f_end, k_end, m_end = np.empty(6), np.empty((6, 6)), np.empty(n)
     ref, j = plant.unloaded_pose, 0
     while True:
@@ -107,17 +107,17 @@ def fatigue_period(
         kd, bk, beta, axis, area, length, ea_l, curve, masing = spec.axial_law()
         spec.stiffness_factors_at(times[j:], m_end[j:])  # the damage changes only at a reversal
         code, done = kpf.fatigue_substeps(
-            j, n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, mass, bias, kd,
-            bk, beta, axis, area, length, ea_l, curve, masing, gate, m_end, m_start, f_start,
-            k_start, plant.platform_joints, plant.base_joints, ref.p, ref.R, plant.k_s,
-            plant.c_s, act.q_min, act.q_max, act._const, *w, delta, samples, strains, stresses,
-            f_end, k_end,
+            j, n, h, plant.t, plant.clock_origin_s, act.enabled, start[0], start[1], end[0],
+            end[1], ramp, mass, bias, kd, bk, beta, axis, area, length, ea_l, curve, masing,
+            gate, m_end, m_start, f_start, k_start, plant.platform_joints, plant.base_joints,
+            ref.p, ref.R, plant.k_s, plant.c_s, act.q_min, act.q_max, act._const, *w, delta,
+            samples, f_end, k_end,
         )  # fmt: skip
         if code == kpf.SINGULAR:
             raise np.linalg.LinAlgError("Singular matrix")
         if code == kpf.FULL:
             raise RuntimeError("the Masing memory was not made room for")
-        spec.book_substeps(times[j:done], strains[j:done], stresses[j:done])
+        spec.book_substeps(gate, times[done - 1] if code == kpf.REVERSAL else None)
         if code == kpf.DONE:
             break
         # a reversal was booked after substep done − 1: the end evaluation with its damage

@@ -23,10 +23,36 @@ from dataclasses import dataclass
 
 import rainflow
 
+from ..records import tick_record
 
-@dataclass(frozen=True, slots=True)
+# The detector's state as floats, what the plant's compiled substeps run it on
+# (engine.kernels_plant_fatigue.gate_update; FatigueSpecimen packs and unpacks it): whether it
+# has started, the start and the running extreme (value, stress, time), the direction, the gate
+# width; whether the specimen still counts (no crack); the reversal the last call confirmed.
+(
+    G_STARTED,
+    G_START,
+    G_START_STRESS,
+    G_START_T,
+    G_DIR,
+    G_EXT,
+    G_EXT_STRESS,
+    G_EXT_T,
+    G_WIDTH,
+    G_COUNTING,
+    G_REV,
+    G_REV_STRESS,
+    G_REV_T,
+) = range(13)
+N_GATE = 13
+
+
+@tick_record
 class Reversal:
-    """A confirmed turning point: the counted value and the stress there (Pa) at that instant."""
+    """A confirmed turning point: the counted value and the stress there (Pa) at that instant.
+
+    Immutable by convention (a :func:`~engine.records.tick_record`: the plant's fatigue periods
+    make two a tick, a frozen dataclass's were 1.2 µs each)."""
 
     value: float
     stress_pa: float
@@ -94,50 +120,15 @@ class ReversalDetector:
             return ext
         return None
 
-    def update_until_reversal(
-        self, times: list[float], values: list[float], stresses: list[float], i: int
-    ) -> tuple[Reversal | None, int]:
-        """:meth:`update` on the samples from index ``i`` on, up to and including the first
-        that confirms a reversal: (that reversal or None, the index after the last sample
-        taken). The same state and reversals as one :meth:`update` a sample, with a
-        :class:`Reversal` made only for the running extreme that the run ends on (the plant's
-        substeps book 8 samples a tick, engine.fatigue.specimen.FatigueSpecimen.book_substeps)."""
-        n = len(values)
-        while i < n and self._dir == 0:  # before the first excursion: one at a time
-            rev = self.update(times[i], values[i], stresses[i])
-            i += 1
-            if rev is not None:
-                return rev, i
-        if i >= n:
-            return None, i
-        ext = self._ext
-        assert ext is not None
-        ev, d, gate, k = ext.value, self._dir, self.gate, -1  # k: the new extreme's index
-        while i < n:
-            v = values[i]
-            if (v - ev) * d > 0:
-                ev, k = v, i
-            elif abs(ev - v) >= gate:
-                rev = ext if k < 0 else Reversal(values[k], stresses[k], times[k])
-                self._dir = -d
-                self._ext = Reversal(v, stresses[i], times[i])
-                return rev, i + 1
-            i += 1
-        if k >= 0:
-            self._ext = Reversal(values[k], stresses[k], times[k])
-        return None, i
+    def state(self) -> tuple[Reversal | None, Reversal | None, int]:
+        """(the start, the running extreme, the direction): what the plant's compiled substeps
+        carry on for :meth:`update` (engine.kernels_plant_fatigue.gate_update) and hand back
+        to :meth:`restore`."""
+        return self._start, self._ext, self._dir
 
-    def gate_values(self) -> tuple[bool, float, int, float]:
-        """(started, the start's value, direction, the running extreme's value): what
-        :func:`engine.kernels_plant_fatigue.gate_update` needs to tell where :meth:`update`
-        will confirm a reversal."""
-        start, ext = self._start, self._ext
-        return (
-            start is not None,
-            0.0 if start is None else start.value,
-            self._dir,
-            0.0 if ext is None else ext.value,
-        )
+    def restore(self, start: Reversal | None, ext: Reversal | None, direction: int) -> None:
+        """The state :meth:`state` gave, as advanced elsewhere by the same rule."""
+        self._start, self._ext, self._dir = start, ext, direction
 
     def pending(self) -> Reversal | None:
         """The running extreme not yet confirmed (the last point, for a final flush)."""

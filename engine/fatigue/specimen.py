@@ -32,11 +32,13 @@ from ..specimens.base import Array, ArrayIn, FractureCriterion, SpecimenBase, _f
 from ..specimens.schedule import StiffnessSchedule
 from ..units import DOF_NAMES, N_DOF
 from .config import FatigueConfig
-from .counting import OnlineRainflow, Reversal, ReversalDetector
+from .counting import G_COUNTING, G_REV, G_WIDTH, N_GATE, OnlineRainflow, Reversal, ReversalDetector
 from .damage import CycleDamage, MinerDamage, Softening
 from .life import LifeModel
 from .masing import MasingMaterial
 from .material import FatigueMaterial
+
+_NO_POINT = (0.0, 0.0, 0.0)  # the detector's start or extreme before it has one
 
 
 class FatigueSpecimen(SpecimenBase):
@@ -260,26 +262,37 @@ class FatigueSpecimen(SpecimenBase):
 
     def prepare_substeps(self, n: int) -> Array:
         """Before a compiled run of ``n`` substeps: room for n reversals in the Masing memory,
-        and the reversal gate's state (engine.kernels_plant_fatigue, G_*)."""
+        and the reversal detector's state as the kernel runs it (engine.fatigue.counting, G_*)."""
         self._masing.ensure_capacity(n)
-        started, start, direction, ext = self._detector.gate_values()
-        gate = np.empty(6)
+        start, ext, direction = self._detector.state()
+        s = _NO_POINT if start is None else (start.value, start.stress_pa, start.t)
+        e = _NO_POINT if ext is None else (ext.value, ext.stress_pa, ext.t)
+        gate = np.empty(N_GATE)
         gate[:] = (
-            float(started), start, float(direction), ext, self._detector.gate,
-            float(self._t_fracture is None),
+            float(start is not None), *s, float(direction), *e, self._detector.gate,
+            float(self._t_fracture is None), math.nan, math.nan, math.nan,
         )  # fmt: skip
         return gate
 
-    def book_substeps(self, times: Sequence[float], strains: Array, stresses: Array) -> None:
+    def book_substeps(self, gate: Array, t_reversal: float | None) -> None:
         """After a compiled run: what :meth:`commit` does besides the Masing step (already
-        taken), for each substep's (t, ε, σ) in order: :meth:`_book` on each until a crack,
-        the detector's samples taken a run at a time up to each reversal."""
-        ts, eps, sigma = list(times), strains.tolist(), stresses.tolist()
-        i, n = 0, len(ts)
-        while i < n and self._t_fracture is None:
-            rev, i = self._detector.update_until_reversal(ts, eps, sigma, i)
-            if rev is not None:
-                self._damage(rev, ts[i - 1])
+        taken). The kernel ran the detector (:meth:`.counting.ReversalDetector.update`, rule
+        for rule) on each substep while the specimen counts: its state goes back to the
+        detector, and the reversal it confirmed at ``t_reversal`` (None: none) is booked."""
+        if gate[G_COUNTING] == 0.0:  # a crack: the detector was not fed
+            return
+        started, sv, ss, st, d, ev, es, et = gate[:G_WIDTH].tolist()
+        start, ext, _ = self._detector.state()
+        if start is None and started:  # the start is set once, on the first sample
+            start = Reversal(sv, ss, st)
+        if d == 0.0:
+            ext = None
+        elif ext is None or ext.t != et or ext.value != ev:
+            ext = Reversal(ev, es, et)
+        self._detector.restore(start, ext, int(d))
+        if t_reversal is not None:
+            rv, rs, rt = gate[G_REV:].tolist()
+            self._damage(Reversal(rv, rs, rt), t_reversal)
 
     def stiffness_factors_at(self, times: Sequence[float], out: Array) -> None:
         """``out[k] = stiffness_factor(times[k])``, in one fill where m cannot depend on t (no

@@ -9,7 +9,23 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from engine import kernels_plant_fatigue as kpf
 from engine.fatigue import OnlineRainflow, Reversal, ReversalDetector, count_block
+from engine.fatigue.counting import (
+    G_COUNTING,
+    G_DIR,
+    G_EXT,
+    G_EXT_STRESS,
+    G_EXT_T,
+    G_REV,
+    G_REV_STRESS,
+    G_REV_T,
+    G_START,
+    G_START_STRESS,
+    G_START_T,
+    G_WIDTH,
+    N_GATE,
+)
 
 # ASTM E1049-85 (2011) Fig. 6 / Table 4, the rainflow example: peaks and valleys in units.
 ASTM_SEQUENCE = [-2, 1, -3, 5, -1, 3, -4, 4, -2]
@@ -75,29 +91,51 @@ def test_detector_gate_ignores_dither_and_keeps_extremes() -> None:
     assert pending is not None and pending.value == 1.0
 
 
-@pytest.mark.parametrize("seed", range(20))
-def test_a_run_of_samples_detects_what_one_sample_at_a_time_does(seed: int) -> None:
-    """update_until_reversal (the plant's substeps, 8 a tick) against update: the same
-    reversals at the same samples and the same state after, on random walks with plateaus
-    (equal values: the first of a tied extreme is the reversal) and runs of every length."""
+def _walk(seed: int, n: int = 400) -> tuple[list[float], list[float], list[float]]:
+    """A random walk with plateaus (~20 % repeated values: the first of a tied extreme is the
+    reversal): times, values, stresses. Odd seeds step by whole numbers, so that excursions of
+    exactly the gate's width (2.0) occur too."""
     rng = np.random.default_rng(seed)
-    steps = rng.normal(0.0, 1.0, 400) * (rng.random(400) < 0.8)  # ~20 % repeated values
+    if seed % 2:
+        steps = rng.integers(-2, 3, n).astype(float)
+    else:
+        steps = rng.normal(0.0, 1.0, n) * (rng.random(n) < 0.8)
     values = np.cumsum(steps).tolist()
-    times = (np.arange(400) * 1e-3).tolist()
-    stresses = (np.array(values) * 7.0).tolist()
-    one, run = ReversalDetector(gate=2.0), ReversalDetector(gate=2.0)
-    expected = [(i, r) for i, r in enumerate(one.update(t, v, s) for t, v, s in
-                zip(times, values, stresses, strict=True)) if r is not None]  # fmt: skip
-    got, i, lengths = [], 0, rng.integers(1, 12, 400)
-    for length in lengths:  # the samples in runs of random length, as the kernel hands them
-        end = min(i + int(length), len(values))
-        while i < end:
-            rev, i = run.update_until_reversal(times[:end], values[:end], stresses[:end], i)
-            if rev is not None:
-                got.append((i - 1, rev))
-        if i >= len(values):
-            break
-    assert len(expected) > 20
-    assert got == expected
-    assert run.gate_values() == one.gate_values()
-    assert run.pending() == one.pending()
+    return (np.arange(n) * 1e-3).tolist(), values, (np.array(values) * 7.0).tolist()
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_compiled_gate_detects_what_the_detector_does(seed: int) -> None:
+    """gate_update (the plant's compiled fatigue substeps) against ReversalDetector.update: the
+    same reversals (value, stress, time) at the same samples and the same state after each."""
+    times, values, stresses = _walk(seed)
+    det = ReversalDetector(gate=2.0)
+    gate = np.zeros(N_GATE)
+    gate[G_WIDTH], gate[G_COUNTING] = 2.0, 1.0
+    found = 0
+    for t, v, s in zip(times, values, stresses, strict=True):
+        rev = det.update(t, v, s)
+        confirmed = kpf.gate_update(gate, v, s, t)
+        assert confirmed == (rev is not None)
+        if rev is not None:
+            found += 1
+            assert (gate[G_REV], gate[G_REV_STRESS], gate[G_REV_T]) == (
+                rev.value,
+                rev.stress_pa,
+                rev.t,
+            )
+        start, ext, direction = det.state()
+        assert start is not None
+        assert (gate[G_START], gate[G_START_STRESS], gate[G_START_T]) == (
+            start.value,
+            start.stress_pa,
+            start.t,
+        )
+        assert gate[G_DIR] == direction
+        if ext is not None:
+            assert (gate[G_EXT], gate[G_EXT_STRESS], gate[G_EXT_T]) == (
+                ext.value,
+                ext.stress_pa,
+                ext.t,
+            )
+    assert found > 20

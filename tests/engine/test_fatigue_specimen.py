@@ -250,3 +250,34 @@ def test_the_substeps_factors_are_stiffness_factor_at_each_time(with_schedule: b
     expected = np.array([spec.stiffness_factor(float(t)) for t in times])
     np.testing.assert_array_equal(out, expected)
     assert (len(set(expected.tolist())) > 1) == with_schedule  # the ramp shows in the factors
+
+
+def test_the_detector_goes_to_the_compiled_substeps_and_back() -> None:
+    """prepare_substeps packs the reversal detector's state for the kernel's gate_update and
+    book_substeps takes it back (and books what it confirmed): fed in runs of 8 substeps that way,
+    the detector ends in the state, and the specimen with the damage, of one fed sample by
+    sample through commit's own detector update."""
+    from engine import kernels_plant_fatigue as kpf
+    from engine.fatigue.counting import ReversalDetector
+
+    compiled, python = _specimen(), _specimen()
+    width = compiled._detector.gate
+    rng = np.random.default_rng(3)
+    values = (np.cumsum(rng.normal(0.0, 1.0, 800)) * width).tolist()
+    times = (np.arange(1, 801) * 1.25e-4).tolist()
+    stresses = [v * 2.0e11 for v in values]
+    for i in range(0, 800, 8):
+        gate = compiled.prepare_substeps(8)
+        for t, v, s in zip(times[i : i + 8], values[i : i + 8], stresses[i : i + 8], strict=True):
+            if python._t_fracture is None:  # as commit
+                python._book(t, v, s)
+            if kpf.gate_update(gate, v, s, t):
+                compiled.book_substeps(gate, t)
+                gate = compiled.prepare_substeps(8)
+        compiled.book_substeps(gate, None)
+    assert compiled._detector.state() == python._detector.state()
+    assert compiled._miner.cycles == python._miner.cycles > 20
+    assert compiled._miner.damage == python._miner.damage > 0.0
+    assert compiled._t_fracture == python._t_fracture
+    fresh = ReversalDetector(width)
+    assert fresh.state() != python._detector.state()  # the comparison can fail
