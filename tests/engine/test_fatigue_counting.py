@@ -11,21 +11,7 @@ from hypothesis import strategies as st
 
 from engine import kernels_plant_fatigue as kpf
 from engine.fatigue import OnlineRainflow, Reversal, ReversalDetector, count_block
-from engine.fatigue.counting import (
-    G_COUNTING,
-    G_DIR,
-    G_EXT,
-    G_EXT_STRESS,
-    G_EXT_T,
-    G_REV,
-    G_REV_STRESS,
-    G_REV_T,
-    G_START,
-    G_START_STRESS,
-    G_START_T,
-    G_WIDTH,
-    N_GATE,
-)
+from engine.fatigue import counting as fc
 
 # ASTM E1049-85 (2011) Fig. 6 / Table 4, the rainflow example: peaks and valleys in units.
 ASTM_SEQUENCE = [-2, 1, -3, 5, -1, 3, -4, 4, -2]
@@ -110,8 +96,8 @@ def test_the_compiled_gate_detects_what_the_detector_does(seed: int) -> None:
     same reversals (value, stress, time) at the same samples and the same state after each."""
     times, values, stresses = _walk(seed)
     det = ReversalDetector(gate=2.0)
-    gate = np.zeros(N_GATE)
-    gate[G_WIDTH], gate[G_COUNTING] = 2.0, 1.0
+    gate = np.zeros(fc.N_GATE)
+    gate[fc.G_WIDTH], gate[fc.G_COUNTING] = 2.0, 1.0
     found = 0
     for t, v, s in zip(times, values, stresses, strict=True):
         rev = det.update(t, v, s)
@@ -119,21 +105,21 @@ def test_the_compiled_gate_detects_what_the_detector_does(seed: int) -> None:
         assert confirmed == (rev is not None)
         if rev is not None:
             found += 1
-            assert (gate[G_REV], gate[G_REV_STRESS], gate[G_REV_T]) == (
+            assert (gate[fc.G_REV], gate[fc.G_REV_STRESS], gate[fc.G_REV_T]) == (
                 rev.value,
                 rev.stress_pa,
                 rev.t,
             )
         start, ext, direction = det.state()
         assert start is not None
-        assert (gate[G_START], gate[G_START_STRESS], gate[G_START_T]) == (
+        assert (gate[fc.G_START], gate[fc.G_START_STRESS], gate[fc.G_START_T]) == (
             start.value,
             start.stress_pa,
             start.t,
         )
-        assert gate[G_DIR] == direction
+        assert gate[fc.G_DIR] == direction
         if ext is not None:
-            assert (gate[G_EXT], gate[G_EXT_STRESS], gate[G_EXT_T]) == (
+            assert (gate[fc.G_EXT], gate[fc.G_EXT_STRESS], gate[fc.G_EXT_T]) == (
                 ext.value,
                 ext.stress_pa,
                 ext.t,
