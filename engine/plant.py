@@ -232,25 +232,18 @@ class Plant:
         spec = self.specimen
         return isinstance(spec, FatigueSpecimen) and spec.compiles
 
-    def substep_ends(self) -> Array:
-        """The plant's clock at the end of each substep of the period, accumulated as the
-        Python substeps accumulate it (t += h)."""
-        ends, t, h = np.empty(self.substeps), self.t, self.h_s
-        for j in range(self.substeps):
-            t += h
-            ends[j] = t
-        return ends
-
     def period_end(self) -> float:
-        """The last of :meth:`substep_ends`, accumulated the same way, without the array."""
+        """The plant's clock at the end of this period, accumulated as the Python substeps
+        accumulate it (t += h a substep, not t + n h: the same float bit for bit)."""
         t, h = self.t, self.h_s
         for _ in range(self.substeps):
             t += h
         return t
 
     def substep_test_times(self) -> list[float]:
-        """:meth:`substep_ends` on the test's clock (each minus ``clock_origin_s``), as a list:
-        what the fatigue specimen books its substeps at."""
+        """The test's clock (the plant's less ``clock_origin_s``) at the end of each substep of
+        this period, accumulated as :meth:`period_end`: what the fatigue specimen books its
+        substeps at (:meth:`_substep` commits at ``test_time_s`` after its ``t += h``)."""
         t, h, origin = self.t, self.h_s, self.clock_origin_s
         times = []
         for _ in range(self.substeps):

@@ -100,19 +100,27 @@ def test_a_force_watching_specimen_takes_the_python_loop(
     assert plain.plant._compiled_specimen()
 
 
-def test_the_period_end_is_the_last_substep_end(machine_config: MachineConfig) -> None:
-    """The linear period's end time is accumulated as the substeps accumulate it (t += h per
-    substep, not t + n h), so that the next period and the truth see the same clock bit for bit;
-    0.1 is not a binary fraction, so the two sums differ after enough periods."""
+def test_the_period_end_is_the_python_substeps_clock(machine_config: MachineConfig) -> None:
+    """The compiled periods' clock (period_end, substep_test_times) is the one the Python
+    substeps reach, t += h a substep, bit for bit: 0.125 ms is a binary fraction but the plant's
+    clock after the tare is not, so t + n h would differ from it in some periods."""
     rates = machine_config.rates.model_copy(update={"plant_substeps": 8})
     config = machine_config.model_copy(update={"rates": rates})
     spec = load_specimen(PROFILES / "specimens" / "paper-softening.yaml")
     machine = build_machine("sim", config, specimen=spec, seed=0)
     assert isinstance(machine, SimMachine)
     plant = machine.plant
-    differs = 0
-    for t in np.linspace(0.0, 3.0, 301):
-        plant.t = float(t)
-        assert plant.period_end() == plant.substep_ends()[-1]
-        differs += plant.period_end() != plant.t + plant.substeps * plant.h_s
-    assert differs > 0
+    plant._compiled_specimen = lambda: False  # type: ignore[method-assign]
+    machine.enable()
+    plant.t = 0.1  # not a binary fraction
+    plant.start_test_clock()
+    plant.t = 0.1 + 1e-3 / 3
+    q, differs = plant.actuators.q.copy(), 0
+    for _ in range(200):
+        end, times = plant.period_end(), plant.substep_test_times()
+        differs += end != plant.t + plant.substeps * plant.h_s
+        plant.advance(q, np.zeros(6))  # the Python substeps
+        assert plant.t == end
+        assert times[-1] == plant.test_time_s
+        assert len(times) == plant.substeps
+    assert differs > 0  # the accumulation matters
