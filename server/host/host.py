@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing as mp
+import os
 import queue
 import threading
 from collections.abc import Callable
@@ -23,6 +24,12 @@ from .protocol import RunSpec
 log = logging.getLogger(__name__)
 
 _CTX = mp.get_context("spawn")  # never fork a process that runs uvicorn's threads
+# The engine process's numpy runs its BLAS on one thread: its linear algebra is 6×6 (the compiled
+# kernels do the rest), and OpenBLAS's worker threads, idle, spin on the core the web server
+# needs (an unpinned loop's CPU time ran ~50 µs a tick above its wall time; bench_hosting,
+# four alternating pairs: the loaded p99 lateness 170-220 → 130-180 µs). OpenBLAS reads this at
+# load, so it must be in the environment at spawn; a value the operator set stays.
+CHILD_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1"}
 READY_TIMEOUT_S = 60.0
 DEAD_POLL_S = 0.5
 
@@ -65,6 +72,8 @@ class EngineHost:
         Raises:
             RuntimeError: the engine could not build the run (the message says why).
         """
+        for name, value in CHILD_ENVIRONMENT.items():  # inherited at spawn (see above)
+            os.environ.setdefault(name, value)
         self._process.start()
         self._reader = threading.Thread(target=self._read, name="hexatest-host-reader", daemon=True)
         self._reader.start()

@@ -48,10 +48,13 @@ def _run_until_3_s_are_committed(url: str) -> tuple[int, int, int]:
 def test_sigkill_during_a_run_loses_nothing_committed(tmp_path: Path) -> None:
     data, log, port = tmp_path / "data", tmp_path / "console.log", console.free_port()
     url, env = f"http://127.0.0.1:{port}", console.environment()
+    env.pop("OPENBLAS_NUM_THREADS", None)  # the console's own choice for its engine process
     console.create_admin(data, PASSWORD, env)
     proc = console.start(data, port, log, env)
     try:
         rid, engine_pid, committed = _run_until_3_s_are_committed(url)
+        environ = Path(f"/proc/{engine_pid}/environ").read_bytes().split(b"\0")
+        assert b"OPENBLAS_NUM_THREADS=1" in environ  # server.host.host.CHILD_ENVIRONMENT
     except BaseException:
         proc.kill()
         proc.wait(10)  # reaped: a live Popen left to the collector fails the next test
