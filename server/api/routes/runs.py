@@ -48,12 +48,15 @@ def public(s: SessionDep, console: ConsoleDep, run: Run, *, detail: bool = False
         "profile_version": found[1].version,
         "progress": Progress(**live) if live is not None else None,
     }
-    if live is not None and live["state"] in store.HOLDING:
-        # a live run's state comes from the engine; its end state only from the database, which
-        # writes it together with the results (never "finished" without figures)
-        data["state"] = live["state"]
+    if live is not None:
+        # the cycles from the engine while it is live: the row gets them only with the results,
+        # so a run that ended but is not yet written read a target of 0 from it
         data["cycles_target"] = live["cycles_target"]
         data["cycles_done"] = live["cycles_done"]
+        if live["state"] in store.HOLDING:
+            # a live run's state comes from the engine; its end state only from the database,
+            # which writes it together with the results (never "finished" without figures)
+            data["state"] = live["state"]
     if detail:
         ck = checkpoint_store.get(s, run.id)
         checkpoint = None
