@@ -352,7 +352,7 @@ class StateEstimator:
         mass, bias = np.empty((6, 6)), np.empty(6)
         platform, wrench, deformation = np.empty(6), np.empty(6), np.empty(6)
         ref = self.unloaded_pose
-        ks.estimate_wrench_terms(
+        ks.estimate_wrench(
             twist,
             *self.dynamics.body,
             accel,

@@ -259,36 +259,6 @@ def estimate_motion(  # noqa: PLR0917 - numba kernels take positional arguments
 
 @njit(cache=True)
 def estimate_wrench(  # noqa: PLR0917 - numba kernels take positional arguments
-    mass: Array,
-    accel: Array,
-    bias: Array,
-    jac: Array,
-    force: Array,
-    p: Array,
-    R: Array,
-    p_ref: Array,
-    R_ref: Array,
-    platform: Array,
-    wrench: Array,
-    deformation: Array,
-) -> None:
-    """Eq. (4): F_e = J_lᵀ f − (M θ̈ + C θ̇ + G), and δ, the pose's displacement from the
-    unloaded pose."""
-    for i in range(6):
-        s = 0.0
-        for j in range(6):
-            s += mass[i, j] * accel[j]
-        platform[i] = s + bias[i]
-    for i in range(6):
-        s = 0.0
-        for j in range(6):
-            s += jac[j, i] * force[j]
-        wrench[i] = s - platform[i]
-    displacement(p, R, p_ref, R_ref, deformation)
-
-
-@njit(cache=True)
-def estimate_wrench_terms(  # noqa: PLR0917 - numba kernels take positional arguments
     twist: Array,
     body_mass: float,
     lever: Array,
@@ -307,13 +277,22 @@ def estimate_wrench_terms(  # noqa: PLR0917 - numba kernels take positional argu
     wrench: Array,
     deformation: Array,
 ) -> None:
-    """M(θ) and C θ̇ + G at the pose (``PlatformDynamics.terms``: the body's ``body_mass``,
-    ``lever``, ``inertia`` and ``gravity``, :attr:`engine.dynamics.PlatformDynamics.body`) into
-    ``mass`` and ``bias``, then :func:`estimate_wrench`: one call for both."""
+    """M(θ) and C θ̇ + G at the pose into ``mass`` and ``bias`` (``PlatformDynamics.terms``: the
+    body's ``body_mass``, ``lever``, ``inertia`` and ``gravity``,
+    :attr:`engine.dynamics.PlatformDynamics.body`), then eq. (4): F_e = J_lᵀ f − (M θ̈ + C θ̇ +
+    G), and δ, the pose's displacement from the unloaded pose."""
     platform_terms(R, twist, body_mass, lever, inertia, gravity, mass, bias)
-    estimate_wrench(
-        mass, accel, bias, jac, force, p, R, p_ref, R_ref, platform, wrench, deformation
-    )
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += mass[i, j] * accel[j]
+        platform[i] = s + bias[i]
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += jac[j, i] * force[j]
+        wrench[i] = s - platform[i]
+    displacement(p, R, p_ref, R_ref, deformation)
 
 
 # -- stiffness observer (engine.observer) ---------------------------------------------------------
