@@ -14,7 +14,10 @@ machine compiles (a few seconds, see benchmarks/README.md), later runs load it.
 The component kernels live beside this module (``kernels_control``, ``kernels_plant``,
 ``kernels_sensing``) and call the helpers here. numba's cache checks only the calling kernel's
 own source file: after editing a helper here, delete ``engine/__pycache__/kernels_*.nb[ic]`` or
-the sibling modules keep running their cached copy of the old helper.
+the sibling modules keep running their cached copy of the old helper. The small helpers the
+plant's substep calls twice or more (rotations, IK, the LU) are ``inline="always"``: numba
+inlines them into the caller's IR, where LLVM then optimises across them (the resolved
+plant's ten substeps a tick took ~15 % less; a cold compile of every kernel ~10 s more).
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ _SMALL_ANGLE = 1e-4
 
 
 # -- rotations -------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def exp3(w: Array, out: Array) -> None:
     """Rotation matrix exp([w]×) (Rodrigues): R = I + a [w]× + b [w]×², a = sin θ/θ,
     b = (1 − cos θ)/θ², with θ = |w| (series for small θ)."""
@@ -63,7 +66,7 @@ def exp3(w: Array, out: Array) -> None:
     out[2, 1] = b * wy * wz + a * wx
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def log3(R: Array, out: Array, offset: int) -> None:
     """Rotation vector w with exp([w]×) = R, written to out[offset:offset + 3].
 
@@ -116,7 +119,7 @@ def displaced(p: Array, R: Array, step: Array, p_out: Array, R_out: Array) -> No
     displaced_ws(p, R, step, p_out, R_out, np.empty((3, 3)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def displaced_ws(  # noqa: PLR0917 - numba kernels take positional arguments
     p: Array, R: Array, step: Array, p_out: Array, R_out: Array, e: Array
 ) -> None:
@@ -134,7 +137,7 @@ def displacement(p: Array, R: Array, p_ref: Array, R_ref: Array, out: Array) -> 
     displacement_ws(p, R, p_ref, R_ref, out, np.empty((3, 3)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def displacement_ws(  # noqa: PLR0917 - numba kernels take positional arguments
     p: Array, R: Array, p_ref: Array, R_ref: Array, out: Array, d: Array
 ) -> None:
@@ -152,7 +155,7 @@ def displacement_ws(  # noqa: PLR0917 - numba kernels take positional arguments
 DIM = 6
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _check_dim(a: Array) -> None:
     if a.shape[0] != DIM or a.shape[1] != DIM:
         raise ValueError("the dense solves take 6×6 matrices")
@@ -199,7 +202,7 @@ def solve_into(a: Array, b: Array, x: Array, lu: Array) -> bool:
 
 
 # -- kinematics: eq. (1)–(3) -------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def leg_state(  # noqa: PLR0917 - numba kernels take positional arguments
     A: Array, B: Array, p: Array, R: Array, lengths: Array, units: Array, arms: Array, jac: Array
 ) -> None:
@@ -298,7 +301,7 @@ def forward_kinematics(  # noqa: PLR0917 - numba kernels take positional argumen
     return FK_NO_CONVERGENCE
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lu_factor(a: Array, transpose: bool, lu: Array, piv: NDArray[np.int64]) -> bool:
     """LU with partial pivoting of ``a`` (or of aᵀ), for several solves with one matrix.
 
@@ -333,7 +336,7 @@ def lu_factor(a: Array, transpose: bool, lu: Array, piv: NDArray[np.int64]) -> b
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lu_solve(lu: Array, piv: NDArray[np.int64], b: Array, x: Array) -> None:
     """x with a x = b from :func:`lu_factor`'s factors (``b`` is not modified)."""
     _check_dim(lu)

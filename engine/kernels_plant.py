@@ -85,6 +85,47 @@ def actuator_step(  # noqa: PLR0917 - numba kernels take positional arguments
         saturated[i], at_end_stop[i] = sat, stop
 
 
+# The flat scratch of a compiled period (:func:`period_workspace`): its float arrays in order,
+# each (name, shape); :func:`_carve` takes them apart as views.
+PERIOD_SCRATCH = (
+    ("q_new", (6,)), ("qd_new", (6,)), ("f_m", (6,)), ("f_spec", (6,)), ("k_tan", (6, 6)),
+    ("d_spec", (6, 6)), ("v_new", (6,)), ("p_new", (3,)), ("R_new", (3, 3)), ("l_new", (6,)),
+    ("u_new", (6, 3)), ("a_new", (6, 3)), ("j_new", (6, 6)), ("f_new", (6,)), ("d_new", (6,)),
+    ("rate", (6,)), ("ramp", (4, 6)), ("mats", (3, 6, 6)), ("vecs", (5, 6)), ("mass", (6, 6)),
+    ("bias", (6,)),
+)  # fmt: skip
+N_PERIOD_SCRATCH = sum(int(np.prod(shape)) for _, shape in PERIOD_SCRATCH)
+
+
+def period_workspace() -> tuple[Array, BoolArray, NDArray[np.int64]]:
+    """Scratch for :func:`linear_substeps`, made once per plant: the floats of
+    :data:`PERIOD_SCRATCH` in one array, the drives' two flags (2, 6), the LU's pivots. Its
+    contents carry nothing from one call to the next (every value is written before it is
+    read), so one workspace serves every period; allocating the ~25 arrays in each call cost
+    more than the arithmetic of a substep."""
+    return (
+        np.empty(N_PERIOD_SCRATCH),
+        np.empty((2, 6), dtype=np.bool_),
+        np.empty(6, dtype=np.int64),
+    )
+
+
+@njit(cache=True, inline="always")
+def _carve(ws: Array):  # type: ignore[no-untyped-def]  # a tuple of 21 views
+    """The views of :data:`PERIOD_SCRATCH` into ``ws`` (no copies)."""
+    q_new, qd_new, f_m, f_spec = ws[0:6], ws[6:12], ws[12:18], ws[18:24]
+    k_tan, d_spec = ws[24:60].reshape((6, 6)), ws[60:96].reshape((6, 6))
+    v_new, p_new, R_new, l_new = ws[96:102], ws[102:105], ws[105:114].reshape((3, 3)), ws[114:120]
+    u_new, a_new = ws[120:138].reshape((6, 3)), ws[138:156].reshape((6, 3))
+    j_new, f_new, d_new, rate = ws[156:192].reshape((6, 6)), ws[192:198], ws[198:204], ws[204:210]
+    ramp, mats = ws[210:234].reshape((4, 6)), ws[234:342].reshape((3, 6, 6))
+    vecs, mass, bias = ws[342:372].reshape((5, 6)), ws[372:408].reshape((6, 6)), ws[408:414]
+    return (
+        q_new, qd_new, f_m, f_spec, k_tan, d_spec, v_new, p_new, R_new, l_new, u_new, a_new,
+        j_new, f_new, d_new, rate, ramp, mats, vecs, mass, bias,
+    )  # fmt: skip
+
+
 @njit(cache=True)
 def step_workspace() -> tuple[Array, Array, NDArray[np.int64]]:
     """Scratch for :func:`implicit_step_ws`, made once for a loop of substeps (or a plant's
@@ -146,13 +187,17 @@ def implicit_step_ws(  # noqa: PLR0917 - numba kernels take positional arguments
     rhs, f_known, res, dv, step = vecs[0], vecs[1], vecs[2], vecs[3], vecs[4]
     for i in range(6):
         f_known[i] = k_s * (q[i] - lengths[i]) + c_s * qd[i]
-    for i in range(6):
-        m_v, jf, d_v = 0.0, 0.0, 0.0
-        for j in range(6):
+    for i in range(6):  # J_lᵀJ_l is symmetric: each sum once (the same products, same order)
+        for j in range(i, 6):
             jtj = 0.0
             for k in range(6):
                 jtj += jac[k, i] * jac[k, j]
-            lhs[i, j] = mass[i, j] / h + w * jtj + h * k_tan[i, j] + d_spec[i, j]
+            lu[i, j] = jtj
+            lu[j, i] = jtj
+    for i in range(6):
+        m_v, jf, d_v = 0.0, 0.0, 0.0
+        for j in range(6):
+            lhs[i, j] = mass[i, j] / h + w * lu[i, j] + h * k_tan[i, j] + d_spec[i, j]
             m_v += mass[i, j] * twist[j]
             jf += jac[j, i] * f_known[j]
             d_v += d_spec[i, j] * twist[j]
@@ -165,13 +210,15 @@ def implicit_step_ws(  # noqa: PLR0917 - numba kernels take positional arguments
         if newton:
             # Newton correction: the residual of the force balance at the new pose (the rest of
             # the equation is linear in v⁺ and already satisfied).
+            for i in range(6):  # f_lin = f_known − w J_l v⁺, per leg (into ``step``)
+                jv = 0.0
+                for k in range(6):
+                    jv += jac[i, k] * v_new[k]
+                step[i] = f_known[i] - w * jv
             for j in range(6):
                 acc = 0.0
                 for i in range(6):
-                    jv = 0.0
-                    for k in range(6):
-                        jv += jac[i, k] * v_new[k]
-                    acc += jac_new[i, j] * leg_force[i] - jac[i, j] * (f_known[i] - w * jv)
+                    acc += jac_new[i, j] * leg_force[i] - jac[i, j] * step[i]
                 res[j] = acc
             lu_solve(lu, piv, res, dv)
             for i in range(6):
@@ -184,7 +231,7 @@ def implicit_step_ws(  # noqa: PLR0917 - numba kernels take positional arguments
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _advance_pose(  # noqa: PLR0917 - numba kernels take positional arguments
     p: Array,
     R: Array,
@@ -354,6 +401,9 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     samples: Array,
     m_end: float,
     f_end: Array,
+    ws: Array,
+    flags: BoolArray,
+    piv: NDArray[np.int64],
 ) -> bool:
     """One control period of ``n`` substeps for a linear specimen, F_e = m(t) K0 (δ + β δ̇),
     in one call: per substep the drives (:func:`actuator_step`, or the brake when disabled),
@@ -367,17 +417,17 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     else held at q1 (q0 is then not used). Every state array is updated in place; the legs'
     forces after each substep go to ``samples`` (n, 6). Returns False if a step matrix is
     singular. ``f_end`` gets the specimen's wrench at the period's end state, m = ``m_end``
-    (what ``LinearSpecimen.evaluate`` gives there; the next period starts from it).
+    (what ``LinearSpecimen.evaluate`` gives there; the next period starts from it). ``ws``,
+    ``flags`` and ``piv`` are the scratch of :func:`period_workspace`.
     """
-    q_new, qd_new, f_m = np.empty(6), np.empty(6), np.empty(6)
-    sat, stop = np.empty(6, dtype=np.bool_), np.empty(6, dtype=np.bool_)
-    f_spec, k_tan, d_spec = np.empty(6), np.empty((6, 6)), np.empty((6, 6))
-    v_new, p_new, R_new = np.empty(6), np.empty(3), np.empty((3, 3))
-    l_new, u_new, a_new, j_new = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
-    f_new, d_new, rate = np.empty(6), np.empty(6), np.empty(6)
-    qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
-    mats, vecs, piv = step_workspace()
-    mass, bias = np.empty((6, 6)), np.empty(6)
+    (
+        q_new, qd_new, f_m, f_spec, k_tan, d_spec, v_new, p_new, R_new, l_new, u_new, a_new,
+        j_new, f_new, d_new, rate, ramp_ends, mats, vecs, mass, bias,
+    ) = _carve(ws)  # fmt: skip
+    sat, stop = flags[0], flags[1]
+    qa, qda, qb, qdb = ramp_ends[0], ramp_ends[1], ramp_ends[2], ramp_ends[3]
+    for i in range(6):  # held: both ends q1
+        qa[i], qda[i], qb[i], qdb[i] = q1[i], qd1[i], q1[i], qd1[i]
     platform_terms(R, twist, body_mass, lever, inertia, gravity, mass, bias)
     for j in range(n):
         drive_substep(

@@ -101,6 +101,7 @@ class Plant:
     _cell_samples: Array | None = None  # the same, for the oversampled cells (None: not kept)
     _cell_next = 0
     _scratch: tuple[Array, Array, NDArray[np.int64]] | None = None  # implicit_step_ws's scratch
+    _period_scratch: tuple[Array, NDArray[np.bool_], NDArray[np.int64]] | None = None
 
     def __init__(
         self,
@@ -386,6 +387,13 @@ class Plant:
         if self._scratch is None:
             self._scratch = kp.step_workspace()
         return self._scratch
+
+    def period_scratch(self) -> tuple[Array, NDArray[np.bool_], NDArray[np.int64]]:
+        """The compiled periods' scratch (:func:`engine.kernels_plant.period_workspace`), made
+        once (a plant from a checkpoint taken before it existed makes it on first use)."""
+        if self._period_scratch is None:
+            self._period_scratch = kp.period_workspace()
+        return self._period_scratch
 
     def present_evaluation(self) -> Evaluated | None:
         """The last substep's specimen evaluation if the state has not changed since (the usual

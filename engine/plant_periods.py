@@ -62,7 +62,7 @@ def linear_period(
         n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, body_mass, lever, inertia,
         gravity, spec.elastic_stiffness, spec.damping_s, factors, plant.platform_joints,
         plant.base_joints, ref.p, ref.R, plant.k_s, plant.c_s, act.q_min, act.q_max, act._const,
-        *w, delta, samples, m_end, f_end,
+        *w, delta, samples, m_end, f_end, *plant.period_scratch(),
     )  # fmt: skip
     if not ok:
         raise np.linalg.LinAlgError("Singular matrix")

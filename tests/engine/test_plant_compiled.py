@@ -124,3 +124,21 @@ def test_the_period_end_is_the_python_substeps_clock(machine_config: MachineConf
         assert times[-1] == plant.test_time_s
         assert len(times) == plant.substeps
     assert differs > 0  # the accumulation matters
+
+
+def test_the_period_scratch_is_carved_as_its_layout_says() -> None:
+    """kernels_plant._carve's views tile PERIOD_SCRATCH in order: each view starts where the
+    last ended, with the layout's shape, and together they cover the workspace exactly (an
+    offset typed wrong there would alias two of the period's arrays)."""
+    from engine import kernels_plant as kp
+
+    ws = np.arange(kp.N_PERIOD_SCRATCH, dtype=np.float64)
+    views = kp._carve(ws)
+    assert len(views) == len(kp.PERIOD_SCRATCH)
+    start = 0
+    for view, (name, shape) in zip(views, kp.PERIOD_SCRATCH, strict=True):
+        size = int(np.prod(shape))
+        assert view.shape == shape, name
+        np.testing.assert_array_equal(view.ravel(), ws[start : start + size], err_msg=name)
+        start += size
+    assert start == kp.N_PERIOD_SCRATCH
