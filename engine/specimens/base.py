@@ -85,6 +85,9 @@ def _frozen(a: Array) -> Array:
 class SpecimenBase(ABC):
     """Schedule, fracture multiplier, damping, events; subclasses supply the elastic law."""
 
+    # stiffness_factor's last (t, fracture time, m); a class default for checkpoints from before
+    _m_memo: tuple[float, float | None, float] | None = None
+
     def __init__(
         self,
         k0: Array,
@@ -108,10 +111,18 @@ class SpecimenBase(ABC):
     # -- the time-dependent multiplier -------------------------------------------------------
 
     def stiffness_factor(self, t: float) -> float:
-        """m(t) = s(t)·g(t): schedule times fracture multiplier (1 for a pristine specimen)."""
+        """m(t) = s(t)·g(t): schedule times fracture multiplier (1 for a pristine specimen).
+
+        The last value is kept with its time and fracture time: a tick asks for the same
+        instant two or three times (the plant's period end, the truth, the next period's
+        start), and the schedule is a Python search."""
+        memo = self._m_memo
+        if memo is not None and memo[0] == t and memo[1] == self._t_fracture:
+            return memo[2]
         m = 1.0 if self._schedule is None else self._schedule.factor(t)
         if self._t_fracture is not None and self._fracture is not None:
             m *= _crack_multiplier(t - self._t_fracture, self._fracture)
+        self._m_memo = (t, self._t_fracture, m)
         return m
 
     def _scaled(self, m: float) -> tuple[Array, Array]:
