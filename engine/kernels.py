@@ -16,8 +16,9 @@ The component kernels live beside this module (``kernels_control``, ``kernels_pl
 own source file: after editing a helper here, delete ``engine/__pycache__/kernels_*.nb[ic]`` or
 the sibling modules keep running their cached copy of the old helper. The small helpers the
 plant's substep calls twice or more (rotations, IK, the LU) are ``inline="always"``: numba
-inlines them into the caller's IR, where LLVM then optimises across them (the resolved
-plant's ten substeps a tick took ~15 % less; a cold compile of every kernel ~10 s more).
+inlines them into the caller's IR, where LLVM then optimises across them (with session 19's
+other changes to the step, a plant substep 1.72 → 1.48 µs in a compiled loop; a cold compile of
+every kernel ~10 s more).
 """
 
 from __future__ import annotations

@@ -6,6 +6,9 @@ products and the solve agree with numpy's to rounding. Conventions as in :mod:`e
 
 from __future__ import annotations
 
+import itertools
+import math
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
@@ -85,24 +88,26 @@ def actuator_step(  # noqa: PLR0917 - numba kernels take positional arguments
         saturated[i], at_end_stop[i] = sat, stop
 
 
-# The flat scratch of a compiled period (:func:`period_workspace`): its float arrays in order,
-# each (name, shape); :func:`_carve` takes them apart as views.
+# The flat scratch of the compiled periods (:func:`period_workspace`): its float arrays in order,
+# each (name, shape); :func:`period_views` takes them apart as views at the offsets _AT.
 PERIOD_SCRATCH = (
     ("q_new", (6,)), ("qd_new", (6,)), ("f_m", (6,)), ("f_spec", (6,)), ("k_tan", (6, 6)),
     ("d_spec", (6, 6)), ("v_new", (6,)), ("p_new", (3,)), ("R_new", (3, 3)), ("l_new", (6,)),
     ("u_new", (6, 3)), ("a_new", (6, 3)), ("j_new", (6, 6)), ("f_new", (6,)), ("d_new", (6,)),
     ("rate", (6,)), ("ramp", (4, 6)), ("mats", (3, 6, 6)), ("vecs", (5, 6)), ("mass", (6, 6)),
-    ("bias", (6,)),
+    ("bias", (6,)), ("out", (2,)),
 )  # fmt: skip
-N_PERIOD_SCRATCH = sum(int(np.prod(shape)) for _, shape in PERIOD_SCRATCH)
+_AT = tuple(itertools.accumulate((math.prod(shape) for _, shape in PERIOD_SCRATCH), initial=0))
+N_PERIOD_SCRATCH = _AT[-1]
 
 
 def period_workspace() -> tuple[Array, BoolArray, NDArray[np.int64]]:
-    """Scratch for :func:`linear_substeps`, made once per plant: the floats of
+    """Scratch for :func:`linear_substeps` and the fatigue specimen's
+    :func:`engine.kernels_plant_fatigue.fatigue_substeps`, made once per plant: the floats of
     :data:`PERIOD_SCRATCH` in one array, the drives' two flags (2, 6), the LU's pivots. Its
-    contents carry nothing from one call to the next (every value is written before it is
-    read), so one workspace serves every period; allocating the ~25 arrays in each call cost
-    more than the arithmetic of a substep."""
+    contents carry nothing from one call to the next (the kernels write every value before
+    they read it), so one workspace serves every period (allocating the ~25 arrays in each
+    call cost ~0.3 µs of a 1.0 µs call with no substeps)."""
     return (
         np.empty(N_PERIOD_SCRATCH),
         np.empty((2, 6), dtype=np.bool_),
@@ -111,18 +116,18 @@ def period_workspace() -> tuple[Array, BoolArray, NDArray[np.int64]]:
 
 
 @njit(cache=True, inline="always")
-def _carve(ws: Array):  # type: ignore[no-untyped-def]  # a tuple of 21 views
-    """The views of :data:`PERIOD_SCRATCH` into ``ws`` (no copies)."""
-    q_new, qd_new, f_m, f_spec = ws[0:6], ws[6:12], ws[12:18], ws[18:24]
-    k_tan, d_spec = ws[24:60].reshape((6, 6)), ws[60:96].reshape((6, 6))
-    v_new, p_new, R_new, l_new = ws[96:102], ws[102:105], ws[105:114].reshape((3, 3)), ws[114:120]
-    u_new, a_new = ws[120:138].reshape((6, 3)), ws[138:156].reshape((6, 3))
-    j_new, f_new, d_new, rate = ws[156:192].reshape((6, 6)), ws[192:198], ws[198:204], ws[204:210]
-    ramp, mats = ws[210:234].reshape((4, 6)), ws[234:342].reshape((3, 6, 6))
-    vecs, mass, bias = ws[342:372].reshape((5, 6)), ws[372:408].reshape((6, 6)), ws[408:414]
+def period_views(ws: Array):  # type: ignore[no-untyped-def]  # a tuple of 22 views
+    """The views of :data:`PERIOD_SCRATCH` into ``ws`` (no copies), in its order and shapes."""
+    a = _AT
     return (
-        q_new, qd_new, f_m, f_spec, k_tan, d_spec, v_new, p_new, R_new, l_new, u_new, a_new,
-        j_new, f_new, d_new, rate, ramp, mats, vecs, mass, bias,
+        ws[a[0] : a[1]], ws[a[1] : a[2]], ws[a[2] : a[3]], ws[a[3] : a[4]],
+        ws[a[4] : a[5]].reshape((6, 6)), ws[a[5] : a[6]].reshape((6, 6)), ws[a[6] : a[7]],
+        ws[a[7] : a[8]], ws[a[8] : a[9]].reshape((3, 3)), ws[a[9] : a[10]],
+        ws[a[10] : a[11]].reshape((6, 3)), ws[a[11] : a[12]].reshape((6, 3)),
+        ws[a[12] : a[13]].reshape((6, 6)), ws[a[13] : a[14]], ws[a[14] : a[15]],
+        ws[a[15] : a[16]], ws[a[16] : a[17]].reshape((4, 6)),
+        ws[a[17] : a[18]].reshape((3, 6, 6)), ws[a[18] : a[19]].reshape((5, 6)),
+        ws[a[19] : a[20]].reshape((6, 6)), ws[a[20] : a[21]], ws[a[21] : a[22]],
     )  # fmt: skip
 
 
@@ -422,8 +427,8 @@ def linear_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     """
     (
         q_new, qd_new, f_m, f_spec, k_tan, d_spec, v_new, p_new, R_new, l_new, u_new, a_new,
-        j_new, f_new, d_new, rate, ramp_ends, mats, vecs, mass, bias,
-    ) = _carve(ws)  # fmt: skip
+        j_new, f_new, d_new, rate, ramp_ends, mats, vecs, mass, bias, _,
+    ) = period_views(ws)  # fmt: skip
     sat, stop = flags[0], flags[1]
     qa, qda, qb, qdb = ramp_ends[0], ramp_ends[1], ramp_ends[2], ramp_ends[3]
     for i in range(6):  # held: both ends q1

@@ -34,7 +34,7 @@ from .fatigue.counting import (
     G_STARTED,
     G_WIDTH,
 )
-from .kernels_plant import accept_substep, drive_substep, implicit_step_ws, step_workspace
+from .kernels_plant import accept_substep, drive_substep, implicit_step_ws, period_views
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -166,6 +166,9 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     samples: Array,
     f_end: Array,
     k_end: Array,
+    ws: Array,
+    flags: BoolArray,
+    piv: NDArray[np.int64],
 ) -> tuple[int, int]:
     """Substeps ``j0`` … ``n − 1`` of a control period (see the module docstring).
 
@@ -177,7 +180,8 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     (``gate``, while it counts) at the substep's end on the test clock (the plant's clock ``t0``
     plus h a substep, less the test's ``origin``: ``Plant.substep_test_times``), and the end
     evaluation with ``m_end[j]``. The leg forces after each substep go to ``samples``.
-    ``curve`` is (E, K', n').
+    ``curve`` is (E, K', n'). ``ws``, ``flags`` and ``piv`` are the scratch of
+    :func:`engine.kernels_plant.period_workspace`.
 
     Returns ``(code, substeps done)``: DONE with ``f_end``/``k_end`` the last end evaluation;
     REVERSAL after a substep the detector confirms (no end evaluation: the caller books the
@@ -185,16 +189,18 @@ def fatigue_substeps(  # noqa: PLR0917 - numba kernels take positional arguments
     Masing memory: grow it) before the substep counted.
     """
     young, k_pa, n_exp = curve[0], curve[1], curve[2]
-    q_new, qd_new, f_m = np.empty(6), np.empty(6), np.empty(6)
-    sat, stop = np.empty(6, dtype=np.bool_), np.empty(6, dtype=np.bool_)
-    v_new, p_new, R_new = np.empty(6), np.empty(3), np.empty((3, 3))
-    l_new, u_new, a_new, j_new = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
-    f_new, d_new = np.empty(6), np.empty(6)
-    f_spec, k_tan, d_spec = f_start.copy(), k_start.copy(), np.zeros((6, 6))
-    out = np.empty(2)
+    (
+        q_new, qd_new, f_m, f_spec, k_tan, d_spec, v_new, p_new, R_new, l_new, u_new, a_new,
+        j_new, f_new, d_new, _, ramp_ends, mats, vecs, _, _, out,
+    ) = period_views(ws)  # fmt: skip
+    sat, stop = flags[0], flags[1]
+    qa, qda, qb, qdb = ramp_ends[0], ramp_ends[1], ramp_ends[2], ramp_ends[3]
+    for i in range(6):  # held: both ends q1; the specimen at the start; D off its diagonal 0
+        qa[i], qda[i], qb[i], qdb[i] = q1[i], qd1[i], q1[i], qd1[i]
+        f_spec[i] = f_start[i]
+        for k in range(6):
+            k_tan[i, k], d_spec[i, k] = k_start[i, k], 0.0
     m_prev = m_start
-    qa, qda, qb, qdb = q1.copy(), qd1.copy(), q1.copy(), qd1.copy()  # held: both ends q1
-    mats, vecs, piv = step_workspace()
     t_end = t0
     for _ in range(j0):
         t_end += h  # the plant's clock at the end of substep j0 − 1, as Python accumulates it

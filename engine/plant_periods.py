@@ -111,7 +111,7 @@ def fatigue_period(
             end[1], ramp, mass, bias, kd, bk, beta, axis, area, length, ea_l, curve, masing,
             gate, m_end, m_start, f_start, k_start, plant.platform_joints, plant.base_joints,
             ref.p, ref.R, plant.k_s, plant.c_s, act.q_min, act.q_max, act._const, *w, delta,
-            samples, f_end, k_end,
+            samples, f_end, k_end, *plant.period_scratch(),
         )  # fmt: skip
         if code == kpf.SINGULAR:
             raise np.linalg.LinAlgError("Singular matrix")

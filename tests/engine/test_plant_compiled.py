@@ -127,13 +127,13 @@ def test_the_period_end_is_the_python_substeps_clock(machine_config: MachineConf
 
 
 def test_the_period_scratch_is_carved_as_its_layout_says() -> None:
-    """kernels_plant._carve's views tile PERIOD_SCRATCH in order: each view starts where the
+    """kernels_plant.period_views's views tile PERIOD_SCRATCH in order: each view starts where the
     last ended, with the layout's shape, and together they cover the workspace exactly (an
     offset typed wrong there would alias two of the period's arrays)."""
     from engine import kernels_plant as kp
 
     ws = np.arange(kp.N_PERIOD_SCRATCH, dtype=np.float64)
-    views = kp._carve(ws)
+    views = kp.period_views(ws)
     assert len(views) == len(kp.PERIOD_SCRATCH)
     start = 0
     for view, (name, shape) in zip(views, kp.PERIOD_SCRATCH, strict=True):
