@@ -126,7 +126,7 @@ def test_the_period_end_is_the_python_substeps_clock(machine_config: MachineConf
     assert differs > 0  # the accumulation matters
 
 
-def test_the_period_scratch_is_carved_as_its_layout_says() -> None:
+def test_the_period_views_tile_their_layout() -> None:
     """kernels_plant.period_views's views tile PERIOD_SCRATCH in order: each view starts where the
     last ended, with the layout's shape, and together they cover the workspace exactly (an
     offset typed wrong there would alias two of the period's arrays)."""
