@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from .kernels import biquad, displacement, solve_into
 from .kernels_dynamics import platform_terms
+from .stiffness.diagonal import THETA, rls_step
 
 Array = NDArray[np.float64]
 
@@ -313,3 +314,37 @@ def smooth(value: Array, target: Array, alpha: float) -> None:
     """First-order smoothing in place: value += α (target − value)."""
     for i in range(value.shape[0]):
         value[i] += alpha * (target[i] - value[i])
+
+
+@njit(cache=True)
+def observe(  # noqa: PLR0917 - numba kernels take positional arguments
+    wrench: Array,
+    deformation: Array,
+    coef: Array,
+    z: Array,
+    primed: bool,
+    gate: Array,
+    mask: NDArray[np.bool_],
+    state: Array,
+    const: Array,
+    changed: NDArray[np.bool_],
+    weighted: bool,
+    detect: bool,
+    affine: bool,
+    stiffness: Array,
+    smoothed: Array,
+    alpha: float,
+) -> None:
+    """One observer step without the unloading stiffness, in one call: the low-pass on
+    [F_e, δ] (:func:`observer_filter`), the RLS step on the filtered pair
+    (:func:`engine.stiffness.diagonal.rls_step`, arguments as
+    ``DiagonalStiffnessEstimator.step_arguments``) and the smoothing of the adaptive law's
+    compliance towards the new θ (:func:`smooth`) — the three calls'
+    arithmetic, in their order."""
+    filtered = np.empty(12)
+    observer_filter(wrench, deformation, coef, z, primed, filtered)
+    rls_step(
+        filtered[:6], filtered[6:], gate, mask, state, const, changed, weighted, detect, affine,
+        stiffness,
+    )  # fmt: skip
+    smooth(smoothed, state[THETA], alpha)

@@ -97,8 +97,19 @@ class StiffnessObserver:
         self._compliance = self.estimator.compliance.copy()
 
     def update(self, wrench: Array, deformation: Array) -> None:
-        """Filter [F_e, δ], one RLS step (eqs. 13–16), then smooth the compliance."""
+        """Filter [F_e, δ], one RLS step (eqs. 13–16), then smooth the compliance.
+
+        Without the unloading stiffness the three are one compiled call
+        (:func:`engine.kernels_sensing.observe`); with it, three, the unloading's between.
+        """
         f = self._filter
+        if self._unloading is None:
+            ks.observe(
+                wrench, deformation, f.coef, f.z, f.primed, *self.estimator.step_arguments(),
+                self._compliance, self._alpha,
+            )  # fmt: skip
+            f.primed = True
+            return
         filtered = np.empty(2 * N_DOF)
         ks.observer_filter(wrench, deformation, f.coef, f.z, f.primed, filtered)
         f.primed = True

@@ -14,6 +14,7 @@ reading (σ = (1 − D)·σ_eff): it reduces to F = K(t)·δ for a linear specim
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -77,6 +78,9 @@ class FractureCriterion:
     duration_s: float = 0.002
 
 
+_NO_SCHEDULE = (-math.inf, math.inf, 1.0)  # s(t) = 1 everywhere
+
+
 def _frozen(a: Array) -> Array:
     a.setflags(write=False)
     return a
@@ -85,8 +89,10 @@ def _frozen(a: Array) -> Array:
 class SpecimenBase(ABC):
     """Schedule, fracture multiplier, damping, events; subclasses supply the elastic law."""
 
-    # stiffness_factor's last (t, fracture time, m); a class default for checkpoints from before
+    # stiffness_factor's last (t, fracture time, m), and the flat stretch [a, b) of the schedule
+    # its last search found with its value; class defaults for checkpoints from before
     _m_memo: tuple[float, float | None, float] | None = None
+    _flat_span: tuple[float, float, float] | None = None
 
     def __init__(
         self,
@@ -113,17 +119,34 @@ class SpecimenBase(ABC):
     def stiffness_factor(self, t: float) -> float:
         """m(t) = s(t)·g(t): schedule times fracture multiplier (1 for a pristine specimen).
 
-        The last value is kept with its time and fracture time: a tick asks for the same
-        instant two or three times (the plant's period end, the truth, the next period's
-        start), and the schedule is a Python search."""
+        The schedule is a Python search, and a tick asks for m two to four times. Before any
+        fracture, a t inside the flat stretch the last search found (:meth:`flat_span`; the
+        whole of a test without a schedule) takes its value; otherwise the last value is kept
+        with its time and fracture time (the same instant asked again)."""
+        if self._t_fracture is None:
+            span = self._flat_span
+            if span is not None and span[0] <= t < span[1]:
+                return span[2]
         memo = self._m_memo
         if memo is not None and memo[0] == t and memo[1] == self._t_fracture:
             return memo[2]
-        m = 1.0 if self._schedule is None else self._schedule.factor(t)
+        schedule = self._schedule
+        m = 1.0 if schedule is None else schedule.factor(t)
         if self._t_fracture is not None and self._fracture is not None:
             m *= _crack_multiplier(t - self._t_fracture, self._fracture)
+        else:  # s(t) alone: remember the flat stretch t is in, if it is in one
+            self._flat_span = _NO_SCHEDULE if schedule is None else schedule.flat_span(t)
         self._m_memo = (t, self._t_fracture, m)
         return m
+
+    def _flat_schedule(self, start: float, end: float) -> float | None:
+        """s on [start, end] if the schedule is flat there and the specimen has not fractured
+        (from the stretch :meth:`stiffness_factor` last found), else None: ask point by point.
+        The schedule's part of m only: a subclass with its own multiplier applies it."""
+        span = self._flat_span
+        if self._t_fracture is None and span is not None and span[0] <= start and end < span[1]:
+            return span[2]
+        return None
 
     def _scaled(self, m: float) -> tuple[Array, Array]:
         """(m·K0, β·m·K0), read-only and cached on m (recomputed only while m changes)."""

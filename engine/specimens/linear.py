@@ -95,6 +95,9 @@ class LinearSpecimen(SpecimenBase):
         (a schedule without a ramp's start or end inside and no crack), else one by one. Where
         m is flat the array is shared between calls: do not modify it."""
         end = start + n * h
+        flat = self._flat_schedule(start, end)  # m = s before a fracture
+        if flat is not None:  # in the flat stretch the last evaluation found (the usual case)
+            return _flat(n, flat)
         schedule = self._schedule
         if self._t_fracture is None and (schedule is None or schedule.linear_on(start, end)):
             m0, m1 = self.stiffness_factor(start), self.stiffness_factor(end)

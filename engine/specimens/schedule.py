@@ -8,6 +8,7 @@ online to 10% of the original value between 0.7 s and 0.8 s" is the single ramp 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 
@@ -61,6 +62,20 @@ class StiffnessSchedule:
             if a < x < b:
                 return False
         return True
+
+    def flat_span(self, t: float) -> tuple[float, float, float] | None:
+        """(a, b, s) with s(t') = s exactly for every a ≤ t' < b: the flat stretch ``t`` is in
+        (before the first ramp, between two, after the last), as :meth:`factor` evaluates it
+        there; None if ``t`` is inside a ramp."""
+        lo = -math.inf
+        for i, start in enumerate(self._starts):
+            if t < start:
+                return lo, start, self._before[i]
+            end = self._ends[i]
+            if t < end:
+                return None
+            lo = end
+        return lo, math.inf, self._total
 
     def factor(self, t: float) -> float:
         """s(t): the stiffness multiplier at time ``t`` (s)."""

@@ -30,13 +30,19 @@ from .common import (
 
 Array = NDArray[np.float64]
 
+# The compiled step's arguments after the force and deformation: gate buffer and mask, state,
+# constants, change flags, the weighted / detect / affine switches, the stiffness 1/θ (out).
+StepArguments = tuple[
+    Array, NDArray[np.bool_], Array, Array, NDArray[np.bool_], bool, bool, bool, Array
+]
+
 # Rows of the estimator's state array and of its constants (one argument each for the kernel).
 THETA, OFFSET, P11, P12, P22, DET_FE, DET_F2 = range(7)
 RATE, BOOST, THRESHOLD, DETECTOR, THETA_LO, THETA_HI, P_MAX, OFFSET_SCALE = range(8)
 
 
 @njit(cache=True)
-def _rls_step(  # noqa: PLR0917 - numba kernels take positional arguments
+def rls_step(  # noqa: PLR0917 - numba kernels take positional arguments
     force: Array,
     deformation: Array,
     gate: Array,
@@ -47,8 +53,11 @@ def _rls_step(  # noqa: PLR0917 - numba kernels take positional arguments
     weighted: bool,
     detect: bool,
     affine: bool,
+    stiffness: Array,
 ) -> None:
-    """One step of the six scalar estimators (see the class notes), DOF by DOF.
+    """One step of the six scalar estimators (see the class notes), DOF by DOF, and the
+    stiffness 1/θ after it into ``stiffness`` (what the row records: one division per DOF here
+    instead of a numpy call each time it is read).
 
     The arithmetic is the vectorised form's, operation by operation, so the results match it.
     """
@@ -103,7 +112,9 @@ def _rls_step(  # noqa: PLR0917 - numba kernels take positional arguments
             den = p * w2 + lam  # λ + P F²
             theta += p * w / den * err  # eq. (16) K = P F / (λ + P F²), eq. (14) θ += K e
             state[P11, i] = min(p / den, const[P_MAX, i])  # eq. (15): P / (λ + P F²), bounded
-        state[THETA, i] = min(max(theta, const[THETA_LO, i]), const[THETA_HI, i])
+        theta = min(max(theta, const[THETA_LO, i]), const[THETA_HI, i])
+        state[THETA, i] = theta
+        stiffness[i] = 1.0 / theta
 
 
 class DiagonalStiffnessEstimator:
@@ -147,6 +158,8 @@ class DiagonalStiffnessEstimator:
     against ~F² per loaded sample: a 5× wrong initial guess is forgotten within a few samples of
     load onset.
     """
+
+    _k: Array | None = None  # checkpoints from before 1/θ was kept: made at the next step
 
     def __init__(
         self,
@@ -228,6 +241,7 @@ class DiagonalStiffnessEstimator:
         self._p22 = self._state[P22]  # Var(b), affine only
         self._det = self._state[DET_FE : DET_F2 + 1]  # detector sums [Σ μ^j F e, Σ μ^j F²]
         self._changed = np.zeros(N_DOF, dtype=bool)
+        self._k = np.empty(N_DOF)  # 1/θ, kept by reset() and each step
         self.reset()
 
     def reset(self) -> None:
@@ -240,6 +254,7 @@ class DiagonalStiffnessEstimator:
         self._det[:] = 0.0
         self._changed[:] = False
         self._gate.reset()
+        self._k = 1.0 / self._theta
 
     def update(self, force: ArrayLike, deformation: ArrayLike) -> None:
         """One RLS step with the same-tick wrench F_e(k) (6,) and deformation δ(k) (6,).
@@ -255,18 +270,25 @@ class DiagonalStiffnessEstimator:
             raise ValueError(
                 f"force and deformation must have shape (6,), got {f.shape}, {d.shape}"
             )
-        # One compiled call, DOF by DOF (_rls_step); ~1 µs against ~25 µs as numpy calls.
-        _rls_step(
-            f,
-            d,
-            self._gate.buffer,
-            self._gate.mask,
+        # One compiled call, DOF by DOF (rls_step); ~1 µs against ~25 µs as numpy calls.
+        rls_step(f, d, *self.step_arguments())
+
+    def step_arguments(self) -> StepArguments:
+        """The arguments of the compiled step after the force and deformation: for a caller
+        that runs it inside its own kernel (:meth:`engine.observer.StiffnessObserver.update`)."""
+        if self._k is None:  # a checkpoint from before it was kept
+            self._k = 1.0 / self._theta
+        gate = self._gate
+        return (
+            gate.buffer,
+            gate.mask,
             self._state,
             self._const,
             self._changed,
             self._weighted,
             self._detect,
             self._affine,
+            self._k,
         )
 
     @property
@@ -277,7 +299,8 @@ class DiagonalStiffnessEstimator:
     @property
     def stiffness(self) -> Array:
         """Estimated stiffness 1/θ (6,), N/m and N·m/rad; always finite and positive."""
-        return 1.0 / self._theta
+        k = self._k
+        return 1.0 / self._theta if k is None else k.copy()
 
     @property
     def offset(self) -> Array:

@@ -467,3 +467,55 @@ def test_stiffness_factors_over_a_period_match_the_pointwise_ones(start: float) 
     pointwise = [spec.stiffness_factor(start + j * h) for j in range(n)]
     np.testing.assert_allclose(spec.stiffness_factors(start, h, n), pointwise, rtol=1e-12)
     assert spec.stiffness_factors(0.6995, h, n)[0] == 1.0  # before the ramp: exactly 1
+
+
+def _searched(spec: LinearSpecimen, t: float) -> float:
+    """m(t) by the schedule's search, neither remembered stretch nor value used."""
+    spec._flat_span, spec._m_memo = None, None
+    return spec.stiffness_factor(t)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-0.5, 2.5), min_size=1, max_size=40),
+    st.integers(0, 40),
+    st.floats(1e-4, 0.05),
+)
+def test_the_remembered_flat_stretch_gives_the_searched_factor(
+    times: list[float], crack_at: int, period: float
+) -> None:
+    """stiffness_factor answers a t in the flat stretch its last search found without searching,
+    and stiffness_factors a period inside it: over any order of times, across ramps that meet
+    and a fracture part way (which turns the shortcut off), both give what the search gives,
+    bit for bit."""
+    schedule = StiffnessSchedule([(0.2, 0.4, 0.5), (0.4, 0.9, 0.4), (1.5, 2.0, 0.5)])
+    fracture = FractureCriterion(max_force=np.array([np.inf, np.inf, 30e3, np.inf, np.inf, np.inf]))
+    spec = LinearSpecimen(PAPER_K, schedule=schedule, fracture=fracture)
+    twin = LinearSpecimen(PAPER_K, schedule=schedule, fracture=fracture)
+    for i, t in enumerate(times):
+        if i == crack_at:  # ≥ 40 kN on z at any m: both crack at t
+            for s in (spec, twin):
+                s.commit(t, np.array([0.0, 0.0, 2e-3, 0.0, 0.0, 0.0]), ZERO)
+            assert spec.broken
+        assert spec.stiffness_factor(t) == _searched(twin, t)
+        n = 8
+        h = period / n
+        got = spec.stiffness_factors(t, h, n)
+        expected = [_searched(twin, t + j * h) for j in range(n)]
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=0)
+        if spec._flat_schedule(t, t + n * h) is not None:  # the shortcut: exactly m(t)
+            assert (got == _searched(twin, t)).all()
+
+
+def test_the_schedules_flat_stretches_and_their_values() -> None:
+    schedule = StiffnessSchedule([(0.2, 0.4, 0.5), (0.4, 0.9, 0.4)])
+    assert schedule.flat_span(0.1) == (-np.inf, 0.2, 1.0)
+    assert schedule.flat_span(0.2) is None  # a ramp's start is inside it
+    assert schedule.flat_span(0.5) is None
+    assert schedule.flat_span(0.9) == (0.9, np.inf, 0.2)  # from a ramp's end on
+    for t in np.linspace(-1.0, 3.0, 401):
+        span = schedule.flat_span(float(t))
+        if span is not None:
+            a, b, s = span
+            assert a <= t < b
+            assert schedule.factor(float(t)) == s
