@@ -63,7 +63,16 @@ from . import kernels_sensing as ks
 from .actuators import second_order_discretization
 from .dynamics import PlatformDynamics
 from .errors import MachineFault
-from .kinematics import FkResult, Hexapod, LegState, Pose
+from .kinematics import (
+    FK_MAX_ITERATIONS,
+    FK_MAX_STEP,
+    FK_TOLERANCE_M,
+    FkResult,
+    Hexapod,
+    LegState,
+    Pose,
+    fk_result,
+)
 from .linalg import solve
 from .machine import LegCommand, Reading, mean_reading, sinc2_weights
 from .machine_config import MachineConfig
@@ -229,10 +238,34 @@ class StateEstimator:
         that pose (the usual case): the first Newton iterate then costs no IK."""
         last = self._last_fk
         guess_state = last.state if last is not None and last.pose is self.pose else None
-        fk = self.hexapod.forward(lengths, self.pose, guess_state=guess_state)
+        return self._solved(self.hexapod.forward(lengths, self.pose, guess_state=guess_state))
+
+    def _solved(self, fk: FkResult) -> FkResult:
         self._last_fk = fk
         self.pose = fk.pose
         return fk
+
+    def _forward_motion(
+        self, lengths: Array, prev: Array | None, difference: bool, out: tuple[Array, Array, Array]
+    ) -> FkResult:
+        """:meth:`_forward`, then θ̇ = J_l⁻¹ l̇ (eq. 2 inverted) and, with ``difference``, θ̈
+        into ``out`` = (twist, accel, twist_mid): one compiled call
+        (:func:`engine.kernels_sensing.forward_motion`), the two calls' arithmetic."""
+        last, guess = self._last_fk, self.pose
+        guess_state = last.state if last is not None and last.pose is guess else None
+        p, rotation, info = np.empty(3), np.empty((3, 3)), np.empty(3)
+        ik = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
+        status = ks.forward_motion(
+            *self.hexapod.joint_arrays, lengths, guess.p, guess.R, FK_TOLERANCE_M,
+            FK_MAX_ITERATIONS, FK_MAX_STEP, p, rotation, *ik, info,
+            lengths if prev is None else prev, prev is not None, self._twist, self._accel,
+            self.dt_s, self._a_v, self._a_a, difference, *out,
+        )  # fmt: skip
+        if status == ks.MOTION_SINGULAR:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return self._solved(
+            fk_result(status, info, guess, guess_state, p, rotation, ik, FK_MAX_ITERATIONS)
+        )
 
     def _leg_lengths(self, reading: Reading, force: Array) -> Array:
         return reading.nut_position_m - force / self.k_s
@@ -310,30 +343,14 @@ class StateEstimator:
             )
         if not ok:
             raise MachineFault("non-finite sensor value")
-        fk = self._forward(lengths)
-        legs = fk.state
-        jac = legs.jacobian
-        self._prev_lengths = lengths
         twist, accel, twist_mid = np.empty(6), np.empty(6), np.empty(6)
         difference = self.accel_source == "difference"
         twist_prev = self._twist
-        ok = ks.estimate_motion(
-            lengths,
-            lengths if prev is None else prev,
-            prev is not None,
-            jac,
-            twist_prev,
-            self._accel,
-            self.dt_s,
-            self._a_v,
-            self._a_a,
-            difference,
-            twist,
-            accel,
-            twist_mid,
-        )  # θ̇ = J_l⁻¹ l̇, eq. (2) inverted; θ̈ by difference
-        if not ok:
-            raise np.linalg.LinAlgError("Singular matrix")
+        # FK, eq. (3); θ̇ = J_l⁻¹ l̇, eq. (2) inverted; θ̈ by difference
+        fk = self._forward_motion(lengths, prev, difference, (twist, accel, twist_mid))
+        legs = fk.state
+        jac = legs.jacobian
+        self._prev_lengths = lengths
         self._twist = twist
         if not difference:
             nut_accel = self._drive_acceleration(nut, reading.enabled)

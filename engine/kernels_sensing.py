@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from .kernels import biquad, displacement, solve_into
+from .kernels import FK_CONVERGED, biquad, displacement, forward_kinematics, solve_into
 from .kernels_dynamics import platform_terms
 from .stiffness.diagonal import THETA, rls_step
 
@@ -256,6 +256,58 @@ def estimate_motion(  # noqa: PLR0917 - numba kernels take positional arguments
             accel_raw = (twist[i] - twist_prev[i]) / dt
             accel[i] = accel_prev[i] + a_a * (accel_raw - accel_prev[i])
     return True
+
+
+MOTION_SINGULAR = 5  # forward_motion: FK converged, J_l singular for θ̇ (after the FK_* codes)
+
+
+@njit(cache=True)
+def forward_motion(  # noqa: PLR0917 - numba kernels take positional arguments
+    A: Array,
+    B: Array,
+    lengths: Array,
+    guess_p: Array,
+    guess_R: Array,
+    tol: float,
+    max_iterations: int,
+    max_step: float,
+    p: Array,
+    R: Array,
+    fk_lengths: Array,
+    units: Array,
+    arms: Array,
+    jac: Array,
+    info: Array,
+    prev_lengths: Array,
+    has_prev: bool,
+    twist_prev: Array,
+    accel_prev: Array,
+    dt: float,
+    a_v: float,
+    a_a: float,
+    difference: bool,
+    twist: Array,
+    accel: Array,
+    twist_mid: Array,
+) -> int:
+    """The estimator's kinematics in one call: FK of the measured ``lengths`` from the guess
+    (:func:`engine.kernels.forward_kinematics`, eq. 3, iterating on (p, R), copies of the
+    guess), then, if it converged, θ̇ and θ̈ at its Jacobian (:func:`estimate_motion`, eq. 2
+    inverted). Returns the FK's status code, or MOTION_SINGULAR."""
+    for i in range(3):
+        p[i] = guess_p[i]
+        for j in range(3):
+            R[i, j] = guess_R[i, j]
+    status = forward_kinematics(
+        A, B, lengths, p, R, tol, max_iterations, max_step, fk_lengths, units, arms, jac, info
+    )
+    if status != FK_CONVERGED:
+        return status
+    moved = estimate_motion(
+        lengths, prev_lengths, has_prev, jac, twist_prev, accel_prev, dt, a_v, a_a, difference,
+        twist, accel, twist_mid,
+    )  # fmt: skip
+    return FK_CONVERGED if moved else MOTION_SINGULAR
 
 
 @njit(cache=True)

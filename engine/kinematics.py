@@ -136,6 +136,11 @@ class Hexapod:
         kernels.leg_state(self._A, self._B, pose.p, pose.R, lengths, units, arms, jac)
         return LegState(lengths, units, arms, jac)
 
+    @property
+    def joint_arrays(self) -> tuple[Array, Array]:
+        """(A, B) as the compiled kernels take them: C-contiguous float64 (6, 3)."""
+        return self._A, self._B
+
     def leg_lengths(self, pose: Pose) -> Array:
         return self.legs(pose).lengths
 
@@ -188,24 +193,15 @@ class Hexapod:
             jac,
             info,
         )
-        iterations, res_norm, step_max = int(info[0]), float(info[1]), float(info[2])
-        if status == kernels.FK_CONVERGED:
-            state = LegState(lengths_, units, arms, jac)
-            if iterations == 0:  # the guess is the solution: hand it back unchanged
-                return FkResult(guess, 0, res_norm, guess_state or state)
-            return FkResult(Pose(p, rotation), iterations, res_norm, state)
-        if status == kernels.FK_STEP_TOO_LARGE:
-            raise KinematicsError(
-                f"forward kinematics diverging: Newton step {step_max:.3g} "
-                f"exceeds {FK_MAX_STEP} (guess too far from the solution)"
-            )
-        if status == kernels.FK_RESIDUAL_GROWING:
-            raise KinematicsError("forward kinematics diverging: residual grew 3 times")
-        if status == kernels.FK_SINGULAR:
-            raise np.linalg.LinAlgError("Singular matrix")
-        raise KinematicsError(
-            f"forward kinematics did not converge in {max_iterations} iterations "
-            f"(residual {res_norm:.3g} m)"
+        return fk_result(
+            status,
+            info,
+            guess,
+            guess_state,
+            p,
+            rotation,
+            (lengths_, units, arms, jac),
+            max_iterations,
         )
 
     # Singularity measure and workspace --------------------------------------------------------
@@ -247,3 +243,39 @@ class Hexapod:
         if problems:
             raise WorkspaceViolation("; ".join(problems))
         return state
+
+
+def fk_result(  # noqa: PLR0917 - the outputs of the compiled FK, as it leaves them
+    status: int,
+    info: Array,
+    guess: Pose,
+    guess_state: LegState | None,
+    p: Array,
+    rotation: Array,
+    ik: tuple[Array, Array, Array, Array],
+    max_iterations: int,
+) -> FkResult:
+    """The result of a compiled FK (:func:`engine.kernels.forward_kinematics`, which left its
+    last iterate in (``p``, ``rotation``), that iterate's IK in ``ik`` = (lengths, units, arms,
+    jacobian) and [iterations, residual, largest step] in ``info``), or its failure raised:
+    what :meth:`Hexapod.forward` returns or raises. A guess that is already the solution comes
+    back unchanged, with ``guess_state`` if given."""
+    iterations, res_norm, step_max = int(info[0]), float(info[1]), float(info[2])
+    if status == kernels.FK_CONVERGED:
+        state = LegState(*ik)
+        if iterations == 0:  # the guess is the solution: hand it back unchanged
+            return FkResult(guess, 0, res_norm, guess_state or state)
+        return FkResult(Pose(p, rotation), iterations, res_norm, state)
+    if status == kernels.FK_STEP_TOO_LARGE:
+        raise KinematicsError(
+            f"forward kinematics diverging: Newton step {step_max:.3g} "
+            f"exceeds {FK_MAX_STEP} (guess too far from the solution)"
+        )
+    if status == kernels.FK_RESIDUAL_GROWING:
+        raise KinematicsError("forward kinematics diverging: residual grew 3 times")
+    if status == kernels.FK_SINGULAR:
+        raise np.linalg.LinAlgError("Singular matrix")
+    raise KinematicsError(
+        f"forward kinematics did not converge in {max_iterations} iterations "
+        f"(residual {res_norm:.3g} m)"
+    )

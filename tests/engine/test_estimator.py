@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from engine import kernels_sensing as ks
 from engine.build import EstimatorSettings, build_hexapod, build_machine, state_timing
-from engine.errors import MachineFault
+from engine.errors import KinematicsError, MachineFault
 from engine.estimator import StateEstimator
 from engine.machine import LegCommand, Reading, SimMachine, mean_reading
 from engine.machine_config import MachineConfig
@@ -283,3 +284,37 @@ def test_non_finite_reading_raises_machine_fault(
     w = est.update(good).wrench
     assert np.all(np.isfinite(w))
     assert np.max(np.abs(w[:3])) < 50.0
+
+
+# -- the compiled kinematics ----------------------------------------------------------------------
+def test_the_one_call_kinematics_are_the_fk_and_the_motion_calls(sim_machine: SimMachine) -> None:
+    """FK and θ̇ in one compiled call (kernels_sensing.forward_motion) against Hexapod.forward
+    and estimate_motion from the same start, on a platform driven about: the same pose and
+    twist bit for bit (the Jacobian with them); a reading no pose explains raises FK's error."""
+    est = estimator_for(sim_machine)
+    first = sim_machine.read()
+    est.tare(first)
+    est.update(first)
+    hexapod, moved = est.hexapod, 0.0
+    for k in range(60):
+        nuts = first.nut_position_m + 2e-5 * np.sin(0.2 * k + np.arange(6))
+        sim_machine.write(LegCommand(nuts, np.zeros(6)))
+        guess, twist0, accel0, prev = est.pose, est._twist, est._accel, est._prev_lengths
+        est.update(sim_machine.read())
+        lengths = est._prev_lengths
+        fk = hexapod.forward(lengths, guess)
+        twist, accel, mid = np.empty(6), np.empty(6), np.empty(6)
+        difference = est.accel_source == "difference"
+        assert ks.estimate_motion(
+            lengths, prev, True, fk.state.jacobian, twist0, accel0, est.dt_s, est._a_v,
+            est._a_a, difference, twist, accel, mid,
+        )  # fmt: skip
+        assert np.array_equal(est.pose.p, fk.pose.p)
+        assert np.array_equal(est.pose.R, fk.pose.R)
+        assert np.array_equal(est._last_fk.state.jacobian, fk.state.jacobian)
+        assert np.array_equal(est._twist, twist)
+        moved = max(moved, float(np.abs(twist).max()))
+    assert moved > 1e-4  # the platform moved: θ̇ was not trivially zero
+    far = dataclasses.replace(first, nut_position_m=first.nut_position_m + 0.5)
+    with pytest.raises(KinematicsError, match="forward kinematics"):
+        est.update(far)
