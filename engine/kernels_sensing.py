@@ -386,13 +386,15 @@ def observe(  # noqa: PLR0917 - numba kernels take positional arguments
     stiffness: Array,
     smoothed: Array,
     alpha: float,
+    matrix: Array,
 ) -> None:
     """One observer step without the unloading stiffness, in one call: the low-pass on
     [F_e, δ] (:func:`observer_filter`), the RLS step on the filtered pair
     (:func:`engine.stiffness.diagonal.rls_step`, arguments as
     ``DiagonalStiffnessEstimator.step_arguments``) and the smoothing of the adaptive law's
-    compliance towards the new θ (:func:`smooth`) — the three calls'
-    arithmetic, in their order."""
+    compliance towards the new θ (:func:`smooth`) — the three calls' arithmetic, in their
+    order — with the smoothed compliance also onto the diagonal of ``matrix`` (K̂_e⁻¹, eq. 20;
+    its other entries are left as they are, zero)."""
     filtered = np.empty(12)
     observer_filter(wrench, deformation, coef, z, primed, filtered)
     rls_step(
@@ -400,3 +402,5 @@ def observe(  # noqa: PLR0917 - numba kernels take positional arguments
         stiffness,
     )  # fmt: skip
     smooth(smoothed, state[THETA], alpha)
+    for i in range(smoothed.shape[0]):
+        matrix[i, i] = smoothed[i]

@@ -70,6 +70,7 @@ class StiffnessObserver:
     """
 
     _unloading: UnloadingStiffness | None = None  # checkpoints from before it existed: none
+    _matrix: Array | None = None  # diag(smoothed compliance), kept; the same for checkpoints
 
     def __init__(
         self,
@@ -95,6 +96,7 @@ class StiffnessObserver:
         # filters with the same coefficients.
         self._filter = Biquad(self._filter_hz, self._rate_hz, size=2 * N_DOF)
         self._compliance = self.estimator.compliance.copy()
+        self._matrix = np.diag(self._compliance)
 
     def update(self, wrench: Array, deformation: Array) -> None:
         """Filter [F_e, δ], one RLS step (eqs. 13–16), then smooth the compliance.
@@ -103,10 +105,13 @@ class StiffnessObserver:
         (:func:`engine.kernels_sensing.observe`); with it, three, the unloading's between.
         """
         f = self._filter
+        matrix = self._matrix
+        if matrix is None:
+            matrix = self._matrix = np.diag(self._compliance)
         if self._unloading is None:
             ks.observe(
                 wrench, deformation, f.coef, f.z, f.primed, *self.estimator.step_arguments(),
-                self._compliance, self._alpha,
+                self._compliance, self._alpha, matrix,
             )  # fmt: skip
             f.primed = True
             return
@@ -120,6 +125,7 @@ class StiffnessObserver:
             measured = self._unloading.measured
             target[measured] = 1.0 / self._unloading.stiffness[measured]
         ks.smooth(self._compliance, target, self._alpha)
+        np.fill_diagonal(matrix, self._compliance)
 
     @property
     def stiffness(self) -> Array:
@@ -132,7 +138,9 @@ class StiffnessObserver:
         return out
 
     def compliance_matrix(self) -> Array:
-        """The smoothed diagonal compliance K̂_e⁻¹ used by the adaptive law (eq. 20)."""
-        matrix = np.zeros(N_DOF * N_DOF)
-        matrix[:: N_DOF + 1] = self._compliance  # np.diag without its overhead
-        return matrix.reshape(N_DOF, N_DOF)
+        """The smoothed diagonal compliance K̂_e⁻¹ used by the adaptive law (eq. 20): a copy
+        of the matrix each update keeps (a checkpoint from before it was kept: made here)."""
+        matrix = self._matrix
+        if matrix is None:
+            return np.diag(self._compliance)
+        return matrix.copy()

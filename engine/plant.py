@@ -418,15 +418,25 @@ class Plant:
         return present.delta.copy()
 
     def truth(self) -> PlantTruth:
-        delta = self.present_deformation()
+        """The present state as a record whose arrays are the plant's own, as its pose always
+        was: the plant never writes into a state array it has made (a period advances copies,
+        :meth:`work_copies`; a Python substep makes new arrays), so a truth keeps its instant's
+        values while later periods run (tests/engine/test_plant.py holds the plant to it).
+        Read-only by convention, as every tick record."""
+        present = self.present_evaluation()
+        if present is None:
+            delta = self.pose.displacement_from(self.unloaded_pose)
+        else:
+            delta = present.delta
+        act = self.actuators
         return PlantTruth(
             t=self.t,
             pose=self.pose,
-            twist=self.twist.copy(),
+            twist=self.twist,
             deformation=delta,
-            wrench=self._wrench.copy(),
-            leg_force_n=self._leg_force.copy(),
-            nut_position_m=self.actuators.q.copy(),
-            nut_velocity_m_s=self.actuators.qd.copy(),
+            wrench=self._wrench,
+            leg_force_n=self._leg_force,
+            nut_position_m=act.q,
+            nut_velocity_m_s=act.qd,
             stiffness=self.specimen.true_stiffness(self.test_time_s),
         )

@@ -8,6 +8,7 @@ import pytest
 from engine import kernels_sensing as ks
 from engine.observer import StiffnessObserver
 from engine.stiffness import DiagonalStiffnessEstimator
+from engine.stiffness.unloading import UnloadingStiffness
 
 K_PAPER = np.array([2e8, 2e8, 2e8, 2e4, 2e4, 2e4])  # N/m, N·m/rad
 AMPLITUDE = np.array([10e3, 10e3, 20e3, 200.0, 200.0, 200.0])
@@ -43,7 +44,7 @@ def test_the_one_call_step_is_the_three_calls_bit_for_bit(affine: bool) -> None:
         one.update(wrench, deformation)
         _parts_update(three, wrench, deformation)
         assert np.array_equal(one.stiffness, three.stiffness)
-        assert np.array_equal(one.compliance_matrix(), three.compliance_matrix())
+        assert np.array_equal(one.compliance_matrix(), np.diag(three._compliance))
         assert np.array_equal(one.estimator._state, three.estimator._state)
         assert np.array_equal(one._filter.z, three._filter.z)
         assert np.array_equal(one.stiffness, 1.0 / one.estimator.compliance)
@@ -63,3 +64,17 @@ def test_the_kept_stiffness_is_a_copy_and_follows_a_reset() -> None:
     assert np.array_equal(est.stiffness, 1.0 / est.compliance)
     est.update(AMPLITUDE, AMPLITUDE / (2 * K_PAPER))
     assert np.array_equal(est.stiffness, 1.0 / est.compliance)
+
+
+def test_the_compliance_matrix_follows_the_smoothed_compliance_with_unloading() -> None:
+    """With the unloading stiffness (three calls, not the one) the kept K̂_e⁻¹ follows too; a
+    caller's copy does not reach it."""
+    est = DiagonalStiffnessEstimator(K_PAPER)
+    obs = StiffnessObserver(est, rate_hz=1000.0, unloading=UnloadingStiffness(K_PAPER))
+    for i in range(300):
+        wrench = AMPLITUDE * np.sin(2 * np.pi * 3.0 * i * 1e-3 + np.arange(6))
+        obs.update(wrench, wrench / (0.5 * K_PAPER))
+        matrix = obs.compliance_matrix()
+        assert np.array_equal(matrix, np.diag(obs._compliance))
+        matrix[0, 0] = -1.0
+    assert obs.compliance_matrix()[0, 0] == obs._compliance[0] > 1.0 / K_PAPER[0]

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from engine.build import build_machine
 from engine.machine import SimMachine
 from engine.machine_config import MachineConfig
-from engine.plant import Plant
+from engine.plant import Plant, PlantTruth
 from engine.specimens import SpecimenConfig, load_specimen
 from engine.specimens.config import FractureConfig
 
@@ -142,3 +142,41 @@ def test_the_period_views_tile_their_layout() -> None:
         np.testing.assert_array_equal(view.ravel(), ws[start : start + size], err_msg=name)
         start += size
     assert start == kp.N_PERIOD_SCRATCH
+
+
+def _truth_arrays(truth: PlantTruth) -> list[Array]:
+    return [
+        truth.pose.p, truth.pose.R, truth.twist, truth.deformation, truth.wrench,
+        truth.leg_force_n, truth.nut_position_m, truth.nut_velocity_m_s, truth.stiffness,
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("specimen", "compiled"),
+    [("paper-softening", True), ("paper-softening", False), ("smooth-steel-4340", True)],
+)
+def test_a_truth_keeps_its_instants_values_while_the_plant_runs_on(
+    machine_config: MachineConfig, specimen: str, compiled: bool
+) -> None:
+    """truth() hands out the plant's own arrays, not copies: the plant must never write into
+    a state array it has made. Every array of every truth taken over a run (the compiled linear
+    period, the Python substeps, the compiled fatigue period) still holds its instant's values
+    at the run's end, and the instants differ (the check sees the state move)."""
+    cfg = load_specimen(PROFILES / "specimens" / f"{specimen}.yaml")
+    machine = build_machine("sim", machine_config.resolved_plant(), specimen=cfg, seed=0)
+    assert isinstance(machine, SimMachine)
+    machine.enable()
+    plant = machine.plant
+    if not compiled:
+        plant._compiled_specimen = lambda: False  # type: ignore[method-assign]
+    plant.start_test_clock()
+    q0, kept = plant.actuators.q.copy(), []
+    for k in range(300):
+        plant.advance(q0 + 2e-5 * YAW * np.sin(0.05 * k), 2e-5 * YAW * 50.0 * np.cos(0.05 * k))
+        truth = plant.truth()
+        kept.append((truth, [a.copy() for a in _truth_arrays(truth)]))
+    for truth, values in kept:
+        for now, then in zip(_truth_arrays(truth), values, strict=True):
+            assert np.array_equal(now, then)
+    first, last = kept[0][1], kept[-1][1]
+    assert all(not np.array_equal(a, b) for a, b in zip(first[:8], last[:8], strict=True))
