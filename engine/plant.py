@@ -253,24 +253,34 @@ class Plant:
         return times
 
     def work_copies(self) -> PeriodWork:
-        """Copies of the state a compiled period advances in place (the kernels' argument
-        order): the snapshots already handed out (a Pose, a truth) stay as they were."""
+        """The state a compiled period advances in place (the kernels' argument order): copies
+        of what the plant hands out or keeps as its state (nut positions, velocities and
+        forces, pose, twist, leg forces: a truth or a Pose taken before stays as it was), and
+        the plant's own working arrays, which nothing outside it keeps: the legs' IK and, while
+        the drives are enabled, their saturation and end-stop flags (re-derived every substep).
+        """
         act, legs = self.actuators, self._legs
+        on = act.enabled
         return PeriodWork(
             act.q.copy(),
             act.qd.copy(),
             act.motor_force_n.copy(),
-            act.saturated.copy(),
-            act.at_end_stop.copy(),
+            act.saturated if on else act.saturated.copy(),
+            act.at_end_stop if on else act.at_end_stop.copy(),
             self.pose.p.copy(),
             self.pose.R.copy(),
             self.twist.copy(),
-            legs.lengths.copy(),
-            legs.units.copy(),
-            legs.arms.copy(),
-            legs.jacobian.copy(),
+            legs.lengths,
+            legs.units,
+            legs.arms,
+            legs.jacobian,
             self._leg_force.copy(),
         )
+
+    def abandon_period(self) -> None:
+        """A compiled period failed part way (a singular Jacobian): the plant's state is the
+        period's start again, its legs' IK (advanced in place) made again from the pose."""
+        self._legs = self.hexapod.legs(self.pose)
 
     def finish_period(
         self,
@@ -291,7 +301,8 @@ class Plant:
         self.t = t_end
         self.pose = Pose(w.p, w.rotation)
         self.twist = w.twist
-        self._legs = LegState(w.lengths, w.units, w.arms, w.jac)
+        if self._legs.lengths is not w.lengths:  # (the plant's own arrays, advanced in place)
+            self._legs = LegState(w.lengths, w.units, w.arms, w.jac)
         self._leg_force = w.leg_force
         self._cell_samples, self._cell_next = samples, 0
         self._wrench = wrench
@@ -419,10 +430,10 @@ class Plant:
 
     def truth(self) -> PlantTruth:
         """The present state as a record whose arrays are the plant's own, as its pose always
-        was: the plant never writes into a state array it has made (a period advances copies,
-        :meth:`work_copies`; a Python substep makes new arrays), so a truth keeps its instant's
-        values while later periods run (tests/engine/test_plant.py holds the plant to it).
-        Read-only by convention, as every tick record."""
+        was: the plant never writes into an array of its state it has made (a period advances
+        copies, :meth:`work_copies`; a Python substep makes new arrays), so a truth keeps its
+        instant's values while later periods run (tests/engine/test_plant_compiled.py holds the
+        plant to it). Read-only by convention, as every tick record."""
         present = self.present_evaluation()
         if present is None:
             delta = self.pose.displacement_from(self.unloaded_pose)

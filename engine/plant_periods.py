@@ -11,7 +11,8 @@ arithmetic runs in one call, chosen by :meth:`~engine.plant.Plant._compiled_peri
   reversal the specimen books, whose damage reaches the next substep exactly as in Python.
 
 Both advance copies of the plant's state (:meth:`~engine.plant.Plant.work_copies`: snapshots
-already handed out stay as they were) and hand the end state back
+already handed out stay as they were; the legs' IK, which nothing outside keeps, in place) and
+hand the end state back
 (:meth:`~engine.plant.Plant.finish_period`). Tests run them against the Python substeps bit for
 bit (tests/engine/test_plant_compiled.py, test_plant_fatigue_compiled.py).
 """
@@ -65,6 +66,7 @@ def linear_period(
         *w, delta, samples, m_end, f_end, *plant.period_scratch(),
     )  # fmt: skip
     if not ok:
+        plant.abandon_period()
         raise np.linalg.LinAlgError("Singular matrix")
     # spec.commit is a no-op here (no max-force criterion armed: Plant._compiled_specimen),
     # and f_end is spec.evaluate(t, δ, θ̇) computed in the kernel; the tangent is m K0 (cached):
@@ -114,8 +116,10 @@ def fatigue_period(
             samples, f_end, k_end, *plant.period_scratch(),
         )  # fmt: skip
         if code == kpf.SINGULAR:
+            plant.abandon_period()
             raise np.linalg.LinAlgError("Singular matrix")
         if code == kpf.FULL:
+            plant.abandon_period()
             raise RuntimeError("the Masing memory was not made room for")
         spec.book_substeps(gate, times[done - 1] if code == kpf.REVERSAL else None)
         if code == kpf.DONE:

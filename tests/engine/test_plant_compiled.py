@@ -3,10 +3,13 @@ the same arithmetic, so a linear specimen's run agrees to rounding whichever pat
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from engine import plant_periods
 from engine.build import build_machine
 from engine.machine import SimMachine
 from engine.machine_config import MachineConfig
@@ -180,3 +183,44 @@ def test_a_truth_keeps_its_instants_values_while_the_plant_runs_on(
             assert np.array_equal(now, then)
     first, last = kept[0][1], kept[-1][1]
     assert all(not np.array_equal(a, b) for a, b in zip(first[:8], last[:8], strict=True))
+
+
+def test_a_failed_period_leaves_the_plant_at_its_start(
+    machine_config: MachineConfig, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A compiled period that fails part way (a singular Jacobian) raises, and the plant is
+    where the period started: the legs' IK, which the period advances in place, is made again
+    from the pose, and the handed-out state is untouched."""
+    cfg = load_specimen(PROFILES / "specimens" / "paper-softening.yaml")
+    machine = build_machine("sim", machine_config.resolved_plant(), specimen=cfg, seed=0)
+    assert isinstance(machine, SimMachine)
+    machine.enable()
+    plant = machine.plant
+    q0 = plant.actuators.q.copy()
+    for k in range(20):
+        plant.advance(q0 + 1e-5 * YAW * k, np.zeros(6))
+    before = plant.truth()
+    values = [a.copy() for a in _truth_arrays(before)]
+    legs = plant.hexapod.legs(plant.pose)
+    real = plant_periods.kp.linear_substeps
+
+    def failing(*args: Any) -> bool:
+        for a in plant.work_copies()[8:12]:  # the legs' arrays, scribbled on as a failure might
+            a[...] = np.nan
+        return False
+
+    monkeypatch.setattr(plant_periods.kp, "linear_substeps", failing)
+    with pytest.raises(np.linalg.LinAlgError, match="Singular"):
+        plant.advance(q0, np.zeros(6))
+    monkeypatch.setattr(plant_periods.kp, "linear_substeps", real)
+    for now, then in zip(_truth_arrays(plant.truth()), values, strict=True):
+        assert np.array_equal(now, then)
+    got = plant._legs
+    for a, b in zip(
+        (got.lengths, got.units, got.arms, got.jacobian),
+        (legs.lengths, legs.units, legs.arms, legs.jacobian),
+        strict=True,
+    ):
+        assert np.array_equal(a, b)
+    plant.advance(q0, np.zeros(6))  # and it runs on
+    assert np.isfinite(plant.truth().wrench).all()
