@@ -245,12 +245,12 @@ class SimMachine:
     def read(self) -> Reading:
         p = self.plant
         pos, vel = self.encoders.measure(p.actuators.q, p.actuators.qd)
-        samples = p.leg_force_samples_n
+        samples = p.leg_force_samples_now()  # made into a new block at once
         if samples is None:
             force, block = self.load_cells.measure(p.leg_force_n), None
         else:
             block = self.load_cells.measure_oversampled(samples)
-            force = block[-1].copy()
+            force = block[-1]  # the block's newest sample (the block is the reading's own)
         return Reading(
             t=p.t,
             leg_force_n=force,

@@ -25,7 +25,7 @@ quasi-statically; implicit Euler keeps them stable and the test-relevant respons
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -77,6 +77,10 @@ class PeriodWork(NamedTuple):
     leg_force: Array
 
 
+# Plant.period_constants: A, B, the unloaded pose's p and R, k_s, c_s, q_min, q_max, the drives'
+PeriodConstants = tuple[Array, Array, Array, Array, float, float, Array, Array, Array]
+
+
 class Evaluated(NamedTuple):
     """The specimen evaluated at one plant state: ``evaluate`` has no side effects, so the
     result at the end of a substep is also the one the next substep starts from."""
@@ -102,6 +106,8 @@ class Plant:
     _cell_next = 0
     _scratch: tuple[Array, Array, NDArray[np.int64]] | None = None  # implicit_step_ws's scratch
     _period_scratch: tuple[Array, NDArray[np.bool_], NDArray[np.int64]] | None = None
+    _constants: tuple[Any, ...] | None = None  # period_constants() and what it was made from
+    _law: tuple[Any, ...] | None = None  # linear_law() and what it was made from
 
     def __init__(
         self,
@@ -177,6 +183,12 @@ class Plant:
         restored from a checkpoint taken before it existed."""
         samples = self._cell_samples
         return None if samples is None else samples.copy()
+
+    def leg_force_samples_now(self) -> Array | None:
+        """:attr:`leg_force_samples_n` without the copy: the plant's own buffer, which the next
+        period overwrites (the Python substeps write into it), for a reader that uses it at once
+        (:meth:`engine.machine.SimMachine.read`: its load cells make their block from it)."""
+        return self._cell_samples
 
     def leg_force(self, legs: LegState, twist: Array) -> Array:
         act = self.actuators
@@ -405,6 +417,31 @@ class Plant:
         if self._period_scratch is None:
             self._period_scratch = kp.period_workspace()
         return self._period_scratch
+
+    def period_constants(self) -> PeriodConstants:
+        """The compiled periods' arguments that stay from period to period, in their order:
+        the joints A and B, the unloaded pose's p and R, the legs' k_s and c_s, the drives'
+        stroke limits and constants. Kept, and made again if the unloaded pose or the drives
+        are other objects than they were made from."""
+        ref, act = self.unloaded_pose, self.actuators
+        kept = self._constants
+        if kept is None or kept[0] is not ref or kept[1] is not act:
+            made = (self._A, self._B, ref.p, ref.R, self.k_s, self.c_s, act.q_min, act.q_max)
+            kept = self._constants = (ref, act, (*made, act._const))
+        constants: PeriodConstants = kept[2]
+        return constants
+
+    def linear_law(self) -> tuple[float, Array, Array, float, Array, float]:
+        """The linear period's platform body and specimen law, in its arguments' order:
+        :attr:`engine.dynamics.PlatformDynamics.body` (M and C θ̇ + G: the kernel's own), the
+        specimen's K0 and β. Kept, and made again for another specimen or dynamics."""
+        spec, dyn = self.specimen, self.dynamics
+        kept = self._law
+        if kept is None or kept[0] is not spec or kept[1] is not dyn:
+            assert isinstance(spec, LinearSpecimen)
+            kept = self._law = (spec, dyn, (*dyn.body, spec.elastic_stiffness, spec.damping_s))
+        law: tuple[float, Array, Array, float, Array, float] = kept[2]
+        return law
 
     def present_evaluation(self) -> Evaluated | None:
         """The last substep's specimen evaluation if the state has not changed since (the usual

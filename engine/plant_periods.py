@@ -57,14 +57,11 @@ def linear_period(
     samples, f_end = np.empty((n, 6)), np.empty(6)
     t_end = plant.period_end()
     m_end = spec.stiffness_factor(t_end - plant.clock_origin_s)  # the end's evaluation
-    ref = plant.unloaded_pose
-    body_mass, lever, inertia, gravity = plant.dynamics.body  # M and C θ̇ + G: the kernel's own
-    ok = kp.linear_substeps(
-        n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, body_mass, lever, inertia,
-        gravity, spec.elastic_stiffness, spec.damping_s, factors, plant.platform_joints,
-        plant.base_joints, ref.p, ref.R, plant.k_s, plant.c_s, act.q_min, act.q_max, act._const,
-        *w, delta, samples, m_end, f_end, *plant.period_scratch(),
-    )  # fmt: skip
+    ok = kp.linear_substeps(*(
+        n, h, act.enabled, start[0], start[1], end[0], end[1], ramp, factors,
+        *plant.linear_law(), *plant.period_constants(), *w, delta, samples, m_end, f_end,
+        *plant.period_scratch(),
+    ))  # fmt: skip
     if not ok:
         plant.abandon_period()
         raise np.linalg.LinAlgError("Singular matrix")
@@ -103,18 +100,17 @@ def fatigue_period(
     w = plant.work_copies()
     samples = np.empty((n, 6))
     f_end, k_end, m_end = np.empty(6), np.empty((6, 6)), np.empty(n)
-    ref, j = plant.unloaded_pose, 0
+    j = 0
     while True:
         gate = spec.prepare_substeps(n - j)
         kd, bk, beta, axis, area, length, ea_l, curve, masing = spec.axial_law()
         spec.stiffness_factors_at(times[j:], m_end[j:])  # the damage changes only at a reversal
-        code, done = kpf.fatigue_substeps(
+        code, done = kpf.fatigue_substeps(*(
             j, n, h, plant.t, plant.clock_origin_s, act.enabled, start[0], start[1], end[0],
             end[1], ramp, mass, bias, kd, bk, beta, axis, area, length, ea_l, curve, masing,
-            gate, m_end, m_start, f_start, k_start, plant.platform_joints, plant.base_joints,
-            ref.p, ref.R, plant.k_s, plant.c_s, act.q_min, act.q_max, act._const, *w, delta,
+            gate, m_end, m_start, f_start, k_start, *plant.period_constants(), *w, delta,
             samples, f_end, k_end, *plant.period_scratch(),
-        )  # fmt: skip
+        ))  # fmt: skip
         if code == kpf.SINGULAR:
             plant.abandon_period()
             raise np.linalg.LinAlgError("Singular matrix")

@@ -224,3 +224,30 @@ def test_a_failed_period_leaves_the_plant_at_its_start(
         assert np.array_equal(a, b)
     plant.advance(q0, np.zeros(6))  # and it runs on
     assert np.isfinite(plant.truth().wrench).all()
+
+
+def test_the_periods_kept_arguments_follow_what_they_were_made_from(
+    machine_config: MachineConfig,
+) -> None:
+    """linear_law() and period_constants() are made once, and again when the specimen or the
+    dynamics, the unloaded pose or the drives are replaced: never a stale K0 or pose."""
+    soft = load_specimen(PROFILES / "specimens" / "paper-softening.yaml")
+    machine = build_machine("sim", machine_config, specimen=soft, seed=0)
+    assert isinstance(machine, SimMachine)
+    plant = machine.plant
+    law, constants = plant.linear_law(), plant.period_constants()
+    assert plant.linear_law() is law and plant.period_constants() is constants
+    assert law[4] is plant.specimen.elastic_stiffness
+    stiff = build_machine(
+        "sim",
+        machine_config,
+        specimen=load_specimen(PROFILES / "specimens" / "paper-steel.yaml"),
+        seed=0,
+    )
+    assert isinstance(stiff, SimMachine)
+    plant.specimen = stiff.plant.specimen
+    assert plant.linear_law()[4] is stiff.plant.specimen.elastic_stiffness
+    plant.unloaded_pose = plant.hexapod.home.displaced(np.array([0, 0, 1e-4, 0, 0, 0]))
+    assert plant.period_constants()[2] is plant.unloaded_pose.p
+    plant.actuators = stiff.plant.actuators
+    assert plant.period_constants()[8] is stiff.plant.actuators._const
