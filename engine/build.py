@@ -75,7 +75,7 @@ class FixedCompliance:
     closure, so a run's state can be checkpointed: engine.checkpoint pickles it)."""
 
     def __init__(self, compliance: NDArray[np.float64]) -> None:
-        self.compliance = compliance
+        self.compliance = np.ascontiguousarray(compliance, dtype=np.float64)  # as the kernel's
 
     def __call__(self) -> NDArray[np.float64]:
         return self.compliance

@@ -87,7 +87,9 @@ from .observer import Biquad
 from .records import tick_record
 
 Array = NDArray[np.float64]
-ComplianceSource = Callable[[], Array]  # returns the specimen compliance K̂_e⁻¹ (6×6)
+# Returns the specimen compliance K̂_e⁻¹ (6×6), C-ordered float64 as the control kernel takes it
+# (another layout or type would compile the kernel again): the observer's and FixedCompliance.
+ComplianceSource = Callable[[], Array]
 
 
 class PidGains(BaseModel):
@@ -327,9 +329,7 @@ class ForceController:
         """
         if not self._started:
             self.start(state)
-        c_e = self._compliance()  # the specimen compliance K̂_e⁻¹, read once per tick
-        if not c_e.flags.c_contiguous or c_e.dtype != np.float64:
-            c_e = np.ascontiguousarray(c_e, dtype=np.float64)
+        c_e = self._compliance()  # K̂_e⁻¹, read once per tick: C-ordered float64 (its sources')
         out = np.empty((kl.N_OUT, 6))
         f = self._error_filter
         status = kc.control_step(

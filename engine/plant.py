@@ -59,24 +59,6 @@ class PlantTruth:
     stiffness: Array  # (6, 6) true specimen tangent stiffness
 
 
-class PeriodWork(NamedTuple):
-    """The state a compiled period advances in place, in the kernels' argument order."""
-
-    q: Array
-    qd: Array
-    motor: Array
-    saturated: NDArray[np.bool_]
-    stop: NDArray[np.bool_]
-    p: Array
-    rotation: Array
-    twist: Array
-    lengths: Array
-    units: Array
-    arms: Array
-    jac: Array
-    leg_force: Array
-
-
 # Plant.period_constants: A, B, the unloaded pose's p and R, k_s, c_s, q_min, q_max, the drives'
 PeriodConstants = tuple[Array, Array, Array, Array, float, float, Array, Array, Array]
 
@@ -264,7 +246,7 @@ class Plant:
             times.append(t - origin)
         return times
 
-    def work_copies(self) -> PeriodWork:
+    def work_copies(self) -> plant_periods.PeriodWork:
         """The state a compiled period advances in place (the kernels' argument order): copies
         of what the plant hands out or keeps as its state (nut positions, velocities and
         forces, pose, twist, leg forces: a truth or a Pose taken before stays as it was), and
@@ -273,7 +255,7 @@ class Plant:
         """
         act, legs = self.actuators, self._legs
         on = act.enabled
-        return PeriodWork(
+        return (
             act.q.copy(),
             act.qd.copy(),
             act.motor_force_n.copy(),
@@ -296,7 +278,7 @@ class Plant:
 
     def finish_period(
         self,
-        w: PeriodWork,
+        w: plant_periods.PeriodWork,
         t_end: float,
         samples: Array,
         *,
@@ -306,20 +288,21 @@ class Plant:
     ) -> None:
         """The state a compiled period ended in becomes the plant's, with the specimen's
         deformation, wrench and tangent there (the next period starts from them)."""
+        q, qd, motor, saturated, stop, p, rotation, twist, lengths, units, arms, jac, force = w
         act = self.actuators
-        act.q, act.qd, act.motor_force_n = w.q, w.qd, w.motor
+        act.q, act.qd, act.motor_force_n = q, qd, motor
         if act.enabled:
-            act.saturated, act.at_end_stop = w.saturated, w.stop
+            act.saturated, act.at_end_stop = saturated, stop
         self.t = t_end
-        self.pose = Pose(w.p, w.rotation)
-        self.twist = w.twist
-        if self._legs.lengths is not w.lengths:  # (the plant's own arrays, advanced in place)
-            self._legs = LegState(w.lengths, w.units, w.arms, w.jac)
-        self._leg_force = w.leg_force
+        self.pose = Pose(p, rotation)
+        self.twist = twist
+        if self._legs.lengths is not lengths:  # (the plant's own arrays, advanced in place)
+            self._legs = LegState(lengths, units, arms, jac)
+        self._leg_force = force
         self._cell_samples, self._cell_next = samples, 0
         self._wrench = wrench
         self._evaluated = Evaluated(
-            self.t, self.pose, w.twist, self.unloaded_pose, delta, wrench, tangent
+            self.t, self.pose, twist, self.unloaded_pose, delta, wrench, tangent
         )
 
     def _substep(

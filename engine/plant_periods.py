@@ -19,7 +19,7 @@ bit (tests/engine/test_plant_compiled.py, test_plant_fatigue_compiled.py).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +33,15 @@ if TYPE_CHECKING:
     from .plant import Plant
 
 Array = NDArray[np.float64]
+
+# The state a compiled period advances in place, in the kernels' argument order: q, qd, motor
+# force, saturated, at end stop, p, R, twist, leg lengths, units, arms, Jacobian, leg forces. A
+# plain tuple (a NamedTuple's construction cost ~0.5 µs a period): Plant.finish_period unpacks it.
+PeriodWork = tuple[
+    Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_], Array, Array, Array, Array,
+    Array, Array, Array, Array,
+]  # fmt: skip
+TWIST: Final = 7  # PeriodWork's index of the twist
 
 
 def linear_period(
@@ -122,7 +131,7 @@ def fatigue_period(
             break
         # a reversal was booked after substep done − 1: the end evaluation with its damage
         t_rev = times[done - 1]
-        f_start, k_start = spec.evaluate(t_rev, delta, w.twist)
+        f_start, k_start = spec.evaluate(t_rev, delta, w[TWIST])
         m_start = spec.stiffness_factor(t_rev)
         if done == n:
             f_end, k_end = f_start, k_start
