@@ -50,7 +50,7 @@ GOAL = 50.0  # speed factor we aim for
 # The split: component → its parts, each charged with the exclusive time of some wrapped methods
 # (see ``instrument``). Methods are wrapped on the instances of one run only.
 COMPONENTS: dict[str, tuple[str, ...]] = {
-    "kinematics": ("ik", "fk"),  # Hexapod.legs from anywhere; Newton FK apart from its IK
+    "kinematics": ("ik", "fk"),  # Hexapod.legs from Python; Newton FK (the estimator's: apart)
     "dynamics": ("terms",),  # PlatformDynamics from Python, plus its compiled form in kernels
     "estimator": ("state", "stiffness"),  # StateEstimator.update, StiffnessObserver.update
     "controller": ("update",),  # ForceController.update
@@ -221,6 +221,59 @@ def kernel_dynamics_s(calls: int = 1_000_000) -> float:
     return (time.perf_counter() - t0) / calls
 
 
+def kernel_fk_s(repeats: int = 20) -> tuple[float, float]:
+    """(seconds, Newton iterations) per forward kinematics inside the estimator's kernel
+    (:func:`engine.kernels_sensing.forward_motion` calls :func:`engine.kernels.forward_kinematics`
+    once a tick): the FK of every tick of a benchmark run, each from its own tick's guess,
+    recorded and then solved again ``repeats`` times in a compiled loop (no Python timer
+    reaches inside a kernel)."""
+    import numpy as np
+    from numba import njit
+
+    from engine.kernels import forward_kinematics
+    from engine.kinematics import FK_MAX_ITERATIONS, FK_MAX_STEP, FK_TOLERANCE_M
+
+    loop = build_loop()
+    est = loop.estimator
+    cases: list[tuple[Any, Any, Any]] = []
+    solve = est._forward_motion
+
+    def recording(lengths: Any, *args: Any) -> Any:
+        cases.append((lengths.copy(), est.pose.p.copy(), est.pose.R.copy()))
+        return solve(lengths, *args)
+
+    est._forward_motion = recording
+    timed_run(loop)
+    targets = np.array([c[0] for c in cases])
+    guesses_p, guesses_r = np.array([c[1] for c in cases]), np.array([c[2] for c in cases])
+
+    @njit
+    def repeat(  # type: ignore[no-untyped-def]  # noqa: PLR0917 - positional, as kernels
+        reps, A, B, targets, guesses_p, guesses_r, tol, max_it, max_step, p, R, lengths, units,
+        arms, jac, info,
+    ):  # fmt: skip
+        iterations = 0
+        for _ in range(reps):
+            for k in range(targets.shape[0]):
+                p[:] = guesses_p[k]
+                R[:, :] = guesses_r[k]
+                forward_kinematics(
+                    A, B, targets[k], p, R, tol, max_it, max_step, lengths, units, arms, jac, info
+                )
+                iterations += int(info[0])
+        return iterations
+
+    A, B = est.hexapod.joint_arrays
+    args = (A, B, targets, guesses_p, guesses_r, FK_TOLERANCE_M, FK_MAX_ITERATIONS, FK_MAX_STEP)
+    out = (np.empty(3), np.empty((3, 3)), np.empty(6), np.empty((6, 3)), np.empty((6, 3)))
+    out = (*out, np.empty((6, 6)), np.empty(3))
+    repeat(1, *args, *out)  # compile
+    t0 = time.perf_counter()
+    iterations = repeat(repeats, *args, *out)
+    calls = repeats * len(targets)
+    return (time.perf_counter() - t0) / calls, iterations / calls
+
+
 def instrumented_run() -> tuple[Split, RunFigures, float]:
     loop = build_loop()
     split = instrument(loop)
@@ -252,6 +305,11 @@ def measure(runs: int) -> dict[str, Any]:
     parts["dynamics/terms"] += 2 * inner_us
     parts["estimator/state"] -= inner_us
     parts["plant/advance"] -= inner_us
+    # The estimator's FK, inside its kinematics kernel (the wrapped ``forward`` sees only the
+    # Python callers): timed apart the same way, moved from the estimator to kinematics.
+    fk_s, fk_iterations = kernel_fk_s()
+    parts["kinematics/fk"] += 1e6 * fk_s
+    parts["estimator/state"] -= 1e6 * fk_s
     # What the wrapped calls do not cover: RunLoop.run's own loop (pacer, command queue poll).
     parts["other/run"] = max(0.0, 1e6 * inst.wall_s / ticks - sum(parts.values()))
     breakdown = {c: sum(parts[f"{c}/{p}"] for p in names) for c, names in COMPONENTS.items()}
@@ -292,6 +350,8 @@ def measure(runs: int) -> dict[str, Any]:
         "instrumented_us_per_tick": 1e6 * inst.wall_s / ticks,
         "timer_overhead_us_per_tick": 1e6 * timer_overhead_s() * n_calls / ticks,
         "kernel_dynamics_us_per_call": inner_us,
+        "kernel_fk_us_per_call": 1e6 * fk_s,
+        "kernel_fk_iterations_per_call": fk_iterations,
         "wrapped_calls_per_tick": n_calls / ticks,
     }
 
@@ -338,6 +398,11 @@ def print_report(fig: dict[str, Any], pinning: str) -> None:
     print(
         f"  (dynamics: M and C θ̇ + G inside the estimator's and the plant's kernels, "
         f"{fig['kernel_dynamics_us_per_call']:.2f} µs each, timed apart)"
+    )
+    print(
+        f"  (kinematics: the estimator's FK inside its kernel, {fig['kernel_fk_us_per_call']:.2f} "
+        f"µs a tick ({fig['kernel_fk_iterations_per_call']:.2f} Newton steps), timed apart; the "
+        "plant's IK is inside its substeps)"
     )
     print(
         f"  (timers: {fig['wrapped_calls_per_tick']:.1f} wrapped calls per tick, "
