@@ -54,6 +54,26 @@ def encoders(nut: Array, nut_velocity: Array, quantum: float, pos: Array, vel: A
         vel[i] = np.rint(nut_velocity[i] / quantum) * quantum
 
 
+@njit(cache=True)
+def sensor_block(  # noqa: PLR0917 - numba kernels take positional arguments
+    nut: Array,
+    nut_velocity: Array,
+    encoder_quantum: float,
+    forces: Array,
+    offset: Array,
+    noise: Array,
+    cell_quantum: float,
+    limit: float,
+    pos: Array,
+    vel: Array,
+    out: Array,
+) -> None:
+    """A simulated machine's reading in one call: :func:`encoders`, then :func:`load_cell_block`
+    (engine.machine.SimMachine.read, the cells oversampled)."""
+    encoders(nut, nut_velocity, encoder_quantum, pos, vel)
+    load_cell_block(forces, offset, noise, cell_quantum, limit, out)
+
+
 # -- state estimator (engine.estimator) ----------------------------------------------------------
 @njit(cache=True)
 def leg_lengths(  # noqa: PLR0917 - numba kernels take positional arguments

@@ -127,16 +127,21 @@ class LoadCells:
         :meth:`measure`). The noise is drawn once per period and carried by every sample: the
         amplifier's noise lies below the tick rate, and a run's noise is then the same whatever
         the plant's substep count, so halving the step compares like with like."""
+        out = np.empty_like(forces_n)
+        # Quantised (np.rint, as np.round for 0 decimals) and clipped in one compiled call.
+        ks.load_cell_block(forces_n, *self.block_arguments(), out)
+        return out
+
+    def block_arguments(self) -> tuple[Array, Array, float, float]:
+        """The next period's (offset, noise, quantum, range) for the compiled block
+        (:func:`engine.kernels_sensing.load_cell_block`): the period's noise drawn."""
         if self._i >= len(self._noise):
             self._drawn_from = self._rng.bit_generator.state
             self._noise = self._rng.standard_normal((self.BLOCK, 6)) * self.config.load_cell_noise_n
             self._i = 0
         noise = self._noise[self._i]
         self._i += 1
-        out = np.empty_like(forces_n)
-        # Quantised (np.rint, as np.round for 0 decimals) and clipped in one compiled call.
-        ks.load_cell_block(forces_n, self.offset_n, noise, self._q, self._lim, out)
-        return out
+        return self.offset_n, noise, self._q, self._lim
 
     def __getstate__(self) -> dict[str, object]:
         """Pickled (a run's checkpoint) without the pre-drawn noise block (196 kB): the RNG's
@@ -243,13 +248,17 @@ class SimMachine:
         )
 
     def read(self) -> Reading:
-        p = self.plant
-        pos, vel = self.encoders.measure(p.actuators.q, p.actuators.qd)
+        p, act = self.plant, self.plant.actuators
         samples = p.leg_force_samples_now()  # made into a new block at once
         if samples is None:
+            pos, vel = self.encoders.measure(act.q, act.qd)
             force, block = self.load_cells.measure(p.leg_force_n), None
-        else:
-            block = self.load_cells.measure_oversampled(samples)
+        else:  # the encoders and the cells' block in one call
+            pos, vel, block = np.empty(6), np.empty(6), np.empty_like(samples)
+            ks.sensor_block(
+                act.q, act.qd, self.encoders.quantum_m, samples,
+                *self.load_cells.block_arguments(), pos, vel, block,
+            )  # fmt: skip
             force = block[-1]  # the block's newest sample (the block is the reading's own)
         return Reading(
             t=p.t,

@@ -63,6 +63,10 @@ def test_the_block_is_the_periods_substep_samples(
         expected = truth + cells.offset_n + noise
         np.testing.assert_allclose(block, expected, rtol=0, atol=0.5 * step + 1e-9)
         np.testing.assert_array_equal(block[-1], reading.leg_force_n)
+        act = machine.plant.actuators  # the encoders, read in the same call as the block
+        pos, vel = machine.encoders.measure(act.q, act.qd)
+        np.testing.assert_array_equal(reading.nut_position_m, pos)
+        np.testing.assert_array_equal(reading.nut_velocity_m_s, vel)
     spread = np.ptp(np.array(samples), axis=0)
     assert spread.max() > 100.0  # the steps moved the leg forces by more than the cells' noise
 
