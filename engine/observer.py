@@ -137,6 +137,13 @@ class StiffnessObserver:
         out[measured] = self._unloading.stiffness[measured]
         return out
 
+    def stiffness_now(self) -> Array:
+        """:attr:`stiffness` for a reader that uses it at once (the recorder's row): without
+        the unloading stiffness the estimator's own array, not a copy."""
+        if self._unloading is None:
+            return self.estimator.stiffness_now()
+        return self.stiffness
+
     def compliance_matrix(self) -> Array:
         """The smoothed diagonal compliance K̂_e⁻¹ used by the adaptive law (eq. 20): a copy
         of the matrix each update keeps (a checkpoint from before it was kept: made here)."""

@@ -432,12 +432,13 @@ class RunLoop:
             if row is not None:
                 t_row, code_row, cmd_row, truth_row, out_row = row
                 r = self.recorder.row()
-                fill_row(
-                    r, t_row, code_row, cmd_row, state, self.stiffness.stiffness, out_row, truth_row
-                )
+                k_est = self.stiffness.stiffness_now()  # copied into the row at once
+                fill_row(r, t_row, code_row, cmd_row, state, k_est, out_row, truth_row)
         elif recording:
             r = self.recorder.row()
-            fill_row(r, self._t, code, wrench_cmd, state, self.stiffness.stiffness, out, truth)
+            fill_row(
+                r, self._t, code, wrench_cmd, state, self.stiffness.stiffness_now(), out, truth
+            )
         if recording:
             self._t += self.dt_s
         if self.on_tick is not None:

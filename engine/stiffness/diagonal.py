@@ -302,6 +302,12 @@ class DiagonalStiffnessEstimator:
         k = self._k
         return 1.0 / self._theta if k is None else k.copy()
 
+    def stiffness_now(self) -> Array:
+        """:attr:`stiffness` without the copy: the estimator's own array, which its next step
+        overwrites, for a reader that uses it at once (the recorder's row)."""
+        k = self._k
+        return 1.0 / self._theta if k is None else k
+
     @property
     def offset(self) -> Array:
         """Estimated offset c (6,) of the affine model, m and rad (zeros in secant mode)."""

@@ -48,6 +48,7 @@ def test_the_one_call_step_is_the_three_calls_bit_for_bit(affine: bool) -> None:
         assert np.array_equal(one.estimator._state, three.estimator._state)
         assert np.array_equal(one._filter.z, three._filter.z)
         assert np.array_equal(one.stiffness, 1.0 / one.estimator.compliance)
+        assert np.array_equal(one.stiffness_now(), one.stiffness)  # the row's: no copy
         moved = moved or not np.allclose(one.stiffness, K_PAPER, rtol=0.1)
     assert moved  # the estimate followed the softening: the comparison saw a moving state
 
@@ -76,5 +77,6 @@ def test_the_compliance_matrix_follows_the_smoothed_compliance_with_unloading() 
         obs.update(wrench, wrench / (0.5 * K_PAPER))
         matrix = obs.compliance_matrix()
         assert np.array_equal(matrix, np.diag(obs._compliance))
+        assert np.array_equal(obs.stiffness_now(), obs.stiffness)
         matrix[0, 0] = -1.0
     assert obs.compliance_matrix()[0, 0] == obs._compliance[0] > 1.0 / K_PAPER[0]
