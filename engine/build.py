@@ -106,7 +106,7 @@ def build_controller(
     return ForceController(
         machine,
         settings.gains,
-        stiffness.compliance_matrix,
+        stiffness.compliance_matrix_now,  # read once a tick, in the control kernel
         hexapod,
         name="adaptive",
         inertia_diag=inertia,

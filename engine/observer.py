@@ -144,6 +144,15 @@ class StiffnessObserver:
             return self.estimator.stiffness_now()
         return self.stiffness
 
+    def compliance_matrix_now(self) -> Array:
+        """:meth:`compliance_matrix` without the copy, for the adaptive law that reads it once a
+        tick (:meth:`engine.control.ForceController.update`): the observer's own matrix, which
+        its next update overwrites. Read it; do not write."""
+        matrix = self._matrix
+        if matrix is None:  # a checkpoint from before it was kept
+            matrix = self._matrix = np.diag(self._compliance)
+        return matrix
+
     def compliance_matrix(self) -> Array:
         """The smoothed diagonal compliance K̂_e⁻¹ used by the adaptive law (eq. 20): a copy
         of the matrix each update keeps (a checkpoint from before it was kept: made here)."""

@@ -59,7 +59,7 @@ class PlantTruth:
     stiffness: Array  # (6, 6) true specimen tangent stiffness
 
 
-# Plant.period_constants: A, B, the unloaded pose's p and R, k_s, c_s, q_min, q_max, the drives'
+# Plant.period_constants: A, B, the unloaded pose's p and R, k_s, c_s, q_min, q_max, drive consts
 PeriodConstants = tuple[Array, Array, Array, Array, float, float, Array, Array, Array]
 
 
@@ -246,7 +246,7 @@ class Plant:
             times.append(t - origin)
         return times
 
-    def work_copies(self) -> plant_periods.PeriodWork:
+    def period_work(self) -> plant_periods.PeriodWork:
         """The state a compiled period advances in place (the kernels' argument order): copies
         of what the plant hands out or keeps as its state (nut positions, velocities and
         forces, pose, twist, leg forces: a truth or a Pose taken before stays as it was), and
@@ -451,7 +451,7 @@ class Plant:
     def truth(self) -> PlantTruth:
         """The present state as a record whose arrays are the plant's own, as its pose always
         was: the plant never writes into an array of its state it has made (a period advances
-        copies, :meth:`work_copies`; a Python substep makes new arrays), so a truth keeps its
+        copies, :meth:`period_work`; a Python substep makes new arrays), so a truth keeps its
         instant's values while later periods run (tests/engine/test_plant_compiled.py holds the
         plant to it). Read-only by convention, as every tick record."""
         present = self.present_evaluation()

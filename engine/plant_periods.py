@@ -10,7 +10,7 @@ arithmetic runs in one call, chosen by :meth:`~engine.plant.Plant._compiled_peri
   (:func:`engine.kernels_plant_fatigue.fatigue_substeps`), one call, or one more after each
   reversal the specimen books, whose damage reaches the next substep exactly as in Python.
 
-Both advance copies of the plant's state (:meth:`~engine.plant.Plant.work_copies`: snapshots
+Both advance copies of the plant's state (:meth:`~engine.plant.Plant.period_work`: snapshots
 already handed out stay as they were; the legs' IK, which nothing outside keeps, in place) and
 hand the end state back
 (:meth:`~engine.plant.Plant.finish_period`). Tests run them against the Python substeps bit for
@@ -62,7 +62,7 @@ def linear_period(
     factors = spec.stiffness_factors(t0, h, n)
     delta = plant.present_deformation()
     act = plant.actuators
-    w = plant.work_copies()
+    w = plant.period_work()
     samples, f_end = np.empty((n, 6)), np.empty(6)
     t_end = plant.period_end()
     m_end = spec.stiffness_factor(t_end - plant.clock_origin_s)  # the end's evaluation
@@ -106,7 +106,7 @@ def fatigue_period(
     m_start = spec.stiffness_factor(plant.test_time_s)
     t_end, times = plant.period_end(), plant.substep_test_times()
     act = plant.actuators
-    w = plant.work_copies()
+    w = plant.period_work()
     samples = np.empty((n, 6))
     f_end, k_end, m_end = np.empty(6), np.empty((6, 6)), np.empty(n)
     j = 0

@@ -45,6 +45,7 @@ def test_the_one_call_step_is_the_three_calls_bit_for_bit(affine: bool) -> None:
         _parts_update(three, wrench, deformation)
         assert np.array_equal(one.stiffness, three.stiffness)
         assert np.array_equal(one.compliance_matrix(), np.diag(three._compliance))
+        assert np.array_equal(one.compliance_matrix_now(), np.diag(three._compliance))
         assert np.array_equal(one.estimator._state, three.estimator._state)
         assert np.array_equal(one._filter.z, three._filter.z)
         assert np.array_equal(one.stiffness, 1.0 / one.estimator.compliance)

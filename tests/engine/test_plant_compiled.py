@@ -205,7 +205,7 @@ def test_a_failed_period_leaves_the_plant_at_its_start(
     real = plant_periods.kp.linear_substeps
 
     def failing(*args: Any) -> bool:
-        for a in plant.work_copies()[8:12]:  # the legs' arrays, scribbled on as a failure might
+        for a in plant.period_work()[8:12]:  # the legs' arrays, scribbled on as a failure might
             a[...] = np.nan
         return False
 
