@@ -119,14 +119,6 @@ def _alpha(cutoff_hz: float, dt_s: float) -> float:
     return 1.0 - math.exp(-2 * math.pi * cutoff_hz * dt_s)
 
 
-# The oversampled cells' step's arguments before its lengths (kernels_sensing.oversampled_cells):
-# block, offset, nuts, their velocity, the filters' tail, low-pass, weights, k_s, a, started,
-# and the force and its triangle mean (out).
-OversampledCells = tuple[
-    Array, Array, Array, Array, Array, Array, Array, float, Array, bool, Array, Array
-]
-
-
 class StateEstimator:
     """From :class:`Reading` to :class:`MachineState`."""
 
@@ -254,34 +246,21 @@ class StateEstimator:
         return fk
 
     def _forward_motion(
-        self,
-        lengths: Array,
-        prev: Array | None,
-        difference: bool,
-        out: tuple[Array, Array, Array],
-        cells: OversampledCells | None = None,
+        self, lengths: Array, prev: Array | None, difference: bool, out: tuple[Array, Array, Array]
     ) -> FkResult:
         """:meth:`_forward`, then θ̇ = J_l⁻¹ l̇ (eq. 2 inverted) and, with ``difference``, θ̈
         into ``out`` = (twist, accel, twist_mid): one compiled call
-        (:func:`engine.kernels_sensing.forward_motion`), the two calls' arithmetic. With
-        ``cells``, the oversampled cells' step that makes ``lengths`` first, in the same call
-        (:func:`engine.kernels_sensing.cells_forward_motion`)."""
+        (:func:`engine.kernels_sensing.forward_motion`), the two calls' arithmetic."""
         last, guess = self._last_fk, self.pose
         guess_state = last.state if last is not None and last.pose is guess else None
         p, rotation, info = np.empty(3), np.empty((3, 3)), np.empty(3)
         ik = np.empty(6), np.empty((6, 3)), np.empty((6, 3)), np.empty((6, 6))
-        motion = (
+        status = ks.forward_motion(
             *self.hexapod.joint_arrays, lengths, guess.p, guess.R, FK_TOLERANCE_M,
             FK_MAX_ITERATIONS, FK_MAX_STEP, p, rotation, *ik, info,
             lengths if prev is None else prev, prev is not None, self._twist, self._accel,
             self.dt_s, self._a_v, self._a_a, difference, *out,
         )  # fmt: skip
-        if cells is None:
-            status = ks.forward_motion(*motion)
-        else:
-            status = ks.cells_forward_motion(*(*cells, *motion))
-        if status == ks.CELLS_NOT_FINITE:
-            raise MachineFault("non-finite sensor value")
         if status == ks.MOTION_SINGULAR:
             raise np.linalg.LinAlgError("Singular matrix")
         return self._solved(
@@ -316,8 +295,7 @@ class StateEstimator:
         """One tick: tared forces and leg lengths, FK, filtered θ̇ and θ̈, then eq. (4).
 
         The arithmetic around FK and the dynamics terms is compiled
-        (:mod:`engine.kernels_sensing`): the cells, FK and θ̇ in one call where the cells come
-        oversampled (the simulator), two elsewhere; the wrench in one more.
+        (:mod:`engine.kernels_sensing`): three calls instead of ~25 numpy calls.
 
         Raises:
             MachineFault: a load cell or encoder value is not finite.
@@ -329,8 +307,6 @@ class StateEstimator:
         filtered = reading.leg_force_sinc2_n if self.oversampled_cells else None
         block = reading.leg_force_oversampled_n if self.oversampled_cells else None
         force_mean: Array | None = None
-        cells: OversampledCells | None = None
-        ok = True
         if filtered is not None and reading.leg_force_lowpass_n is not None:
             # the amplifier filtered the cells (the CAN drives): its triangle mean is centred a
             # tick back whatever its sample rate
@@ -347,10 +323,9 @@ class StateEstimator:
                 filters, fresh = self._cell_buffers(block.shape[0]), True
             tail, lowpass, weights, a = filters
             self._mean_is_present = block.shape[0] == 1
-            # the cells' step (kernels_sensing.oversampled_cells) runs in the kinematics' call
-            cells = (
+            ok = ks.oversampled_cells(
                 block, self.offset_n, nut, latest_qd, tail, lowpass, weights, self.k_s, a,
-                prev is not None and not fresh, force, force_mean,
+                prev is not None and not fresh, force, force_mean, lengths,
             )  # fmt: skip
         else:
             ok = ks.leg_lengths(
@@ -372,7 +347,7 @@ class StateEstimator:
         difference = self.accel_source == "difference"
         twist_prev = self._twist
         # FK, eq. (3); θ̇ = J_l⁻¹ l̇, eq. (2) inverted; θ̈ by difference
-        fk = self._forward_motion(lengths, prev, difference, (twist, accel, twist_mid), cells)
+        fk = self._forward_motion(lengths, prev, difference, (twist, accel, twist_mid))
         legs = fk.state
         jac = legs.jacobian
         self._prev_lengths = lengths

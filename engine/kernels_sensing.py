@@ -330,66 +330,6 @@ def forward_motion(  # noqa: PLR0917 - numba kernels take positional arguments
     return FK_CONVERGED if moved else MOTION_SINGULAR
 
 
-CELLS_NOT_FINITE = 6  # cells_forward_motion: a sensor value is not finite (nothing computed)
-
-
-@njit(cache=True)
-def cells_forward_motion(  # noqa: PLR0917 - numba kernels take positional arguments
-    block: Array,
-    offset: Array,
-    nut: Array,
-    nut_velocity: Array,
-    tail: Array,
-    lowpass: Array,
-    weights: Array,
-    k_s: float,
-    a: Array,
-    started: bool,
-    force: Array,
-    force_mean: Array,
-    A: Array,
-    B: Array,
-    lengths: Array,
-    guess_p: Array,
-    guess_R: Array,
-    tol: float,
-    max_iterations: int,
-    max_step: float,
-    p: Array,
-    R: Array,
-    fk_lengths: Array,
-    units: Array,
-    arms: Array,
-    jac: Array,
-    info: Array,
-    prev_lengths: Array,
-    has_prev: bool,
-    twist_prev: Array,
-    accel_prev: Array,
-    dt: float,
-    a_v: float,
-    a_a: float,
-    difference: bool,
-    twist: Array,
-    accel: Array,
-    twist_mid: Array,
-) -> int:
-    """:func:`oversampled_cells` (its arguments first, ``lengths`` its output), then
-    :func:`forward_motion` on the leg lengths it made (the rest): the estimator's tick on
-    oversampled cells up to the wrench in one call. Returns CELLS_NOT_FINITE if a sensor value
-    is not finite, else forward_motion's code."""
-    if not oversampled_cells(
-        block, offset, nut, nut_velocity, tail, lowpass, weights, k_s, a, started, force,
-        force_mean, lengths,
-    ):  # fmt: skip
-        return CELLS_NOT_FINITE
-    return forward_motion(
-        A, B, lengths, guess_p, guess_R, tol, max_iterations, max_step, p, R, fk_lengths, units,
-        arms, jac, info, prev_lengths, has_prev, twist_prev, accel_prev, dt, a_v, a_a,
-        difference, twist, accel, twist_mid,
-    )  # fmt: skip
-
-
 @njit(cache=True)
 def estimate_wrench(  # noqa: PLR0917 - numba kernels take positional arguments
     twist: Array,
