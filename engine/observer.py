@@ -105,9 +105,7 @@ class StiffnessObserver:
         (:func:`engine.kernels_sensing.observe`); with it, three, the unloading's between.
         """
         f = self._filter
-        matrix = self._matrix
-        if matrix is None:
-            matrix = self._matrix = np.diag(self._compliance)
+        matrix = self.compliance_matrix_now()
         if self._unloading is None:
             ks.observe(
                 wrench, deformation, f.coef, f.z, f.primed, *self.estimator.step_arguments(),
@@ -155,8 +153,5 @@ class StiffnessObserver:
 
     def compliance_matrix(self) -> Array:
         """The smoothed diagonal compliance K̂_e⁻¹ used by the adaptive law (eq. 20): a copy
-        of the matrix each update keeps (a checkpoint from before it was kept: made here)."""
-        matrix = self._matrix
-        if matrix is None:
-            return np.diag(self._compliance)
-        return matrix.copy()
+        of the matrix each update keeps."""
+        return self.compliance_matrix_now().copy()

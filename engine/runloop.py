@@ -436,9 +436,8 @@ class RunLoop:
                 fill_row(r, t_row, code_row, cmd_row, state, k_est, out_row, truth_row)
         elif recording:
             r = self.recorder.row()
-            fill_row(
-                r, self._t, code, wrench_cmd, state, self.stiffness.stiffness_now(), out, truth
-            )
+            k_est = self.stiffness.stiffness_now()  # copied into the row at once
+            fill_row(r, self._t, code, wrench_cmd, state, k_est, out, truth)
         if recording:
             self._t += self.dt_s
         if self.on_tick is not None:

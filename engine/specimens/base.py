@@ -120,9 +120,10 @@ class SpecimenBase(ABC):
         """m(t) = s(t)·g(t): schedule times fracture multiplier (1 for a pristine specimen).
 
         The schedule is a Python search, and a tick asks for m two to four times. Before any
-        fracture, a t inside the flat stretch the last search found (:meth:`flat_span`; the
-        whole of a test without a schedule) takes its value; otherwise the last value is kept
-        with its time and fracture time (the same instant asked again)."""
+        fracture, a t inside the flat stretch the last search found
+        (:meth:`StiffnessSchedule.flat_span`; the whole of a test without a schedule) takes its
+        value; otherwise the last value is kept with its time and fracture time (the same
+        instant asked again)."""
         if self._t_fracture is None:
             span = self._flat_span
             if span is not None and span[0] <= t < span[1]:

@@ -159,7 +159,7 @@ class DiagonalStiffnessEstimator:
     load onset.
     """
 
-    _k: Array | None = None  # checkpoints from before 1/θ was kept: made at the next step
+    _k: Array | None = None  # 1/θ; checkpoints from before it was kept: made when first read
 
     def __init__(
         self,
@@ -241,7 +241,6 @@ class DiagonalStiffnessEstimator:
         self._p22 = self._state[P22]  # Var(b), affine only
         self._det = self._state[DET_FE : DET_F2 + 1]  # detector sums [Σ μ^j F e, Σ μ^j F²]
         self._changed = np.zeros(N_DOF, dtype=bool)
-        self._k = np.empty(N_DOF)  # 1/θ, kept by reset() and each step
         self.reset()
 
     def reset(self) -> None:
@@ -254,7 +253,7 @@ class DiagonalStiffnessEstimator:
         self._det[:] = 0.0
         self._changed[:] = False
         self._gate.reset()
-        self._k = 1.0 / self._theta
+        self._k = 1.0 / self._theta  # kept by each step from here on
 
     def update(self, force: ArrayLike, deformation: ArrayLike) -> None:
         """One RLS step with the same-tick wrench F_e(k) (6,) and deformation δ(k) (6,).
@@ -276,8 +275,6 @@ class DiagonalStiffnessEstimator:
     def step_arguments(self) -> StepArguments:
         """The arguments of the compiled step after the force and deformation: for a caller
         that runs it inside its own kernel (:meth:`engine.observer.StiffnessObserver.update`)."""
-        if self._k is None:  # a checkpoint from before it was kept
-            self._k = 1.0 / self._theta
         gate = self._gate
         return (
             gate.buffer,
@@ -288,7 +285,7 @@ class DiagonalStiffnessEstimator:
             self._weighted,
             self._detect,
             self._affine,
-            self._k,
+            self.stiffness_now(),
         )
 
     @property
@@ -299,14 +296,14 @@ class DiagonalStiffnessEstimator:
     @property
     def stiffness(self) -> Array:
         """Estimated stiffness 1/θ (6,), N/m and N·m/rad; always finite and positive."""
-        k = self._k
-        return 1.0 / self._theta if k is None else k.copy()
+        return self.stiffness_now().copy()
 
     def stiffness_now(self) -> Array:
         """:attr:`stiffness` without the copy: the estimator's own array, which its next step
         overwrites, for a reader that uses it at once (the recorder's row)."""
-        k = self._k
-        return 1.0 / self._theta if k is None else k
+        if self._k is None:  # a checkpoint from before it was kept
+            self._k = 1.0 / self._theta
+        return self._k
 
     @property
     def offset(self) -> Array:
