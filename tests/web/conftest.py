@@ -188,3 +188,28 @@ def _no_run_left_live(request: pytest.FixtureRequest) -> Iterator[None]:
                 if state in _TERMINAL or state == "idle":
                     break
                 time.sleep(0.2)
+
+
+def program_time(live_server: LiveServer, run_id: int) -> float:
+    """The run's program time (s) as the console reports it."""
+    run = live_server.api(f"/api/runs/{run_id}")
+    return float((run.get("progress") or {}).get("program_time_s") or 0.0)
+
+
+def shown_program_time(page: Page) -> float:
+    """The program time (s) of the newest frame the live page has drawn."""
+    shown = page.get_by_test_id("live-program-time").get_attribute("data-program-time")
+    return float(shown or 0.0)
+
+
+def page_lag(page: Page, live_server: LiveServer, run_id: int) -> float:
+    """Seconds of program time between the run and what its live page shows at one moment.
+
+    The page answers once its main thread is free (headless, software WebGL in the viser iframe
+    holds it 0.3-0.7 s a frame), so the read is bracketed by two reads of the run's time and
+    taken at their middle: the probe's own wait is not counted as the page being behind.
+    """
+    before = program_time(live_server, run_id)
+    shown = shown_program_time(page)
+    after = program_time(live_server, run_id)
+    return 0.5 * (before + after) - shown

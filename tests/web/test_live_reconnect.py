@@ -8,7 +8,7 @@ import time
 import httpx
 from playwright.sync_api import Page, expect
 
-from .conftest import LiveServer
+from .conftest import LiveServer, page_lag, shown_program_time
 from .test_console import soak_profile
 
 # Keeps the page's live sockets, so the test can drop one as a network blip would.
@@ -26,32 +26,22 @@ KEEP_SOCKETS = """
 """
 
 
-def _shown_program_time(page: Page) -> float:
-    shown = page.get_by_test_id("live-program-time").get_attribute("data-program-time")
-    return float(shown or 0.0)
-
-
-def _lag(page: Page, live_server: LiveServer, run_id: int) -> float:
-    server_t = live_server.api(f"/api/runs/{run_id}")["progress"]["program_time_s"]
-    return float(server_t) - _shown_program_time(page)
-
-
 def _settles(page: Page, live_server: LiveServer, run_id: int, timeout_s: float) -> list[float]:
     """Wait for the page to be < 2 s of program time behind the run; the lags seen."""
-    lags = [_lag(page, live_server, run_id)]
+    lags = [page_lag(page, live_server, run_id)]
     deadline = time.monotonic() + timeout_s
     while lags[-1] >= 2.0:
         assert time.monotonic() < deadline, f"the page stayed behind the run: {lags} s"
         time.sleep(0.5)
-        lags.append(_lag(page, live_server, run_id))
+        lags.append(page_lag(page, live_server, run_id))
     return lags
 
 
 def _advances(page: Page, timeout_s: float = 30.0) -> float:
     """Wait for the shown program time to move by > 1 s; return where it got to."""
-    t0 = _shown_program_time(page)
+    t0 = shown_program_time(page)
     deadline = time.monotonic() + timeout_s
-    while (t := _shown_program_time(page)) < t0 + 1.0:
+    while (t := shown_program_time(page)) < t0 + 1.0:
         assert time.monotonic() < deadline, f"the shown program time stayed at {t} s"
         time.sleep(0.25)
     return t

@@ -10,7 +10,8 @@ once a minute the test records, each time after a forced garbage collection in t
 - the console's RSS (it runs in this test process: /proc/self/status) and the engine child's;
 - viser's broadcast buffer (messages kept for replay to new clients) and per-client buffers,
   and the live hub's subscriber queues;
-- the live frames the page has received (counted by a WebSocket wrapper added before load).
+- the live messages the page has received (counted by a WebSocket wrapper added before load) and
+  those the hub dropped for it (its queue is full while the page is behind: flow control);
 
 Near the end it checks the page still shows values that advance, close to the run's progress,
 and that Pause and Resume get a visible answer within 2 s; then the run finishes on its own and
@@ -33,7 +34,7 @@ import pytest
 from playwright.sync_api import CDPSession, Page, expect
 from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
-from .conftest import ARTIFACTS, LiveServer, shot
+from .conftest import ARTIFACTS, LiveServer, page_lag, program_time, shot
 
 DURATION_S = 600.0
 WARMUP_S = 30.0
@@ -113,16 +114,6 @@ def _hub(live_server: LiveServer) -> dict[str, Any]:
     }
 
 
-def _program_time(live_server: LiveServer, run_id: int) -> float:
-    run = live_server.api(f"/api/runs/{run_id}")
-    return float((run.get("progress") or {}).get("program_time_s") or 0.0)
-
-
-def _lag(page: Page, live_server: LiveServer, run_id: int) -> float:
-    shown = page.get_by_test_id("live-program-time").get_attribute("data-program-time")
-    return _program_time(live_server, run_id) - float(shown or 0.0)
-
-
 def _sample(page: Page, cdp: CDPSession, live_server: LiveServer, run_id: int) -> dict[str, Any]:
     cdp.send("HeapProfiler.collectGarbage")
     metrics = {m["name"]: m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]}
@@ -143,7 +134,7 @@ def _sample(page: Page, cdp: CDPSession, live_server: LiveServer, run_id: int) -
     pid = _engine_pid(live_server)
     return {
         "wall_s": round(time.monotonic(), 1),
-        "program_time_s": round(_program_time(live_server, run_id), 2),
+        "program_time_s": round(program_time(live_server, run_id), 2),
         "js_heap_used_mb": round(metrics["JSHeapUsedSize"] / MB, 2),
         "js_heap_total_mb": round(metrics["JSHeapTotalSize"] / MB, 2),
         "dom_nodes": int(metrics["Nodes"]),
@@ -157,6 +148,30 @@ def _sample(page: Page, cdp: CDPSession, live_server: LiveServer, run_id: int) -
         "engine_rss_mb": _rss_mb(pid) if pid else None,
         "viser": {**live_server.api("/api/viz"), **_viser_buffers(live_server)},
         "hub": _hub(live_server),
+    }
+
+
+def _delivery(samples: list[dict[str, Any]]) -> dict[str, Any]:
+    """What the page got of what the console published between the first and the last sample:
+    messages received + dropped for it against published (``unaccounted``, ~0), and the share
+    of the frames it received, over the whole and over each half of the samples."""
+
+    def share(a: dict[str, Any], b: dict[str, Any]) -> float:
+        published = b["hub"]["published"] - a["hub"]["published"]
+        return round((b["page"]["frames"] - a["page"]["frames"]) / max(published, 1), 4)
+
+    start, mid, end = samples[0], samples[len(samples) // 2], samples[-1]
+    published = end["hub"]["published"] - start["hub"]["published"]
+    received = end["page"]["messages"] - start["page"]["messages"]
+    dropped = sum(end["hub"]["dropped"]) - sum(start["hub"]["dropped"])
+    return {
+        "published": published,
+        "received": received,
+        "dropped": dropped,
+        "unaccounted": published - received - dropped,
+        "share": share(start, end),
+        "share_first_half": share(start, mid),
+        "share_second_half": share(mid, end),
     }
 
 
@@ -238,7 +253,7 @@ def _wait_program_time(
     """Wait for the run to reach program time ``t``, sampling once a minute meanwhile."""
     next_sample = samples[-1]["wall_s"] + SAMPLE_EVERY_S
     deadline = time.monotonic() + (t + 120.0)
-    while _program_time(live_server, run_id) < t:
+    while program_time(live_server, run_id) < t:
         if time.monotonic() >= deadline:  # say why: the run's state, end reason and last events
             run = live_server.api(f"/api/runs/{run_id}")
             events = live_server.api(f"/api/runs/{run_id}/events")
@@ -322,12 +337,12 @@ def test_live_view_open_for_a_10_minute_run(page: Page, live_server: LiveServer)
     # the page still follows the run: values change, the shown program time tracks the server's
     first_value, first_t = (
         page.get_by_test_id("val-meas-2").inner_text(),
-        _program_time(live_server, run_id),
+        program_time(live_server, run_id),
     )
     lags = []
     for _ in range(5):
         time.sleep(0.5)
-        lags.append(round(_lag(page, live_server, run_id), 3))
+        lags.append(round(page_lag(page, live_server, run_id), 3))
     value_changed = page.get_by_test_id("val-meas-2").inner_text() != first_value
     samples.append(sample())
     end = samples[-1]
@@ -357,6 +372,7 @@ def test_live_view_open_for_a_10_minute_run(page: Page, live_server: LiveServer)
         "frame_rate_hz": round(
             (end["page"]["frames"] - start["page"]["frames"]) / (end["wall_s"] - start["wall_s"]), 2
         ),
+        "delivery": _delivery(samples),
         "start": start,
         "end": end,
         "samples": samples,
@@ -394,10 +410,17 @@ def test_live_view_open_for_a_10_minute_run(page: Page, live_server: LiveServer)
     assert main_end["raf_hz"] >= 0.5 * main_start["raf_hz"], (main_start, main_end)
     assert value_changed, "the measured Fz did not change in 2.5 s of a live run"
     assert statistics.median(lags) < 3.0, f"the page is behind the run by {lags} s"
-    # the page gets (nearly) every frame the console publishes, all along
-    published = end["hub"]["published"] - start["hub"]["published"]
-    assert figures["frames_start_to_end"] >= 0.95 * published, (figures, published)
+    # every message the console publishes reaches the page or is counted as dropped for it (the
+    # stream's window and the hub's queue, 38 messages, may be in flight at a sample; 90 is 3 s)
+    delivery = figures["delivery"]
+    assert abs(delivery["unaccounted"]) <= 90, delivery
+    # a page slower than the stream gets the newest frames and loses the oldest (flow control):
+    # on a quiet host it gets 98-99 % of them, on a loaded CI host 79 % (24 Hz of 30), with two
+    # busy processes on this host's two cores 91 % (55 % with a 15-message window). It gets
+    # at least half, at > 15 Hz, and no fewer at the end than at the start (0.6 of its share)
+    assert delivery["share"] >= 0.5, delivery
     assert figures["frame_rate_hz"] > 15.0, figures["frame_rate_hz"]
+    assert delivery["share_second_half"] >= 0.6 * delivery["share_first_half"], delivery
     # bounded growth, measured after a forced GC in the page
     heap0, heap1 = start["js_heap_used_mb"], end["js_heap_used_mb"]
     assert heap1 <= heap0 * 1.5 + 20.0, f"JS heap {heap0} MB -> {heap1} MB"
