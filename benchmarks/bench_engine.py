@@ -36,6 +36,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from host_probe import probe_us  # benchmarks/ is on sys.path as the script's folder
+
 REPO = Path(__file__).resolve().parent.parent
 PROFILE = REPO / "profiles" / "six-component.yaml"
 SPECIMEN = REPO / "profiles" / "specimens" / "paper-softening.yaml"
@@ -46,6 +48,9 @@ TARGET = 10.0  # speed factor the engine must reach (simulated s per wall s)
 GOAL = 50.0  # speed factor we aim for
 # The one-substep plant (MachineConfig.one_substep_plant, the default before session 15): timed
 # too, alternating with the default runs, for what the default's resolved plant costs.
+
+PROBE_BATCHES = 3  # host probe batches before and after each timed run (~0.12 s each)
+QUIET = 1.10  # a run is quiet if both its probes are within 10 % of the best probe
 
 # The split: component → its parts, each charged with the exclusive time of some wrapped methods
 # (see ``instrument``). Methods are wrapped on the instances of one run only.
@@ -281,12 +286,15 @@ def instrumented_run() -> tuple[Split, RunFigures, float]:
 
 
 def measure(runs: int) -> dict[str, Any]:
-    results, coarse = [], []
+    results, coarse, probes = [], [], []
     for _ in range(runs):  # alternating, so that a drift of the shared host hits both alike
+        before = probe_us(PROBE_BATCHES)  # the host's pace just before and after the run
         results.append(timed_run(build_loop()))
+        probes.append((before, probe_us(PROBE_BATCHES)))
         coarse_loop = build_loop(one_substep=True)
         coarse.append(timed_run(coarse_loop))
     best = min(results, key=lambda r: r.wall_s)
+    host = host_pace(results, probes, best)
     best_coarse = min(coarse, key=lambda r: r.wall_s)
     default_cfg = build_loop().machine.config
     # The split from the quickest of as many instrumented runs (the machine is shared: noise only
@@ -353,6 +361,25 @@ def measure(runs: int) -> dict[str, Any]:
         "kernel_fk_us_per_call": 1e6 * fk_s,
         "kernel_fk_iterations_per_call": fk_iterations,
         "wrapped_calls_per_tick": n_calls / ticks,
+        "host": host,
+    }
+
+
+def host_pace(
+    results: list[RunFigures], probes: list[tuple[float, float]], best: RunFigures
+) -> dict[str, Any]:
+    """The host probe around each timed run (benchmarks/host_probe.py): its best, the runs
+    whose probes before and after were both within ``QUIET`` of it, and the quickest run's
+    tick in probe rounds (its µs over the mean of its two probes)."""
+    best_probe = min(min(pair) for pair in probes)
+    quiet = [max(pair) <= QUIET * best_probe for pair in probes]
+    pair = probes[results.index(best)]
+    return {
+        "probe_us_best": best_probe,
+        "probe_us_runs": probes,
+        "quiet_runs": sum(quiet),
+        "quickest_run_quiet": quiet[results.index(best)],
+        "tick_in_probe_rounds": (1e6 * best.wall_s / best.ticks) / (0.5 * sum(pair)),
     }
 
 
@@ -374,6 +401,18 @@ def print_report(fig: dict[str, Any], pinning: str) -> None:
         f"  speed factor   {fig['speed_factor']:8.2f} ×   "
         f"{fig['ratio_to_target']:.2f} of the {fig['target']:.0f}× target, "
         f"{fig['ratio_to_goal']:.2f} of the {fig['goal']:.0f}× goal"
+    )
+    host = fig["host"]
+    pair = host["probe_us_runs"][fig["wall_s_runs"].index(fig["wall_s"])]
+    print(
+        f"  host pace      probe {host['probe_us_best']:.2f} µs a round at best; around the "
+        f"quickest run {pair[0]:.2f} / {pair[1]:.2f} µs "
+        f"({'quiet' if host['quickest_run_quiet'] else 'NOT quiet: the host was slow'})"
+    )
+    print(
+        f"                 {host['quiet_runs']} of {len(host['probe_us_runs'])} runs quiet (both "
+        f"probes within {100 * (QUIET - 1):.0f} % of the best); the tick = "
+        f"{host['tick_in_probe_rounds']:.1f} probe rounds"
     )
     one = fig["one_substep"]
     print(
