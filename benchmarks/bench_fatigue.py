@@ -35,7 +35,12 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from bench_engine import pin_to_one_core  # benchmarks/ is on sys.path as the script's folder
+from bench_engine import (  # benchmarks/ is on sys.path as the script's folder
+    PROBE_BATCHES,
+    host_pace,
+    pin_to_one_core,
+)
+from host_probe import probe_us
 
 REPO = Path(__file__).resolve().parent.parent
 PROFILE = REPO / "profiles" / "hcf.yaml"
@@ -122,12 +127,18 @@ def speed(cases: tuple[Case, ...], cycles: int, runs: int) -> list[dict[str, Any
     out = []
     for case in cases:
         timed_run(case, 20)  # warm-up: numba's cache load and first calls
-        best = min((timed_run(case, cycles) for _ in range(runs)), key=lambda f: f.wall_s)
+        results, probes = [], []
+        for _ in range(runs):  # the host's pace just before and after each run
+            before = probe_us(PROBE_BATCHES)
+            results.append(timed_run(case, cycles))
+            probes.append((before, probe_us(PROBE_BATCHES)))
+        best = min(results, key=lambda f: f.wall_s)
         cps = best.cycles / best.wall_s
         out.append(
             {
                 "case": case.name,
                 **asdict(best),
+                "host": host_pace(results, probes, best),
                 "speed_factor": best.sim_s / best.wall_s,
                 "us_per_tick": 1e6 * best.wall_s / best.ticks,
                 "cycles_per_wall_s": cps,
@@ -193,6 +204,13 @@ def report(figures: dict[str, Any]) -> None:
             f"  {f['case']:<32}{f['wall_s']:8.2f}{f['cpu_s']:8.2f}{f['sim_s']:8.1f}"
             f"{f['speed_factor']:7.1f}{f['us_per_tick']:9.1f}{f['cycles_per_wall_s']:8.0f}"
             f"{f['wall_to_1e6_cycles_s'] / 60:8.0f} m{f['wall_to_1e7_cycles_s'] / 3600:8.1f} h"
+        )
+    for f in figures["speed"]:
+        host = f["host"]
+        print(
+            f"  {f['case']:<32}host probe {host['probe_us_best']:.2f} µs at best, "
+            f"{'quiet' if host['quickest_run_quiet'] else 'NOT quiet'} around the quickest run; "
+            f"the tick = {host['tick_in_probe_rounds']:.1f} probe rounds"
         )
     main, bare, elastic = figures["speed"]
     print()
