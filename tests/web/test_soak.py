@@ -175,8 +175,16 @@ def _delivery(samples: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def _main_thread(page: Page) -> dict[str, float]:
-    """The page's main thread: animation frames a second over 2 s and the longest gap."""
+def _main_thread(page: Page, windows: int = 3) -> dict[str, Any]:
+    """The page's main thread: animation frames a second over 2 s and the longest gap, in the
+    best of ``windows`` windows (the host's pace swings within seconds: noise only ever slows
+    the page, so the best window is its own pace), with every window's rate."""
+    seen = [_main_thread_window(page) for _ in range(windows)]
+    best = max(seen, key=lambda w: w["raf_hz"])
+    return {**best, "windows_raf_hz": [round(w["raf_hz"], 2) for w in seen]}
+
+
+def _main_thread_window(page: Page) -> dict[str, float]:
     return page.evaluate(
         """() => new Promise((done) => {
           const t0 = performance.now(); let n = 0, last = t0, worst = 0;
@@ -397,16 +405,20 @@ def test_live_view_open_for_a_10_minute_run(page: Page, live_server: LiveServer)
 
     assert final["state"] == "finished", final
     # at the end a click is answered and its new state shown within 2 s, or no slower than
-    # 2.5× the same click at the start. The start's figure is the page's own pace on this host:
+    # 2.5× a click at the start. The start's figure is the page's own pace on this host:
     # headless, the viser iframe's software WebGL shares the page's renderer and holds its main
     # thread for 0.4-0.7 s a frame (main_thread_*), so a click takes a few of those (measured in
-    # a fresh clone: pause 1.88 s at the start, 3.89 s at the end, one 0.68 s frame gap). What
-    # the soak guards against is the page slowing down as the run goes on.
-    for start_click, end_click in ((pause0, pause), (resume0, resume)):
-        bound = max(2000.0, 2.5 * start_click["input_to_state_shown_ms"])
-        assert end_click["input_to_state_shown_ms"] < bound, (start_click, end_click)
+    # a fresh clone: pause 1.88 s at the start, 3.89 s at the end, one 0.68 s frame gap); the
+    # slower of the start's two clicks, as one may land in a quick second of a host whose pace
+    # swings within seconds (benchmarks/host_probe.py). What the soak guards against is the
+    # page slowing down as the run goes on.
+    start_ms = max(c["input_to_state_shown_ms"] for c in (pause0, resume0))
+    for end_click in (pause, resume):
+        bound = max(2000.0, 2.5 * start_ms)
+        assert end_click["input_to_state_shown_ms"] < bound, (pause0, resume0, end_click)
     # the page's main thread is no slower at the end than at the start (software WebGL in the
-    # iframe sets its pace: a few frames a second headless; half of the start is the margin)
+    # iframe sets its pace: a few frames a second headless; the best of three 2-s windows each
+    # time, half of the start is the margin)
     assert main_end["raf_hz"] >= 0.5 * main_start["raf_hz"], (main_start, main_end)
     assert value_changed, "the measured Fz did not change in 2.5 s of a live run"
     assert statistics.median(lags) < 3.0, f"the page is behind the run by {lags} s"
