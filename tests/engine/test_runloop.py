@@ -524,8 +524,15 @@ def test_stop_from_another_thread(sim_machine: SimMachine) -> None:
 def test_wall_clock_pacing_keeps_to_the_clock(
     machine_config: MachineConfig, paper_steel: SpecimenConfig
 ) -> None:
-    machine = build_machine("sim", machine_config, specimen=paper_steel)
     program = Program({"Fz": Sine(amplitude=10e3, frequency_hz=2.5)}, duration_s=0.2)
+    # A kernel's first call in a process loads it from numba's cache: alone, this run's first
+    # tick took 55-81 ms and the deadline watchdog tripped it at tick 51 (every tick late behind
+    # it). The console's engine process warms its kernels with a scratch run before a paced
+    # run (server/host/child.py, _warm_up); so does this test, not relying on earlier tests.
+    scratch = make_loop(build_machine("sim", machine_config, specimen=paper_steel), program)
+    scratch.submit("start")
+    assert scratch.run().end_state is RunState.FINISHED
+    machine = build_machine("sim", machine_config, specimen=paper_steel)
     pacer = WallClock(machine_config.dt_s, keep_lateness=True)
     loop = make_loop(machine, program, pacer=pacer)
     loop.unload_s = 0.01  # keep the run at ~0.2 s of wall time
