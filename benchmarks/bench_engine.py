@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from host_probe import probe_us  # benchmarks/ is on sys.path as the script's folder
+from host_probe import probed  # benchmarks/ is on sys.path as the script's folder
 
 REPO = Path(__file__).resolve().parent.parent
 PROFILE = REPO / "profiles" / "six-component.yaml"
@@ -49,7 +49,6 @@ GOAL = 50.0  # speed factor we aim for
 # The one-substep plant (MachineConfig.one_substep_plant, the default before session 15): timed
 # too, alternating with the default runs, for what the default's resolved plant costs.
 
-PROBE_BATCHES = 3  # host probe batches before and after each timed run (~0.12 s each)
 QUIET = 1.10  # a run is quiet if both its probes are within 10 % of the best probe
 
 # The split: component → its parts, each charged with the exclusive time of some wrapped methods
@@ -288,9 +287,9 @@ def instrumented_run() -> tuple[Split, RunFigures, float]:
 def measure(runs: int) -> dict[str, Any]:
     results, coarse, probes = [], [], []
     for _ in range(runs):  # alternating, so that a drift of the shared host hits both alike
-        before = probe_us(PROBE_BATCHES)  # the host's pace just before and after the run
-        results.append(timed_run(build_loop()))
-        probes.append((before, probe_us(PROBE_BATCHES)))
+        run, pair = probed(lambda: timed_run(build_loop()))  # the host's pace around it
+        results.append(run)
+        probes.append(pair)
         coarse_loop = build_loop(one_substep=True)
         coarse.append(timed_run(coarse_loop))
     best = min(results, key=lambda r: r.wall_s)
@@ -373,12 +372,14 @@ def host_pace(
     tick in probe rounds (its µs over the mean of its two probes)."""
     best_probe = min(min(pair) for pair in probes)
     quiet = [max(pair) <= QUIET * best_probe for pair in probes]
-    pair = probes[results.index(best)]
+    i = results.index(best)
+    pair = probes[i]
     return {
         "probe_us_best": best_probe,
         "probe_us_runs": probes,
         "quiet_runs": sum(quiet),
-        "quickest_run_quiet": quiet[results.index(best)],
+        "quickest_run_probes": pair,
+        "quickest_run_quiet": quiet[i],
         "tick_in_probe_rounds": (1e6 * best.wall_s / best.ticks) / (0.5 * sum(pair)),
     }
 
@@ -403,7 +404,7 @@ def print_report(fig: dict[str, Any], pinning: str) -> None:
         f"{fig['ratio_to_goal']:.2f} of the {fig['goal']:.0f}× goal"
     )
     host = fig["host"]
-    pair = host["probe_us_runs"][fig["wall_s_runs"].index(fig["wall_s"])]
+    pair = host["quickest_run_probes"]
     print(
         f"  host pace      probe {host['probe_us_best']:.2f} µs a round at best; around the "
         f"quickest run {pair[0]:.2f} / {pair[1]:.2f} µs "

@@ -35,12 +35,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from bench_engine import (  # benchmarks/ is on sys.path as the script's folder
-    PROBE_BATCHES,
-    host_pace,
-    pin_to_one_core,
-)
-from host_probe import probe_us
+from bench_engine import host_pace, pin_to_one_core  # benchmarks/ is on sys.path
+from host_probe import probed
 
 REPO = Path(__file__).resolve().parent.parent
 PROFILE = REPO / "profiles" / "hcf.yaml"
@@ -129,9 +125,9 @@ def speed(cases: tuple[Case, ...], cycles: int, runs: int) -> list[dict[str, Any
         timed_run(case, 20)  # warm-up: numba's cache load and first calls
         results, probes = [], []
         for _ in range(runs):  # the host's pace just before and after each run
-            before = probe_us(PROBE_BATCHES)
-            results.append(timed_run(case, cycles))
-            probes.append((before, probe_us(PROBE_BATCHES)))
+            run, pair = probed(lambda: timed_run(case, cycles))  # noqa: B023 - called at once
+            results.append(run)
+            probes.append(pair)
         best = min(results, key=lambda f: f.wall_s)
         cps = best.cycles / best.wall_s
         out.append(

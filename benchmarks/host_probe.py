@@ -18,11 +18,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
+from typing import TypeVar
 
 import numpy as np
 from numba import njit
 
 ROUNDS = 20_000  # a batch: ~40 ms on this VM
+T = TypeVar("T")
 
 
 @njit(cache=True, nogil=True)
@@ -71,6 +74,13 @@ def probe_us(batches: int = 7, rounds: int = ROUNDS) -> float:
     """µs per probe round: the quickest of ``batches`` batches (noise only ever adds time)."""
     _batch(10)  # compile (or load the cache) and warm up
     return 1e6 * min(_batch(rounds) for _ in range(batches)) / rounds
+
+
+def probed(run: Callable[[], T], batches: int = 3) -> tuple[T, tuple[float, float]]:
+    """``run()``'s result and the probe just before and just after it (µs a round)."""
+    before = probe_us(batches)
+    result = run()
+    return result, (before, probe_us(batches))
 
 
 def main(argv: list[str] | None = None) -> int:
